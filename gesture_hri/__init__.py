@@ -1,0 +1,1 @@
+"""gesture_hri: online hand-gesture teleoperation of a collaborative robot."""

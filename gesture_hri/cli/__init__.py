@@ -1,0 +1,1 @@
+"""The gesture-hri command-line tool."""

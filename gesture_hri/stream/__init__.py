@@ -1,0 +1,1 @@
+"""Stream composition and rosbag2 (MCAP) I/O. No ROS import."""

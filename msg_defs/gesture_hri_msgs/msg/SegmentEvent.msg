@@ -1,0 +1,16 @@
+# Start or end of a dynamic block, or a static sample (first frame after a
+# dynamic-to-static transition).
+uint8 DYNAMIC_START = 0
+uint8 DYNAMIC_END = 1
+uint8 STATIC_SAMPLE = 2
+# Stamp of the frame that produced the event.
+std_msgs/Header header
+uint8 event
+# Identifier of the block (increments per dynamic block).
+uint32 segment_id
+# Stamp of the block's first frame.
+builtin_interfaces/Time start_stamp
+# Frames in the block so far (DYNAMIC_END: its full length).
+uint32 length
+# For STATIC_SAMPLE: the 28-channel frame that is the static sample.
+float64[] frame

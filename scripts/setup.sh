@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# One-command set-up: creates .venv at the repository root, installs the pinned
+# dependencies of requirements.txt, builds the interface package in msg_defs/
+# into the venv and installs gesture_hri itself (editable). Idempotent: a second
+# run with nothing changed takes seconds.
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+cd "$GESTURE_HRI_ROOT"
+
+step() { echo "[setup] $*"; }
+fail() { echo "[setup] FAILED at step: $CURRENT_STEP (see output above)" >&2; }
+trap fail ERR
+
+PYTHON="${PYTHON:-python3.11}"
+command -v "$PYTHON" >/dev/null 2>&1 || PYTHON=python3
+STAMP="$VENV/.gesture_hri_setup"
+fingerprint() {
+  cat requirements.txt setup.py setup.cfg package.xml \
+      $(find msg_defs -type f | sort) | sha256sum | cut -d' ' -f1
+}
+want="$(fingerprint)"
+if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ] && "$VENV/bin/python" -c "import gesture_hri, gesture_hri_msgs" 2>/dev/null; then
+  step "up to date ($VENV)"
+  exit 0
+fi
+
+CURRENT_STEP="create virtual environment"
+if [ ! -x "$VENV/bin/python" ]; then
+  step "$CURRENT_STEP with $($PYTHON --version)"
+  "$PYTHON" -m venv "$VENV"
+fi
+
+CURRENT_STEP="install pinned Python dependencies (requirements.txt)"
+step "$CURRENT_STEP"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt 2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
+
+CURRENT_STEP="build interface package msg_defs/gesture_hri_msgs (cmake + rosidl)"
+step "$CURRENT_STEP"
+build="$GESTURE_HRI_ROOT/build/gesture_hri_msgs"
+rm -rf "$build"; mkdir -p "$build"
+(
+  cd "$build"
+  AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" \
+    cmake "$GESTURE_HRI_ROOT/msg_defs/gesture_hri_msgs" \
+      -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$VENV/bin/python" \
+      -DBUILD_TESTING=OFF > cmake.log 2>&1 || { tail -40 cmake.log; exit 1; }
+  make -j"$(nproc)" > make.log 2>&1 || { tail -40 make.log; exit 1; }
+  make install > install.log 2>&1 || { tail -40 install.log; exit 1; }
+)
+
+CURRENT_STEP="install gesture_hri (editable)"
+step "$CURRENT_STEP"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e . 2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
+
+CURRENT_STEP="check imports"
+"$VENV/bin/python" -c "import rclpy, gesture_hri_msgs.msg, gesture_hri, torch, pinocchio, pybullet_data, rosbags" >/dev/null
+echo "$want" > "$STAMP"
+trap - ERR
+step "done ($VENV)"

@@ -1,0 +1,36 @@
+"""ament_python package gesture_hri: console scripts land in lib/gesture_hri for `ros2 run`."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "gesture_hri"
+
+# `ros2 run gesture_hri <node>` entry points, one per node.
+NODES = {
+    "glove_driver": "gesture_hri.nodes.glove_driver:main",
+    "tracker_driver": "gesture_hri.nodes.tracker_driver:main",
+    "fusion": "gesture_hri.nodes.fusion:main",
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/params", glob("params/*.yaml")),
+        (f"share/{PACKAGE}/params/scenarios", glob("params/scenarios/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="gesture_hri developers",
+    maintainer_email="dev@gesture-hri.invalid",
+    description="Online hand-gesture teleoperation of a collaborative robot (ROS 2).",
+    license="MIT",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [f"{name} = {target}" for name, target in NODES.items()]
+        + ["gesture-hri = gesture_hri.cli.main:main"],
+    },
+)
