@@ -1,16 +1,21 @@
 """ament_python package gesture_hri: console scripts land in lib/gesture_hri for `ros2 run`."""
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "gesture_hri"
 
-# `ros2 run gesture_hri <node>` entry points, one per node.
-NODES = {
-    "glove_driver": "gesture_hri.nodes.glove_driver:main",
-    "tracker_driver": "gesture_hri.nodes.tracker_driver:main",
-    "fusion": "gesture_hri.nodes.fusion:main",
-}
+
+
+def node_entry_points():
+    """`ros2 run gesture_hri <node>` entry points, read from gesture_hri/nodes/__init__.py."""
+    namespace = {}
+    exec(Path("gesture_hri/nodes/__init__.py").read_text(), namespace)
+    return namespace["NODES"]
+
+
+NODES = node_entry_points()
 
 setup(
     name=PACKAGE,

@@ -15,7 +15,7 @@ PYTHON="${PYTHON:-python3.11}"
 command -v "$PYTHON" >/dev/null 2>&1 || PYTHON=python3
 STAMP="$VENV/.gesture_hri_setup"
 fingerprint() {
-  cat requirements.txt setup.py setup.cfg package.xml \
+  cat requirements.txt setup.py setup.cfg package.xml gesture_hri/nodes/__init__.py \
       $(find msg_defs -type f | sort) | sha256sum | cut -d' ' -f1
 }
 want="$(fingerprint)"

@@ -1,1 +1,13 @@
-"""ROS 2 nodes: thin adapters around the gesture_hri core library."""
+"""ROS 2 nodes: thin adapters around the gesture_hri core library.
+
+``NODES`` maps each node's executable name (``ros2 run gesture_hri <name>``) to its
+``module:function`` entry point; setup.py installs one console script per entry.
+"""
+
+NODES = {
+    "glove_driver": "gesture_hri.nodes.glove_driver:main",
+    "tracker_driver": "gesture_hri.nodes.tracker_driver:main",
+    "fusion": "gesture_hri.nodes.fusion:main",
+    "iiwa_sim": "gesture_hri.nodes.iiwa_sim:main",
+    "task_manager": "gesture_hri.nodes.task_manager:main",
+}

@@ -1,0 +1,148 @@
+"""Nearest-in-time fusion of the glove (100 Hz) and tracker (120 Hz) streams.
+
+Pure Python: the fusion node is a thin adapter around :class:`NearestFrameFusion`.
+
+Each glove frame is paired with the tracker frame nearest to it in sensor time.
+Because the nearer tracker frame may arrive *after* the glove frame, a glove frame
+waits until a tracker frame stamped at or after it has arrived (then the nearest
+is known) or until ``max_wait_s`` of wall time has passed (then the nearest seen
+so far is used). If no tracker frame lies within ``stale_timeout_s`` of the glove
+frame, the fused frame is marked stale and its tracker channels are NaN: fusion
+never invents tracker data. NaN, wrong-sized, and out-of-order frames are dropped
+and counted.
+"""
+from __future__ import annotations
+
+import bisect
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from gesture_hri import channels
+
+
+@dataclass(frozen=True)
+class FusedFrame:
+    """A 28-channel hand frame at a glove stamp."""
+
+    stamp_ns: int
+    channels: np.ndarray  # (28,) float64; tracker channels NaN when stale
+    tracker_stamp_ns: int  # 0 when no tracker frame was used
+    tracker_offset_s: float  # |glove - tracker| in seconds, NaN when none
+    tracker_stale: bool
+    seq: int
+
+
+class NearestFrameFusion:
+    """Pairs glove frames with the nearest tracker frame; see the module docstring."""
+
+    def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.012, buffer_s: float = 2.0):
+        if stale_timeout_s <= 0 or max_wait_s < 0 or buffer_s <= 0:
+            raise ValueError("stale_timeout_s and buffer_s must be > 0, max_wait_s >= 0")
+        self.stale_timeout_ns = int(stale_timeout_s * 1e9)
+        self.max_wait_ns = int(max_wait_s * 1e9)
+        self.buffer_ns = int(buffer_s * 1e9)
+        self._tracker_stamps: deque[int] = deque()
+        self._tracker_values: deque[np.ndarray] = deque()
+        self._pending: deque[tuple[int, np.ndarray, int]] = deque()
+        self._last_glove_ns: int | None = None
+        self._seq = 0
+        self.dropped: Counter[str] = Counter()
+        self.fused = 0
+        self.stale = 0
+
+    # -- input -----------------------------------------------------------------
+    def add_tracker(self, stamp_ns: int, values) -> bool:
+        """Buffer one tracker frame (x, y, z, yaw, pitch, roll); False if dropped."""
+        values = np.asarray(values, dtype=np.float64).ravel()
+        if values.size != channels.N_TRACKER:
+            self.dropped["tracker_wrong_size"] += 1
+            return False
+        if not np.all(np.isfinite(values)):
+            self.dropped["tracker_nan"] += 1
+            return False
+        if self._tracker_stamps and stamp_ns <= self._tracker_stamps[-1]:
+            self.dropped["tracker_out_of_order"] += 1
+            return False
+        self._tracker_stamps.append(int(stamp_ns))
+        self._tracker_values.append(values)
+        horizon = stamp_ns - self.buffer_ns
+        while len(self._tracker_stamps) > 2 and self._tracker_stamps[0] < horizon:
+            self._tracker_stamps.popleft()
+            self._tracker_values.popleft()
+        return True
+
+    def add_glove(self, stamp_ns: int, values, arrival_ns: int) -> bool:
+        """Queue one glove frame (22 values) received at wall time ``arrival_ns``; False if dropped."""
+        values = np.asarray(values, dtype=np.float64).ravel()
+        if values.size != channels.N_GLOVE:
+            self.dropped["glove_wrong_size"] += 1
+            return False
+        if not np.all(np.isfinite(values)):
+            self.dropped["glove_nan"] += 1
+            return False
+        if self._last_glove_ns is not None and stamp_ns <= self._last_glove_ns:
+            self.dropped["glove_out_of_order"] += 1
+            return False
+        self._last_glove_ns = int(stamp_ns)
+        self._pending.append((int(stamp_ns), values, int(arrival_ns)))
+        return True
+
+    def reject(self, reason: str) -> None:
+        """Count a frame dropped before it reached the core (e.g. an invalid quaternion)."""
+        self.dropped[reason] += 1
+
+    # -- output ----------------------------------------------------------------
+    def release(self, now_ns: int) -> list[FusedFrame]:
+        """Fuse every queued glove frame whose nearest tracker frame is now known or that waited long enough."""
+        out = []
+        newest = self._tracker_stamps[-1] if self._tracker_stamps else None
+        while self._pending:
+            stamp, values, arrival = self._pending[0]
+            if not ((newest is not None and newest >= stamp) or now_ns - arrival >= self.max_wait_ns):
+                break
+            self._pending.popleft()
+            out.append(self._fuse(stamp, values))
+        return out
+
+    def flush(self) -> list[FusedFrame]:
+        """Fuse everything still queued (end of stream)."""
+        out = [self._fuse(stamp, values) for stamp, values, _ in self._pending]
+        self._pending.clear()
+        return out
+
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def _nearest_tracker(self, stamp_ns: int):
+        stamps = self._tracker_stamps
+        if not stamps:
+            return None
+        i = bisect.bisect_left(stamps, stamp_ns)
+        candidates = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
+        j = min(candidates, key=lambda k: abs(stamps[k] - stamp_ns))
+        return stamps[j], self._tracker_values[j]
+
+    def _fuse(self, stamp_ns: int, glove: np.ndarray) -> FusedFrame:
+        frame = np.full(channels.N_CHANNELS, np.nan)
+        frame[channels.GLOVE] = glove
+        nearest = self._nearest_tracker(stamp_ns)
+        tracker_stamp, offset, stale = 0, float("nan"), True
+        if nearest is not None:
+            tracker_stamp, values = nearest
+            offset_ns = abs(tracker_stamp - stamp_ns)
+            offset = offset_ns * 1e-9
+            if offset_ns <= self.stale_timeout_ns:
+                frame[channels.TRACKER] = values
+                stale = False
+        self.fused += 1
+        self.stale += int(stale)
+        fused = FusedFrame(stamp_ns, frame, tracker_stamp, offset, stale, self._seq)
+        self._seq += 1
+        return fused
+
+    def counters(self) -> dict[str, int]:
+        """Counts of fused, stale and dropped frames (by reason)."""
+        return {"fused": self.fused, "stale": self.stale, **dict(self.dropped)}

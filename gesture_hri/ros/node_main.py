@@ -1,0 +1,51 @@
+"""The ``main()`` shared by every node: init, spin, clean shutdown on Ctrl-C / TERM."""
+import os
+import signal
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
+
+
+def loopback_default() -> None:
+    """Keep DDS discovery on this machine unless the user chose otherwise."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def _raise_keyboard_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def spin_node(node_class, args=None) -> int:
+    """Create ``node_class()``, spin it until shutdown and clean up; return an exit code."""
+    loopback_default()
+    # Ctrl-C and TERM (as run_pipeline.sh sends) both raise KeyboardInterrupt in the
+    # spinning thread, so the node's close() still runs with a valid context.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def node_entry(node_class):
+    """Build a console-script ``main`` for ``node_class``."""
+
+    def main(args=None):
+        sys.exit(spin_node(node_class, args=args))
+
+    main.__doc__ = f"Run the {node_class.__name__} node."
+    return main

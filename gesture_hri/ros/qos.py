@@ -1,0 +1,30 @@
+"""QoS profiles of the graph, following ros2/demos.
+
+- ``SENSOR``: high-rate sensor streams (glove, tracker, fused frames, motion
+  state, per-frame scores): best effort, keep last, like ``qos_profile_sensor_data``
+  but deep enough to absorb a scheduling hiccup at 120 Hz.
+- ``RELIABLE``: events, decisions and commands: reliable, keep last 50.
+- ``LATCHED``: state topics a late joiner must see: reliable + transient local.
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+SENSOR = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=50,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+RELIABLE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=50,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)

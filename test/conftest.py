@@ -1,0 +1,30 @@
+"""Shared fixtures: DDS on loopback and a fresh ROS domain per test."""
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from rosgraph import NodeProcesses, Probe, fresh_domain_id  # noqa: E402
+
+
+@pytest.fixture
+def domain_id():
+    return fresh_domain_id()
+
+
+@pytest.fixture
+def nodes(domain_id, tmp_path):
+    procs = NodeProcesses(domain_id, tmp_path / "logs")
+    yield procs
+    procs.stop_all()
+
+
+@pytest.fixture
+def probe(domain_id):
+    p = Probe(domain_id)
+    yield p
+    p.close()

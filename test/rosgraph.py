@@ -1,0 +1,126 @@
+"""Helpers for integration tests: real nodes as separate processes over DDS on loopback.
+
+Each test gets its own ROS_DOMAIN_ID so that parallel runs cannot cross-talk, and
+discovery stays on loopback. A test-side rclpy context (``Probe``) subscribes or
+publishes on the same domain.
+"""
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+REPO = Path(__file__).resolve().parents[1]
+_counter = itertools.count()
+
+
+def fresh_domain_id() -> int:
+    """A domain id in 120..219, unique within this process and unlikely to collide across processes."""
+    return 120 + (os.getpid() * 13 + next(_counter) * 7) % 100
+
+
+def ros_env(domain_id: int) -> dict:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+class NodeProcesses:
+    """Start nodes with ``gesture-hri run NODE --ros-args ...``; each logs to its own file."""
+
+    def __init__(self, domain_id: int, log_dir: Path):
+        self.env = ros_env(domain_id)
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.procs = {}
+
+    def start(self, name: str, node: str, *ros_args: str, params: dict | None = None):
+        cmd = [sys.executable, "-m", "gesture_hri.cli.main", "run", node, "--ros-args", "-r", f"__node:={name}"]
+        for key, value in (params or {}).items():
+            cmd += ["-p", f"{key}:={value}"]
+        cmd += list(ros_args)
+        log = open(self.log_dir / f"{name}.log", "w")
+        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
+        self.procs[name] = (proc, log)
+        return proc
+
+    def log(self, name: str) -> str:
+        return (self.log_dir / f"{name}.log").read_text()
+
+    def assert_alive(self):
+        for name, (proc, _) in self.procs.items():
+            assert proc.poll() is None, f"node {name} died (rc={proc.returncode}):\n{self.log(name)[-3000:]}"
+
+    def stop(self, name: str, timeout: float = 10.0) -> int:
+        proc, log = self.procs[name]
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        log.close()
+        return proc.returncode
+
+    def stop_all(self):
+        for name in list(self.procs):
+            self.stop(name)
+
+
+class Probe:
+    """A test-side node in its own context, spun in a background thread."""
+
+    def __init__(self, domain_id: int, name: str = "probe"):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # context shut down during spin
+                break
+
+    def collect(self, msg_type, topic: str, qos, *, raw: bool = False):
+        """Subscribe and return a list that fills with (receive_time_ns, msg) tuples."""
+        received = []
+
+        def callback(msg):
+            received.append((time.time_ns(), msg))
+
+        self.node.create_subscription(msg_type, topic, callback, qos, raw=raw)
+        return received
+
+    def wait_for(self, predicate, timeout: float, interval: float = 0.05) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            time.sleep(interval)
+        return predicate()
+
+    def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 15.0) -> bool:
+        return self.wait_for(lambda: self.node.count_publishers(topic) >= count, timeout)
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=2.0)
