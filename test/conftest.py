@@ -1,14 +1,11 @@
 """Shared fixtures: DDS on loopback and a fresh ROS domain per test."""
 import os
-import sys
-from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from rosgraph import NodeProcesses, Probe, fresh_domain_id  # noqa: E402
+from gesture_hri.ros.graph import NodeProcesses, Probe, fresh_domain_id  # noqa: E402
 
 
 @pytest.fixture

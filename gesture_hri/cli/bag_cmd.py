@@ -50,7 +50,7 @@ def bag_record(args) -> int:
 
     from gesture_hri.ros.introspection import subscription_qos
     from gesture_hri.ros.tool_node import tool_node, wait_for_topics
-    from gesture_hri.stream.bag import BagWriter
+    from gesture_hri.stream.bag import BagError, BagWriter
 
     if not args.topics and not args.all:
         print("error: name topics to record, or --all", file=sys.stderr)
@@ -58,6 +58,7 @@ def bag_record(args) -> int:
     with tool_node("gesture_hri_bag_record") as node, BagWriter(args.output, overwrite=args.overwrite) as bag:
         subscriptions = {}
         counts = {}
+        skipped = set()
 
         def subscribe_new():
             if args.all:
@@ -66,9 +67,14 @@ def bag_record(args) -> int:
             else:
                 graph = wait_for_topics(node, args.topics, timeout=0.0)
             for topic, msgtype in graph.items():
-                if topic in subscriptions or topic in ("/rosout", "/parameter_events"):
+                if topic in subscriptions or topic in skipped or topic in ("/rosout", "/parameter_events"):
                     continue
-                bag.add_topic(topic, msgtype)
+                try:
+                    bag.add_topic(topic, msgtype)
+                except BagError as exc:
+                    skipped.add(topic)
+                    print(f"skipping {topic}: {exc}", file=sys.stderr)
+                    continue
                 counts[topic] = 0
 
                 def on_raw(data, topic=topic):

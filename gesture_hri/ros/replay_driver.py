@@ -60,6 +60,10 @@ class ReplayDriver(Node):
         self.get_logger().info(
             f"replaying {len(frames)} frames from {self.recording.source} at rate {self.rate:g}"
         )
+        late_s = (time.time_ns() - self.clock.start_wall_ns) * 1e-9
+        if late_s > 0:
+            self.get_logger().warning(
+                f"replay start is {late_s:.3f} s in the past: frames due before now go out at once")
         for stamp, payload in frames:
             if not sleep_until(self.clock.due_ns(stamp), stop=self._stop.is_set):
                 return

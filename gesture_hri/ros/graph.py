@@ -1,4 +1,4 @@
-"""Helpers for integration tests: real nodes as separate processes over DDS on loopback.
+"""Real nodes as separate processes over DDS on loopback, for tests and benchmarks.
 
 Each test gets its own ROS_DOMAIN_ID so that parallel runs cannot cross-talk, and
 discovery stays on loopback. A test-side rclpy context (``Probe``) subscribes or
@@ -16,7 +16,7 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 _counter = itertools.count()
 
 
