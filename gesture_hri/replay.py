@@ -59,6 +59,7 @@ class ReplayClock:
     t0_ns: int  # recorded time of the first frame
     start_wall_ns: int  # wall time at which the frame at t0 is published
     rate: float = 1.0  # replay speed factor (> 0)
+    stamp_start_ns: int | None = None  # stamp of the frame at t0 (default: start_wall_ns)
 
     def __post_init__(self):
         if not self.rate > 0:
@@ -70,7 +71,13 @@ class ReplayClock:
 
     def out_stamp_ns(self, stamp_ns: int) -> int:
         """Stamp the frame carries: the recorded spacing, shifted to the replay start."""
-        return self.start_wall_ns + (stamp_ns - self.t0_ns)
+        origin = self.start_wall_ns if self.stamp_start_ns is None else self.stamp_start_ns
+        return origin + (stamp_ns - self.t0_ns)
+
+    def next_loop(self, loop_ns: int) -> "ReplayClock":
+        """The clock of the next pass of a looped replay that restarts ``loop_ns`` of recorded time later."""
+        return ReplayClock(self.t0_ns, self.start_wall_ns + int(loop_ns / self.rate), self.rate,
+                           self.out_stamp_ns(self.t0_ns) + loop_ns)
 
 
 def sleep_until(wall_ns: int, stop=lambda: False, spin_ns: int = 300_000) -> bool:

@@ -37,7 +37,7 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
     fused = probe.collect(HandFrame, "/hand/frame", qos.SENSOR)
     glove = probe.collect(GloveFrame, "/glove/raw", qos.SENSOR)
     tracker = probe.collect(PoseStamped, "/tracker/pose", qos.SENSOR)
-    start_at = time.time() + 6.0  # leaves time for discovery before the first frame
+    start_at = time.time() + 8.0  # leaves time for start-up and discovery before the first frame
     params = {"scenario": str(scenario_file), "start_at": start_at}
     nodes.start("fusion", "fusion")
     nodes.start("glove_driver", "glove_driver", params=params)

@@ -28,6 +28,7 @@ class ReplayDriver(Node):
         self.start_at = declare(self, "start_at", 0.0, "wall time (epoch s) of the first frame; 0 = now + start_delay")
         self.start_delay = declare(self, "start_delay", 1.0, "seconds to wait before replaying when start_at is 0")
         self.exit_when_done = declare(self, "exit_when_done", False, "shut the node down after the last frame")
+        self.loop = declare(self, "loop", False, "replay the recording again and again (stamps keep increasing)")
         self.published = 0
         self._stop = threading.Event()
         self._thread = None
@@ -64,11 +65,18 @@ class ReplayDriver(Node):
         if late_s > 0:
             self.get_logger().warning(
                 f"replay start is {late_s:.3f} s in the past: frames due before now go out at once")
-        for stamp, payload in frames:
-            if not sleep_until(self.clock.due_ns(stamp), stop=self._stop.is_set):
-                return
-            self.publish_frame(self.clock.out_stamp_ns(stamp), payload)
-            self.published += 1
+        clock = self.clock
+        # A loop restarts one nominal glove period after the recording's end.
+        loop_ns = int(self.recording.duration_s * 1e9) + 10_000_000
+        while True:
+            for stamp, payload in frames:
+                if not sleep_until(clock.due_ns(stamp), stop=self._stop.is_set):
+                    return
+                self.publish_frame(clock.out_stamp_ns(stamp), payload)
+                self.published += 1
+            if not self.loop:
+                break
+            clock = clock.next_loop(loop_ns)
         self.get_logger().info(f"replay done: {self.published} frames published")
         if self.exit_when_done:
             time.sleep(0.5)

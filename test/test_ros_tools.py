@@ -1,0 +1,103 @@
+"""Integration: `gesture-hri bag record|play|info` and `topic list|echo|hz` against a live graph."""
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from gesture_hri_msgs.msg import GloveFrame
+
+from gesture_hri.ros import qos
+from gesture_hri.ros.graph import ros_env
+from gesture_hri.ros.time import to_ns
+from gesture_hri.stream.bag import bag_info, read_messages
+from gesture_hri.stream.compose import compose
+from gesture_hri.stream.stream_bag import write_stream_bag
+
+pytestmark = pytest.mark.ros
+
+SCENARIO = {
+    "name": "tools_test",
+    "subjects": [3],
+    "seed": 2,
+    "sequence": [{"static": "SG3", "hold_s": 1.0}, {"dynamic": "DG2"}, {"idle": 0.5}],
+}
+
+
+def cli(domain_id, *args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "gesture_hri.cli.main", *args], env=ros_env(domain_id),
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def cli_background(domain_id, *args):
+    return subprocess.Popen([sys.executable, "-m", "gesture_hri.cli.main", *args], env=ros_env(domain_id),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.fixture(scope="module")
+def source_bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bags") / "source"
+    write_stream_bag(compose(SCENARIO), path)
+    return path
+
+
+def test_record_captures_every_message_of_the_live_streams(nodes, domain_id, source_bag, tmp_path):
+    out = tmp_path / "recorded"
+    recorder = cli_background(domain_id, "bag", "record", "/glove/raw", "/tracker/pose", "/ground_truth",
+                              "-o", str(out), "--duration", "30")
+    # Each driver starts 5 s after it has loaded the bag (alignment does not matter here).
+    params = {"bag": str(source_bag), "start_delay": 5.0, "exit_when_done": True}
+    glove = nodes.start("glove_driver", "glove_driver", params=params)
+    tracker = nodes.start("tracker_driver", "tracker_driver", params=params)
+    glove.wait(timeout=60)
+    tracker.wait(timeout=60)
+    time.sleep(1.0)
+    recorder.send_signal(2)
+    _, err = recorder.communicate(timeout=20)
+    recorded, source = bag_info(out), bag_info(source_bag)
+    assert recorded["storage"] == "mcap", err
+    for topic in ("/glove/raw", "/tracker/pose", "/ground_truth"):
+        assert recorded["topics"][topic]["count"] == source["topics"][topic]["count"], err
+    # Same payloads: the glove values of the recorded bag equal the source's.
+    src = [m.message.sensors for m in read_messages(source_bag, ["/glove/raw"])]
+    rec = [m.message.sensors for m in read_messages(out, ["/glove/raw"])]
+    np.testing.assert_array_equal(np.array(src), np.array(rec))
+
+
+def test_play_publishes_the_bag_with_its_timing(probe, domain_id, source_bag):
+    received = probe.collect(GloveFrame, "/glove/raw", qos.SENSOR)
+    source = bag_info(source_bag)
+    n = source["topics"]["/glove/raw"]["count"]
+    result = cli(domain_id, "bag", "play", str(source_bag), "--rate", "2", "--topics", "/glove/raw",
+                 "--wait-for-subscribers", "15")
+    assert result.returncode == 0, result.stderr
+    assert probe.wait_for(lambda: len(received) >= n, timeout=5)
+    assert len(received) == n
+    # Headers are untouched (as with `ros2 bag play`), and the timing follows the bag at rate 2.
+    stamps = [to_ns(m.header.stamp) for _, m in received]
+    original = [to_ns(m.message.header.stamp) for m in read_messages(source_bag, ["/glove/raw"])]
+    assert stamps == original
+    arrival_span = (received[-1][0] - received[0][0]) * 1e-9
+    assert arrival_span == pytest.approx((original[-1] - original[0]) * 1e-9 / 2, rel=0.1)
+
+
+def test_topic_tools_on_a_live_graph(nodes, domain_id, source_bag):
+    nodes.start("glove_driver", "glove_driver", params={"bag": str(source_bag), "loop": True})
+    listing = cli(domain_id, "topic", "list", "-t", "--wait", "3")
+    assert "/glove/raw [gesture_hri_msgs/msg/GloveFrame]" in listing.stdout, listing.stderr
+    echo = cli(domain_id, "topic", "echo", "/glove/raw", "-n", "2", "--json", "--timeout", "20")
+    assert echo.returncode == 0, echo.stderr
+    messages = [json.loads(line) for line in echo.stdout.splitlines()]
+    assert len(messages) == 2 and len(messages[0]["sensors"]) == 22
+    hz = cli(domain_id, "topic", "hz", "/glove/raw", "--duration", "3")
+    rates = [float(line.split()[-1]) for line in hz.stdout.splitlines() if line.startswith("average rate")]
+    assert rates and rates[-1] == pytest.approx(100.0, rel=0.05), hz.stdout
+    nodes.assert_alive()
+
+
+def test_bag_info_and_errors(source_bag, tmp_path):
+    info = cli(0, "bag", "info", str(source_bag), "--json")
+    assert json.loads(info.stdout)["topics"]["/glove/raw"]["type"] == "gesture_hri_msgs/msg/GloveFrame"
+    missing = cli(0, "bag", "info", str(tmp_path / "nope"))
+    assert missing.returncode == 1 and "nope" in missing.stderr
