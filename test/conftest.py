@@ -25,3 +25,14 @@ def probe(domain_id):
     p = Probe(domain_id)
     yield p
     p.close()
+
+
+@pytest.fixture(scope="session")
+def uc2017_dir():
+    """The UC2017 data directory; tests that need the real files skip cleanly without it."""
+    from gesture_hri.data.locate import DataNotFoundError, find_data_dir
+
+    try:
+        return find_data_dir()
+    except DataNotFoundError as exc:
+        pytest.skip(f"UC2017 data not available: {exc}")

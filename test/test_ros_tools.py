@@ -36,7 +36,7 @@ def cli_background(domain_id, *args):
 
 
 @pytest.fixture(scope="module")
-def source_bag(tmp_path_factory):
+def source_bag(tmp_path_factory, uc2017_dir):
     path = tmp_path_factory.mktemp("bags") / "source"
     write_stream_bag(compose(SCENARIO), path)
     return path

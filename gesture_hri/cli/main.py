@@ -1,7 +1,10 @@
 """Entry point of `gesture-hri`: one sub-command per module of gesture_hri.cli.
 
 Each sub-command module exposes ``register(subparsers)`` which adds its parser and
-sets ``func`` (called with the parsed arguments, returning an exit code).
+sets ``func`` (called with the parsed arguments, returning an exit code). The
+module of sub-command ``foo-bar`` is ``gesture_hri.cli.foo_bar_cmd``; only that one
+is imported when it is named (fast start for ``gesture-hri run``), all of them for
+``--help``.
 """
 import argparse
 import importlib
@@ -14,13 +17,24 @@ COMMAND_MODULES = [
     "gesture_hri.cli.compose_cmd",
     "gesture_hri.cli.topic_cmd",
     "gesture_hri.cli.bag_cmd",
+    "gesture_hri.cli.train_cmd",
+    "gesture_hri.cli.evaluate_cmd",
 ]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_module(argv) -> str | None:
+    """The module of the sub-command named first in ``argv``, if it is one."""
+    if argv and not argv[0].startswith("-"):
+        name = f"gesture_hri.cli.{argv[0].replace('-', '_')}_cmd"
+        if name in COMMAND_MODULES:
+            return name
+    return None
+
+
+def build_parser(modules=COMMAND_MODULES) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gesture-hri", description=__doc__.splitlines()[0])
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for name in COMMAND_MODULES:
+    for name in modules:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -32,7 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    only = command_module(argv)
+    parser = build_parser([only] if only else COMMAND_MODULES)
     args, extra = parser.parse_known_args(argv)
     if extra and not getattr(args, "accepts_extra", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")

@@ -1,0 +1,32 @@
+# Simulated KUKA iiwa (gesture-hri run iiwa_sim --ros-args --params-file params/iiwa_sim.yaml).
+# Units: m, rad, s. Status codes: docs/robot.md.
+iiwa_sim:
+  ros__parameters:
+    robot: kuka_iiwa                 # or panda (example-robot-data)
+    tool_offset: [0.0, 0.0, 0.15]    # tool frame origin in the flange frame
+    control_rate: 250.0
+    gui: false
+    grasp_distance: 0.03
+    base_frame_id: lbr_iiwa_link_0
+    tool_frame_id: tool0
+    max_linear_speed: 0.25
+    max_angular_speed: 1.0
+    reject_linear_speed: 2.0
+    reject_angular_speed: 6.0
+    linear_acceleration: 5.0
+    angular_acceleration: 20.0
+    incoming_command_timeout: 0.1
+    lower_singularity_threshold: 17.0
+    hard_stop_singularity_threshold: 30.0
+    singular_value_threshold: 0.05
+    max_damping: 0.05
+    joint_limit_margin: 0.05
+    joint_braking_distance: 0.25
+    workspace_min: [0.15, -0.7, 0.03]
+    workspace_max: [0.9, 0.7, 1.1]
+    workspace_braking_distance: 0.03
+    nullspace_gain: 0.3
+    status_rate: 10.0
+    object_pose_rate: 20.0
+    image_width: 320
+    image_height: 240

@@ -1,0 +1,211 @@
+"""Jog controller core (no ROS, no pybullet): directions, frames, tracking, limits, stale and bad commands."""
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters, validate_command
+from gesture_hri.robot.model import load_robot
+from gesture_hri.robot.status import ServoCode
+
+DT = 0.004
+BASE, TOOL = "lbr_iiwa_link_0", "tool0"
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_robot()
+
+
+def run(controller, twist, frame, steps, start=0.0):
+    """Stream one twist for ``steps`` periods; return the JogSteps."""
+    out = []
+    for k in range(steps):
+        now = start + k * DT
+        out.append(controller.step(JogCommand(np.array(twist[:3], float), np.array(twist[3:], float), frame, now),
+                                   now, DT))
+    return out
+
+
+def test_status_codes_match_the_message_constants():
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "msg_defs/gesture_hri_msgs/msg/ServoStatus.msg").read_text()
+    for code in ServoCode:
+        assert f"int8 {code.name} = {code.value}" in text
+
+
+@pytest.mark.parametrize("frame", [BASE, TOOL])
+@pytest.mark.parametrize("axis", range(6))
+def test_each_jog_moves_along_its_axis_in_its_frame_and_tracks_within_5_percent(model, frame, axis):
+    controller = JogController(model)
+    start = controller.tool_pose.copy()
+    twist = np.zeros(6)
+    twist[axis] = 0.1 if axis < 3 else 0.5
+    steps = run(controller, twist, frame, 150)
+    end = controller.tool_pose
+    rotation = start.rotation if frame == TOOL else np.eye(3)
+    expected = rotation @ twist[:3] if axis < 3 else rotation @ twist[3:]
+    if axis < 3:
+        moved = end.translation - start.translation
+    else:
+        moved = pin.log3(end.rotation @ start.rotation.T)
+    assert moved @ expected / np.linalg.norm(expected) > 0.9 * np.linalg.norm(moved)
+    assert np.linalg.norm(moved) > 0.5 * 150 * DT * np.linalg.norm(expected)
+    # steady state (after the acceleration ramp): achieved tool velocity from forward kinematics
+    before = model.tool_pose(steps[100].q)
+    after = model.tool_pose(steps[101].q)
+    achieved = np.concatenate([(after.translation - before.translation) / DT,
+                               pin.log3(after.rotation @ before.rotation.T) / DT])
+    commanded = np.concatenate([rotation @ twist[:3], rotation @ twist[3:]])
+    assert np.linalg.norm(achieved - commanded) <= 0.05 * np.linalg.norm(commanded)
+    assert all(s.code == ServoCode.NO_WARNING for s in steps)
+
+
+def test_stale_command_halts_within_100ms_of_going_stale(model):
+    params = JogParameters()
+    controller = JogController(model, params)
+    command = JogCommand(np.array([0.2, 0.0, 0.0]), np.zeros(3), BASE, 0.0)
+    now = 0.0
+    for _ in range(100):  # the command is re-sent (fresh stamp) for 0.4 s
+        command.stamp = now
+        controller.step(command, now, DT)
+        now += DT
+    last_command = now - DT
+    codes, moving_until = [], None
+    for _ in range(100):  # then no new command
+        step = controller.step(command, now, DT)
+        codes.append(step.code)
+        if np.any(step.qdot):
+            moving_until = now
+        now += DT
+    stale_at = last_command + params.incoming_command_timeout
+    assert ServoCode.STALE_COMMAND in codes
+    assert moving_until - stale_at <= 0.1
+    assert np.all(controller.step(command, now, DT).qdot == 0)
+
+
+def test_old_stamp_is_stale_and_does_not_move(model):
+    controller = JogController(model)
+    q0 = controller.q.copy()
+    steps = [controller.step(JogCommand(np.array([0.1, 0, 0]), np.zeros(3), BASE, 0.0), 1.0 + k * DT, DT)
+             for k in range(20)]
+    assert all(s.code == ServoCode.STALE_COMMAND for s in steps)
+    np.testing.assert_array_equal(controller.q, q0)
+
+
+@pytest.mark.parametrize("linear, angular, frame, stamp, fragment", [
+    ([np.nan, 0, 0], [0, 0, 0], BASE, 0.0, "NaN"),
+    ([0, 0, 0], [0, np.inf, 0], BASE, 0.0, "NaN"),
+    ([0.1, 0, 0], [0, 0, 0], "world", 0.0, "unknown frame_id"),
+    ([50.0, 0, 0], [0, 0, 0], BASE, 0.0, "reject_linear_speed"),
+    ([0, 0, 0], [0, 0, 100.0], TOOL, 0.0, "reject_angular_speed"),
+    ([0.1, 0, 0], [0, 0, 0], BASE, 5.0, "future"),
+])
+def test_bad_commands_are_rejected_and_the_robot_stays_still(model, linear, angular, frame, stamp, fragment):
+    controller = JogController(model)
+    q0 = controller.q.copy()
+    command = JogCommand(np.array(linear, float), np.array(angular, float), frame, stamp)
+    code, message = validate_command(command, controller.params, 0.0)
+    assert code == ServoCode.INVALID_COMMAND and fragment in message
+    for k in range(25):
+        step = controller.step(command, k * DT, DT)
+        assert step.code == ServoCode.INVALID_COMMAND
+    np.testing.assert_array_equal(controller.q, q0)
+
+
+def test_speed_is_clamped_to_the_maximum(model):
+    controller = JogController(model)
+    steps = run(controller, [1.5, 0, 0, 0, 0, 0], BASE, 60)
+    assert np.linalg.norm(steps[-1].twist[:3]) == pytest.approx(controller.params.max_linear_speed, rel=0.02)
+
+
+def test_singularity_decelerates_then_halts_and_allows_the_way_back(model):
+    controller = JogController(model)
+    steps = run(controller, [0.25, 0, 0, 0, 0, 0], BASE, 500)
+    codes = [s.code for s in steps]
+    first_slow = codes.index(ServoCode.DECELERATE_FOR_SINGULARITY)
+    first_halt = codes.index(ServoCode.HALT_FOR_SINGULARITY)
+    assert 0 < first_slow < first_halt
+    assert all(np.all(s.qdot == 0) for s in steps[first_halt + 5:])
+    assert max(s.condition for s in steps) < controller.params.hard_stop_singularity_threshold
+    back = run(controller, [-0.1, 0, 0, 0, 0, 0], BASE, 50, start=10.0)
+    assert back[-1].code in (ServoCode.NO_WARNING, ServoCode.DECELERATE_FOR_SINGULARITY)
+    assert np.any(back[-1].qdot)
+
+
+def test_joint_limit_decelerates_then_halts_at_the_margin(model):
+    controller = JogController(model)
+    steps = run(controller, [0, 0, 0, 0, 0, 1.0], TOOL, 1400)
+    codes = [s.code for s in steps]
+    assert ServoCode.DECELERATE_FOR_JOINT_LIMIT in codes
+    assert codes[-1] == ServoCode.HALT_FOR_JOINT_LIMIT
+    margin = controller.params.joint_limit_margin
+    assert np.all(controller.q <= model.upper - margin + 1e-9) and np.all(controller.q >= model.lower + margin - 1e-9)
+    assert np.min(np.minimum(model.upper - controller.q, controller.q - model.lower)) < margin + 0.01
+
+
+def test_workspace_box_stops_the_tool_at_the_wall(model):
+    controller = JogController(model)
+    steps = run(controller, [0, 0, -0.25, 0, 0, 0], BASE, 600)
+    assert steps[-1].code == ServoCode.HALT_FOR_WORKSPACE
+    z = controller.tool_pose.translation[2]
+    assert controller.params.workspace_min[2] - 1e-9 <= z < controller.params.workspace_min[2] + 0.005
+
+
+def test_the_controller_is_deterministic(model):
+    a, b = JogController(model), JogController(model)
+    for controller in (a, b):
+        run(controller, [0.1, -0.05, 0.02, 0.2, 0.0, -0.3], TOOL, 200)
+    np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_alternative_robot_from_example_robot_data_jogs():
+    panda = load_robot("panda")
+    controller = JogController(panda, JogParameters(base_frame=panda.base_link))
+    start = controller.tool_pose.translation.copy()
+    run(controller, [0, 0.1, 0, 0, 0, 0], panda.base_link, 100)
+    assert controller.tool_pose.translation[1] - start[1] > 0.02
+
+
+def test_bad_parameters_are_refused():
+    with pytest.raises(ValueError, match="workspace_min"):
+        JogParameters(workspace_min=(1, 0, 0), workspace_max=(0, 1, 1))
+    with pytest.raises(ValueError, match="singularity"):
+        JogParameters(lower_singularity_threshold=40.0)
+
+
+_component = st.one_of(st.floats(-3, 3), st.sampled_from([0.0, 0.25, -0.25, 1.0, -1.0, np.nan, np.inf, 1e6]))
+_command = st.tuples(st.lists(_component, min_size=6, max_size=6), st.sampled_from([BASE, TOOL, BASE, TOOL, "map", ""]),
+                     st.integers(1, 150), st.sampled_from([0.0, 0.0, 0.0, -0.5, 0.3]))
+
+
+@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(commands=st.lists(_command, min_size=1, max_size=8), start=st.integers(0, 2**31 - 1))
+def test_no_limit_violation_for_random_and_adversarial_commands(model, commands, start):
+    rng = np.random.default_rng(start)
+    params = JogParameters()
+    # a random start inside the joint limits with the tool inside the workspace box
+    for _ in range(200):
+        q0 = model.home + rng.uniform(-0.6, 0.6, model.nq)
+        q0 = np.clip(q0, model.lower + params.joint_limit_margin, model.upper - params.joint_limit_margin)
+        p = model.tool_pose(q0).translation
+        if np.all(p > params.workspace_min) and np.all(p < params.workspace_max):
+            break
+    else:
+        q0 = model.home
+    controller = JogController(model, params, q0=q0)
+    now = 0.0
+    for twist, frame, steps, stamp_offset in commands:
+        for _ in range(steps):
+            q_before, speed_before = controller.q.copy(), np.linalg.norm(controller.twist)
+            command = JogCommand(np.array(twist[:3]), np.array(twist[3:]), frame, now + stamp_offset)
+            step = controller.step(command, now, DT)
+            now += DT
+            assert np.all(step.q >= model.lower) and np.all(step.q <= model.upper)
+            assert np.all(np.abs(step.q - q_before) <= model.max_velocity * DT * (1 + 1e-9))
+            p = controller.tool_pose.translation
+            assert np.all(p >= np.asarray(params.workspace_min) - 1e-9)
+            assert np.all(p <= np.asarray(params.workspace_max) + 1e-9)
+            if step.code in (ServoCode.INVALID_COMMAND, ServoCode.STALE_COMMAND):
+                assert np.linalg.norm(step.twist) <= speed_before + 1e-9  # halting, never speeding up
