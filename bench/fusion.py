@@ -71,7 +71,9 @@ def run_graph(bag: str, rate: float, log_dir: Path) -> dict:
         stamps = np.array([to_ns(m.header.stamp) for _, m in fused], dtype=np.int64)
         span = (arrivals[-1] - arrivals[0]) * 1e-9 if len(arrivals) > 1 else float("nan")
         latency_ms = (arrivals - stamps) * 1e-6
-        return {"rate": rate, "glove_frames": n, "fused": len(fused), "lost": n - len(fused),
+        procs.stop("fusion")
+        counters = [line for line in procs.log("fusion").splitlines() if "counters at exit" in line]
+        return {"fusion_counters": counters[-1].split("exit: ")[-1] if counters else "?", "rate": rate, "glove_frames": n, "fused": len(fused), "lost": n - len(fused),
                 "frames_per_s": (len(fused) - 1) / span, "latency_ms": latency_ms}
     finally:
         probe.close()
@@ -100,9 +102,10 @@ def main():
             lat = r["latency_ms"]
             p50, p99 = (np.percentile(lat, 50), np.percentile(lat, 99)) if rate == 1 else (np.nan, np.nan)
             print(f"{rate:>6g} {r['glove_frames']:>12} {r['fused']:>7} {r['lost']:>5} "
-                  f"{r['frames_per_s']:>15.1f} {p50:>15.2f} {p99:>8.2f}", flush=True)
+                  f"{r['frames_per_s']:>15.1f} {p50:>15.2f} {p99:>8.2f}   fusion: {r['fusion_counters']}",
+                  flush=True)
     print("\nlatency = arrival of /hand/frame at a subscriber - glove stamp (real time only); "
-          "includes the fusion's wait for the nearest tracker frame (max_wait 12 ms).")
+          "includes the fusion's wait for the tracker frame after the glove frame (a few ms).")
 
 
 if __name__ == "__main__":

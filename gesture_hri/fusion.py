@@ -6,7 +6,10 @@ Each glove frame is paired with the tracker frame nearest to it in sensor time.
 Because the nearer tracker frame may arrive *after* the glove frame, a glove frame
 waits until a tracker frame stamped at or after it has arrived (then the nearest
 is known) or until ``max_wait_s`` of wall time has passed (then the nearest seen
-so far is used). If no tracker frame lies within ``stale_timeout_s`` of the glove
+so far is used). Normally the wait ends with the next tracker frame (a few ms);
+the timeout only matters in a tracker dropout, and is long enough (0.1 s) that a
+tracker stream lagging behind the glove stream — as when replaying many times
+faster than real time on a loaded machine — is still paired correctly. If no tracker frame lies within ``stale_timeout_s`` of the glove
 frame, the fused frame is marked stale and its tracker channels are NaN: fusion
 never invents tracker data. NaN, wrong-sized, and out-of-order frames are dropped
 and counted.
@@ -37,7 +40,7 @@ class FusedFrame:
 class NearestFrameFusion:
     """Pairs glove frames with the nearest tracker frame; see the module docstring."""
 
-    def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.012, buffer_s: float = 2.0):
+    def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.1, buffer_s: float = 2.0):
         if stale_timeout_s <= 0 or max_wait_s < 0 or buffer_s <= 0:
             raise ValueError("stale_timeout_s and buffer_s must be > 0, max_wait_s >= 0")
         self.stale_timeout_ns = int(stale_timeout_s * 1e9)

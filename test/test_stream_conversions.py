@@ -85,3 +85,14 @@ def test_matches_the_uc2017_quaternion_file():
     theirs = quat[full][:, [4, 5, 6, 3]]  # file stores w, x, y, z
     same = np.minimum(np.abs(ours - theirs).max(axis=1), np.abs(ours + theirs).max(axis=1))
     assert same.max() < 1e-9
+
+
+def test_single_pose_fast_path_equals_the_general_conversion():
+    rng = np.random.default_rng(5)
+    quaternions = rng.normal(size=(500, 4))
+    references = rng.uniform(-720, 720, size=500)
+    for q, ref in zip(quaternions, references):
+        for reference in (None, ref):
+            fast = pose_to_tracker([0.1, 0.2, 0.3], q, yaw_reference=reference)
+            general = np.concatenate([[10.0, 20.0, 30.0], quaternion_to_euler(q / np.linalg.norm(q), reference)])
+            np.testing.assert_allclose(fast, general, atol=1e-7)

@@ -10,4 +10,8 @@ NODES = {
     "fusion": "gesture_hri.nodes.fusion:main",
     "iiwa_sim": "gesture_hri.nodes.iiwa_sim:main",
     "task_manager": "gesture_hri.nodes.task_manager:main",
+    "segmentation": "gesture_hri.nodes.segmentation:main",
+    "sg_classifier": "gesture_hri.nodes.sg_classifier:main",
+    "dg_classifier": "gesture_hri.nodes.dg_classifier:main",
+    "decision": "gesture_hri.nodes.decision:main",
 }

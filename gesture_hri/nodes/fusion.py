@@ -25,14 +25,15 @@ class Fusion(Node):
         super().__init__("fusion")
         stale = declare(self, "stale_timeout", 0.05,
                         "s; a tracker frame farther than this from a glove frame is stale", range_=(0.001, 10.0))
-        max_wait = declare(self, "max_wait", 0.012,
-                           "s; longest a glove frame waits for a nearer tracker frame", range_=(0.0, 1.0))
+        max_wait = declare(self, "max_wait", 0.1,
+                           "s (wall time); longest a glove frame waits for a tracker frame stamped after it",
+                           range_=(0.0, 10.0))
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
         self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait)
         self.pub = self.create_publisher(HandFrame, "/hand/frame", qos.SENSOR)
         self.create_subscription(GloveFrame, "/glove/raw", self.on_glove, qos.SENSOR)
         self.create_subscription(PoseStamped, "/tracker/pose", self.on_tracker, qos.SENSOR)
-        self.create_timer(max(max_wait / 2, 0.002), self.flush_waiting)
+        self.create_timer(max(max_wait / 4, 0.002), self.flush_waiting)
         self.create_timer(self.report_period, self.report)
         self._reported = {}
         self._last_yaw = None  # keeps the yaw of the fused stream unwrapped

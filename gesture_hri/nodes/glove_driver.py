@@ -22,6 +22,7 @@ class GloveDriver(ReplayDriver):
         self.pub = self.create_publisher(GloveFrame, "/glove/raw", qos.SENSOR)
         self.truth_pub = self.create_publisher(GroundTruth, "/ground_truth", qos.RELIABLE)
         self.truth = recording.truth if self.publish_truth else []
+        self.values = recording.glove.astype(float).tolist()
 
     def frames(self):
         rec = self.recording
@@ -32,7 +33,7 @@ class GloveDriver(ReplayDriver):
         msg = GloveFrame()
         msg.header.stamp = from_ns(stamp_ns)
         msg.header.frame_id = self.frame_id
-        msg.sensors = self.recording.glove[index].astype(float).tolist()
+        msg.sensors = self.values[index]
         self.pub.publish(msg)
         if self.truth:
             t = self.truth[index]

@@ -20,13 +20,16 @@ class TrackerDriver(ReplayDriver):
     def setup_stream(self, recording):
         self.frame_id = declare(self, "frame_id", "tracker_base", "frame_id of the tracker poses")
         self.pub = self.create_publisher(PoseStamped, "/tracker/pose", qos.SENSOR)
+        # Converted once for the whole stream (vectorised), not per message.
+        positions, quaternions = tracker_to_pose(recording.tracker)
+        self.poses = list(zip(positions.tolist(), quaternions.tolist()))
 
     def frames(self):
         for i, stamp in enumerate(self.recording.tracker_stamps_ns):
             yield int(stamp), i
 
     def publish_frame(self, stamp_ns, index):
-        position, quaternion = tracker_to_pose(self.recording.tracker[index])
+        position, quaternion = self.poses[index]
         msg = PoseStamped()
         msg.header.stamp = from_ns(stamp_ns)
         msg.header.frame_id = self.frame_id

@@ -2,7 +2,8 @@
 
 - ``SENSOR``: high-rate sensor streams (glove, tracker, fused frames, motion
   state, per-frame scores): best effort, keep last, like ``qos_profile_sensor_data``
-  but deep enough to absorb a scheduling hiccup at 120 Hz.
+  but deep enough (200) to absorb a scheduling hiccup of a second at 120 Hz, or of
+  a fraction of a second when replaying faster than real time.
 - ``RELIABLE``: events, decisions and commands: reliable, keep last 50.
 - ``LATCHED``: state topics a late joiner must see: reliable + transient local.
 """
@@ -10,7 +11,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 SENSOR = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=50,
+    depth=200,
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )

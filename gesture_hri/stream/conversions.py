@@ -8,6 +8,7 @@ the position in metres and the orientation as a unit quaternion (x, y, z, w).
 
 Plain numbers and numpy arrays only: ROS nodes and offline code share this module.
 """
+import math
 import warnings
 
 import numpy as np
@@ -92,8 +93,40 @@ def pose_to_tracker(position_m, quaternion, yaw_reference=None) -> np.ndarray:
     See :func:`quaternion_to_euler` for ``yaw_reference`` and gimbal lock.
     """
     position_cm = np.asarray(position_m, dtype=float) * CM_PER_M
-    angles = quaternion_to_euler(quaternion, yaw_reference)
+    angles = _single_quaternion_to_euler(quaternion, yaw_reference)
+    if angles is None:
+        angles = quaternion_to_euler(quaternion, yaw_reference)
     return np.concatenate([position_cm, angles], axis=-1)
+
+
+def _single_quaternion_to_euler(quaternion, yaw_reference):
+    """Fast scalar path of :func:`quaternion_to_euler` for one pose away from gimbal lock (None otherwise).
+
+    The fusion node converts every tracker message; this avoids scipy's per-call overhead.
+    """
+    if len(quaternion) != 4 or (yaw_reference is not None and np.ndim(yaw_reference) != 0):
+        return None
+    try:
+        x, y, z, w = (float(v) for v in quaternion)
+    except (TypeError, ValueError):
+        return None
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if not (math.isfinite(norm) and norm > 1e-9):
+        return None  # the general path raises the error
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    sin_pitch = 2.0 * (w * y - z * x)
+    pitch = math.degrees(math.asin(max(-1.0, min(1.0, sin_pitch))))
+    if abs(pitch) > 89.0:
+        return None
+    yaw = math.degrees(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+    roll = math.degrees(math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)))
+    roll = (roll + 180.0) % 360.0 - 180.0
+    if yaw_reference is None:
+        yaw = (yaw + 180.0) % 360.0 - 180.0
+    else:
+        reference = float(yaw_reference)
+        yaw = reference + ((yaw - reference + 180.0) % 360.0 - 180.0)
+    return np.array([yaw, pitch, roll])
 
 
 def ns_to_stamp(stamp_ns: int) -> tuple[int, int]:

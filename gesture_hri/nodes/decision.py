@@ -1,0 +1,101 @@
+"""Decision node: thresholded gesture decisions (the paper's rule, with early commit of dynamic gestures).
+
+Subscribes ``/gesture/static_scores`` and ``/gesture/dynamic_scores``
+(GestureScores, reliable), ``/motion/state`` (sensor QoS) and ``/segment/events``
+(reliable, for aborted blocks); publishes ``/gesture/decision`` (GestureDecision,
+reliable) stamped with the frame that triggered it. The rule is
+:class:`gesture_hri.online.decision.DecisionRule`; its thresholds (tau_static,
+tau_dynamic, tau_early, early_frames, min_early_frames, early_commit) can be
+changed at run time (`gesture-hri param set decision tau_static 0.9`); invalid
+values are refused with the reason.
+"""
+from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, SegmentEvent
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+
+from gesture_hri.online.decision import DecisionParams, DecisionRule
+from gesture_hri.ros import qos
+from gesture_hri.ros.node_main import node_entry
+from gesture_hri.ros.params import declare
+from gesture_hri.ros.time import from_ns, to_ns
+
+DESCRIPTIONS = {
+    "tau_static": "accept a static gesture when its score >= this (motion static)",
+    "tau_dynamic": "accept a dynamic gesture when its full-gesture score >= this (at block end)",
+    "tau_early": "online score a dynamic class must hold to be committed before the block ends",
+    "early_frames": "consecutive frames the same class must hold tau_early for an early commit",
+    "min_early_frames": "frames into the block before an early commit is allowed",
+    "early_commit": "allow early commits of dynamic gestures",
+}
+
+
+class Decision(Node):
+    def __init__(self):
+        super().__init__("decision")
+        defaults = DecisionParams().as_dict()
+        values = {}
+        for name, default in defaults.items():
+            range_ = (0.0, 1.0) if name.startswith("tau_") else None
+            values[name] = declare(self, name, default, DESCRIPTIONS[name], range_=range_)
+        self.rule = DecisionRule(DecisionParams(**values))
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.motion_state = MotionState.STATIC
+        self.pub = self.create_publisher(GestureDecision, "/gesture/decision", qos.RELIABLE)
+        self.create_subscription(GestureScores, "/gesture/static_scores", self.on_static, qos.RELIABLE)
+        self.create_subscription(GestureScores, "/gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE)
+        self.create_subscription(MotionState, "/motion/state", self.on_motion, qos.SENSOR)
+        self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
+        self.decisions = 0
+
+    def on_set_parameters(self, params):
+        values = self.rule.params.as_dict()
+        for p in params:
+            if p.name in values:
+                values[p.name] = p.value
+        try:
+            new = DecisionParams(**values)
+        except (TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.rule.params = new
+        self.get_logger().info(f"decision parameters now {new.as_dict()}")
+        return SetParametersResult(successful=True)
+
+    def on_motion(self, msg: MotionState):
+        self.motion_state = msg.state
+
+    def on_event(self, msg: SegmentEvent):
+        if msg.event == SegmentEvent.DYNAMIC_ABORT:
+            self.rule.abort(msg.segment_id)
+
+    def on_static(self, msg: GestureScores):
+        d = self.rule.static_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
+                                    self.motion_state == MotionState.STATIC)
+        self.publish(d)
+
+    def on_dynamic(self, msg: GestureScores):
+        d = self.rule.dynamic_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
+                                     msg.elapsed_frames, msg.final, self.motion_state == MotionState.DYNAMIC)
+        self.publish(d)
+
+    def publish(self, d):
+        if d is None:
+            return
+        msg = GestureDecision()
+        msg.header.stamp = from_ns(d.stamp_ns)
+        msg.header.frame_id = "hand"
+        msg.kind = int(d.kind)
+        msg.label = d.label
+        msg.score = float(d.score)
+        msg.segment_id = int(d.segment_id)
+        msg.early = bool(d.early)
+        msg.elapsed_frames = int(d.elapsed_frames)
+        self.pub.publish(msg)
+        self.decisions += 1
+        self.get_logger().info(f"decision {d.label} ({d.score:.3f}) segment {d.segment_id}"
+                               f"{' early at frame %d' % d.elapsed_frames if d.early else ''}")
+
+    def close(self):
+        self.get_logger().info(f"decisions published: {self.decisions}")
+
+
+main = node_entry(Decision)

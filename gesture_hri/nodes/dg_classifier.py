@@ -1,0 +1,81 @@
+"""DG classifier node: online scores of open dynamic blocks, and a full-gesture classification at their end.
+
+Subscribes ``/hand/frame`` (HandFrame, sensor QoS) and ``/segment/events``
+(reliable). Recent frames wait in a ring buffer: on DYNAMIC_START the online model
+steps from the block's first frame (``start_stamp``), then one incremental step
+per new frame; each step publishes ``/gesture/dynamic_scores`` (GestureScores,
+reliable) stamped with that frame, with the elapsed frame count. On DYNAMIC_END
+the block's frames are classified by the full-gesture (CI) model (final=true,
+stamped like the event); on DYNAMIC_ABORT the block is dropped. Logic:
+:class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`.
+"""
+import numpy as np
+from gesture_hri_msgs.msg import GestureScores, HandFrame, SegmentEvent
+from rclpy.node import Node
+
+from gesture_hri.online.dynamic_block import DynamicBlockClassifier
+from gesture_hri.recognition.deployed import load_deployed
+from gesture_hri.ros import qos
+from gesture_hri.ros.node_main import node_entry
+from gesture_hri.ros.params import declare
+from gesture_hri.ros.time import from_ns, to_ns
+
+
+class DGClassifier(Node):
+    def __init__(self):
+        super().__init__("dg_classifier")
+        models_dir = declare(self, "models_dir", "models", "directory written by `gesture-hri train`", read_only=True)
+        buffer_frames = declare(self, "buffer_frames", 64, "frames kept to step a block from its first frame",
+                                read_only=True)
+        excursion = declare(self, "min_excursion_cm", 8.0,
+                            "cm the hand must move from a block's start before it is scored (rejects transitions)",
+                            read_only=True, range_=(0.0, 100.0))
+        self.models = load_deployed(models_dir)
+        self.online_name = type(self.models.dg_online).__name__
+        self.full_name = type(self.models.dg_full).__name__
+        self.names = list(self.models.dynamic_class_names)
+        self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion)
+        self.pub = self.create_publisher(GestureScores, "/gesture/dynamic_scores", qos.RELIABLE)
+        self.create_subscription(HandFrame, "/hand/frame", self.on_frame, qos.SENSOR)
+        self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
+        self.get_logger().info(f"online model {self.online_name}, full model {self.full_name} from {models_dir}")
+
+    def on_frame(self, msg: HandFrame):
+        frame = np.asarray(msg.channels, dtype=np.float64)
+        if msg.tracker_stale:
+            frame[:6] = np.nan
+        scores = self.core.add_frame(to_ns(msg.header.stamp), frame)
+        if scores is not None:
+            self.publish(scores, scores.stamp_ns, self.online_name)
+
+    def on_event(self, msg: SegmentEvent):
+        if msg.event == SegmentEvent.DYNAMIC_START:
+            scores = self.core.start(msg.segment_id, to_ns(msg.start_stamp))
+            if scores is not None:
+                self.publish(scores, scores.stamp_ns, self.online_name)
+        elif msg.event == SegmentEvent.DYNAMIC_END:
+            scores = self.core.end(msg.segment_id, msg.length)
+            if scores is not None:
+                self.publish(scores, to_ns(msg.header.stamp), self.full_name)
+        elif msg.event == SegmentEvent.DYNAMIC_ABORT:
+            self.core.abort(msg.segment_id)
+            self.get_logger().info(f"block {msg.segment_id} aborted: not classified")
+
+    def publish(self, scores, stamp_ns: int, model: str):
+        out = GestureScores()
+        out.header.stamp = from_ns(stamp_ns)
+        out.header.frame_id = "hand"
+        out.kind = GestureScores.DYNAMIC
+        out.class_names = self.names
+        out.scores = [float(p) for p in scores.proba]
+        out.segment_id = int(scores.segment_id)
+        out.elapsed_frames = int(scores.elapsed_frames)
+        out.final = bool(scores.final)
+        out.model = model
+        self.pub.publish(out)
+
+    def close(self):
+        self.get_logger().info(f"dg_classifier counters at exit: {self.core.counters}")
+
+
+main = node_entry(DGClassifier)

@@ -1,0 +1,100 @@
+"""Segmentation node: per-frame motion state and segment events from the fused hand frames.
+
+Subscribes ``/hand/frame`` (HandFrame, sensor QoS); publishes ``/motion/state``
+(MotionState, sensor QoS, one per frame) and ``/segment/events`` (SegmentEvent,
+reliable): DYNAMIC_START / DYNAMIC_END of each dynamic block, STATIC_SAMPLE, and
+DYNAMIC_ABORT when a tracker dropout (NaN channels) interrupts a block. The logic
+is :class:`gesture_hri.online.segmentation.Segmenter`; parameters in
+params/segmentation.yaml (fitted by `gesture-hri calibrate`).
+"""
+import math
+
+import numpy as np
+from gesture_hri_msgs.msg import HandFrame, MotionState, SegmentEvent
+from rclpy.node import Node
+
+from gesture_hri.online.segmentation import EVENT_NAMES, SegmentationParams, Segmenter
+from gesture_hri.ros import qos
+from gesture_hri.ros.node_main import node_entry
+from gesture_hri.ros.params import declare
+from gesture_hri.ros.time import from_ns, to_ns
+
+DESCRIPTIONS = {
+    "position_velocity": "cm/s; threshold of the tracker position speed",
+    "position_acceleration": "cm/s^2; threshold of the tracker position acceleration",
+    "glove_velocity": "raw/s; threshold of the glove speed (norm over the 22 sensors)",
+    "glove_acceleration": "raw/s^2; threshold of the glove acceleration",
+    "window": "frames (odd) of the centred Savitzky-Golay window; the motion of a frame is known window//2 later",
+    "frame_rate_hz": "nominal frame rate used to express the measures per second (stamps are not used)",
+    "min_dynamic_frames": "consecutive moving frames that open a dynamic block",
+    "min_static_frames": "consecutive still frames that close it",
+    "margin_frames": "still frames added to each side of a block",
+    "static_sample_frames": "frames averaged into the static sample (1 = the paper's first static frame)",
+}
+
+
+class Segmentation(Node):
+    def __init__(self):
+        super().__init__("segmentation")
+        defaults = SegmentationParams().as_dict()
+        values = {name: declare(self, name, default, DESCRIPTIONS[name], read_only=True)
+                  for name, default in defaults.items()}
+        self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
+        self.core = Segmenter(SegmentationParams.from_dict(values, "segmentation node parameters"))
+        self.state_pub = self.create_publisher(MotionState, "/motion/state", qos.SENSOR)
+        self.event_pub = self.create_publisher(SegmentEvent, "/segment/events", qos.RELIABLE)
+        self.create_subscription(HandFrame, "/hand/frame", self.on_frame, qos.SENSOR)
+        self.create_timer(self.report_period, self.report)
+        self._last_seq = None
+        self.missed_frames = 0
+        self._reported = None
+
+    def on_frame(self, msg: HandFrame):
+        if self._last_seq is not None and msg.seq > self._last_seq + 1:
+            self.missed_frames += msg.seq - self._last_seq - 1
+        self._last_seq = msg.seq
+        stamp = to_ns(msg.header.stamp)
+        frame = np.asarray(msg.channels, dtype=np.float64)
+        if msg.tracker_stale:
+            frame[:6] = np.nan  # no tracker data, whatever the message holds
+        result = self.core.process(stamp, frame)
+        state = MotionState()
+        state.header.stamp = from_ns(result.stamp_ns if result.measure is not None else stamp)
+        state.header.frame_id = msg.header.frame_id
+        state.state = int(result.state)
+        state.velocity_ratio = result.measure.velocity_ratio if result.measure is not None else math.nan
+        state.acceleration_ratio = result.measure.acceleration_ratio if result.measure is not None else math.nan
+        state.seq = msg.seq
+        self.state_pub.publish(state)
+        for event in result.events:
+            out = SegmentEvent()
+            out.header.stamp = from_ns(event.stamp_ns)
+            out.header.frame_id = msg.header.frame_id
+            out.event = int(event.event)
+            out.segment_id = int(event.segment_id)
+            out.start_stamp = from_ns(event.start_stamp_ns)
+            out.length = int(event.length)
+            if event.frame is not None:
+                out.frame = event.frame.tolist()
+            self.event_pub.publish(out)
+            if event.event == SegmentEvent.DYNAMIC_ABORT:
+                self.get_logger().warning(
+                    f"block {event.segment_id} aborted after {event.length} frames: no valid motion data "
+                    f"(tracker stale or NaN); counters {self.counters()}")
+            else:
+                self.get_logger().debug(f"{EVENT_NAMES[event.event]} segment {event.segment_id}")
+
+    def counters(self) -> dict:
+        return {**self.core.counters, "missed_frames": self.missed_frames}
+
+    def report(self):
+        counters = self.counters()
+        if counters != self._reported:
+            self.get_logger().info(f"segmentation counters: {counters}")
+            self._reported = counters
+
+    def close(self):
+        self.get_logger().info(f"segmentation counters at exit: {self.counters()}")
+
+
+main = node_entry(Segmentation)
