@@ -1,0 +1,58 @@
+"""Runtime API for the online-recognition nodes: the deployed SG / online DG / full DG models."""
+import json
+from pathlib import Path
+
+import numpy as np
+
+from gesture_hri.recognition.persistence import ModelFormatError, load_model
+from gesture_hri.recognition.training import INDEX_FILE, ROLES
+
+
+class DeployedModels:
+    """The three deployed models behind frame-level calls (all return class probabilities)."""
+
+    def __init__(self, sg, dg_online, dg_full, metadata: dict):
+        self.sg, self.dg_online, self.dg_full = sg, dg_online, dg_full
+        self.metadata = metadata
+        self.static_class_names = tuple(metadata["sg"]["class_names"])
+        self.dynamic_class_names = tuple(metadata["dg_online"]["class_names"])
+        self.synthetic_dynamic = bool(metadata["dg_online"].get("synthetic", False))
+
+    def classify_static(self, frame28) -> np.ndarray:
+        """Probabilities over the SG classes for one frame (28,)."""
+        return self.sg.predict_proba(np.asarray(frame28, dtype=np.float64)[None, :])[0]
+
+    def dynamic_start(self):
+        """State of a new dynamic gesture for `dynamic_step`."""
+        return self.dg_online.start()
+
+    def dynamic_step(self, state, frame28) -> np.ndarray:
+        """Add one frame to the gesture in ``state``; probabilities over the DG classes so far."""
+        return self.dg_online.step(state, frame28)
+
+    def classify_full(self, sample) -> np.ndarray:
+        """Probabilities over the DG classes for a complete gesture (n, 28)."""
+        return self.dg_full.predict_proba([np.asarray(sample, dtype=np.float64)])[0]
+
+
+def load_deployed(models_dir) -> DeployedModels:
+    """Load the models written by `gesture-hri train` (see docs/recognition.md)."""
+    models_dir = Path(models_dir)
+    index_path = models_dir / INDEX_FILE
+    try:
+        index = json.loads(index_path.read_text())
+    except FileNotFoundError:
+        raise ModelFormatError(f"{index_path}: missing; run `gesture-hri train --out {models_dir}`") from None
+    except json.JSONDecodeError as exc:
+        raise ModelFormatError(f"{index_path}: corrupt ({exc})") from None
+    models, metadata = {}, {}
+    expected = {"sg": ("static", False), "dg_online": ("dynamic", True), "dg_full": ("dynamic", False)}
+    for role in ROLES:
+        if role not in index:
+            raise ModelFormatError(f"{index_path}: no entry for role '{role}'")
+        model, meta = load_model(models_dir / index[role])
+        kind, online = expected[role]
+        if model.input_kind != kind or (online and not model.online):
+            raise ModelFormatError(f"{models_dir / index[role]}: a {type(model).__name__} cannot serve as '{role}'")
+        models[role], metadata[role] = model, meta
+    return DeployedModels(models["sg"], models["dg_online"], models["dg_full"], metadata)

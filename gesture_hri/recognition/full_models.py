@@ -1,0 +1,67 @@
+"""Full-gesture DG classifiers: Psi -> channel scaling -> CI or PV features -> head."""
+import numpy as np
+from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+from sklearn.ensemble import RandomForestClassifier
+from sklearn.neighbors import KNeighborsClassifier
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+from gesture_hri.recognition.cubic_resample import CubicResample
+from gesture_hri.recognition.heads import rbf_svm
+from gesture_hri.recognition.estimator import GestureModel
+from gesture_hri.recognition.local_frame import LocalFrame
+from gesture_hri.recognition.principal_vector import PrincipalVectorFeatures
+from gesture_hri.recognition.sequence_scaler import ChannelScaler
+from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
+
+FULL_METHODS = ("ann", "lda", "knn", "rf", "svm")
+FULL_FEATURES = ("ci", "pv")
+
+
+def make_full_head(method: str, features: str, seed: int = 0):
+    """The classifier behind a full-gesture method name."""
+    if method == "ann":
+        hidden = (100, 200) if features == "ci" else (300, 300)
+        return NoisyMLPClassifier(hidden=hidden, noise_std=0.1, weight_decay=1e-4, batch_size=64, seed=seed)
+    if method == "lda":
+        return LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto")
+    if method == "knn":
+        return KNeighborsClassifier(n_neighbors=5)
+    if method == "rf":
+        return RandomForestClassifier(n_estimators=200, random_state=seed)
+    if method == "svm":
+        return rbf_svm(10.0, seed)
+    raise ValueError(f"unknown full-gesture method '{method}'; choose from {FULL_METHODS}")
+
+
+class FullGestureClassifier(GestureModel):
+    """DG classifier on complete gestures (CI-FULL or PV-FULL)."""
+
+    input_kind = "dynamic"
+
+    def __init__(self, features: str = "ci", method: str = "ann", n_knots: int = 20, seed: int = 0):
+        self.features = features
+        self.method = method
+        self.n_knots = n_knots
+        self.seed = seed
+
+    def _feature_params(self):
+        if self.features == "ci":
+            return {"features": "ci", "n_knots": self.n_knots, "local_frame": True, "channel_scaling": True}
+        if self.features == "pv":
+            return {"features": "pv", "local_frame": True, "channel_scaling": True}
+        raise ValueError(f"unknown full-gesture features '{self.features}'; choose from {FULL_FEATURES}")
+
+    def _extractor(self):
+        self._feature_params()
+        return CubicResample(self.n_knots) if self.features == "ci" else PrincipalVectorFeatures()
+
+    def fit(self, samples, y):
+        self.pipeline_ = make_pipeline(LocalFrame(), ChannelScaler(), self._extractor(), StandardScaler(),
+                                       make_full_head(self.method, self.features, self.seed))
+        self.pipeline_.fit(list(samples), np.asarray(y))
+        self.classes_ = np.asarray(self.pipeline_.classes_)
+        return self
+
+    def predict_proba(self, samples):
+        return self.pipeline_.predict_proba(list(samples))

@@ -1,0 +1,31 @@
+"""Static-gesture features: the 22 glove values and the pitch, standardised."""
+import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin
+
+from gesture_hri import channels as ch
+
+FEATURE_NAMES = tuple(ch.CHANNEL_NAMES[ch.GLOVE]) + ("pitch",)
+
+
+def select_static_features(frames) -> np.ndarray:
+    """(N, 28) frames -> (N, 23) raw features: glove g1..g22 then pitch."""
+    frames = np.asarray(frames, dtype=np.float64)
+    if frames.ndim == 1:
+        frames = frames[None, :]
+    if frames.ndim != 2 or frames.shape[1] != ch.N_CHANNELS:
+        raise ValueError(f"static frames must have shape (N, {ch.N_CHANNELS}), got {frames.shape}")
+    return np.column_stack([frames[:, ch.GLOVE], frames[:, ch.PITCH]])
+
+
+class StaticFeatures(BaseEstimator, TransformerMixin):
+    """Select glove + pitch and standardise with the training-set mean and std."""
+
+    def fit(self, frames, y=None):
+        feats = select_static_features(frames)
+        self.mean_ = feats.mean(axis=0)
+        std = feats.std(axis=0)
+        self.scale_ = np.where(std > 1e-9, std, 1.0)
+        return self
+
+    def transform(self, frames):
+        return (select_static_features(frames) - self.mean_) / self.scale_

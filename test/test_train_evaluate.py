@@ -1,0 +1,144 @@
+"""Training CLI, deployed runtime API, `evaluate --json`, protocol splits and the threshold trade-off."""
+import json
+
+import numpy as np
+import pytest
+
+from gesture_hri.cli.main import main
+from gesture_hri.data.synthetic import generate_dynamic
+from gesture_hri.data.uc2017 import save_dynamic
+from gesture_hri.recognition import training
+from gesture_hri.recognition.deployed import load_deployed
+from gesture_hri.recognition.evaluation import prefix_lengths, threshold_tradeoff
+from gesture_hri.recognition.full_models import FullGestureClassifier
+from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
+from gesture_hri.recognition.persistence import ModelFormatError
+from gesture_hri.recognition.protocol import loso_folds, paper_split
+from gesture_hri.recognition.static_models import StaticGestureClassifier
+
+
+@pytest.fixture(scope="module")
+def data_dir():
+    from gesture_hri.data.locate import DataNotFoundError, find_data_dir
+    try:
+        return find_data_dir()
+    except DataNotFoundError as exc:
+        pytest.skip(f"UC2017 data not available: {exc}")
+
+
+def _tiny(role, seed=0, online="rocket"):
+    if role == "sg":
+        return StaticGestureClassifier("rf", seed)
+    if role == "dg_full":
+        return FullGestureClassifier("ci", "lda", seed=seed)
+    return RocketOnlineClassifier(kernels_per_dilation=4, n_biases=2, prefix_stride=10, seed=seed)
+
+
+@pytest.fixture(scope="module")
+def models_dir(data_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("models")
+    mp = pytest.MonkeyPatch()
+    mp.setattr(training, "make_deployable", _tiny)
+    mp.setattr(training, "generate_dynamic",
+               lambda seed, static_set: generate_dynamic(n_subjects=2, reps_per_class=4, seed=seed,
+                                                         static_set=static_set))
+    try:
+        import io
+        from contextlib import redirect_stdout
+        buf = io.StringIO()
+        with redirect_stdout(buf):
+            assert main(["train", "--data", str(data_dir), "--out", str(out), "--no-progress"]) == 0
+    finally:
+        mp.undo()
+    return out, buf.getvalue()
+
+
+def test_train_writes_models_with_metadata(models_dir):
+    out, stdout = models_dir
+    if "SYNTHETIC" not in stdout:
+        pytest.skip("a real DG10 file was found: synthetic path not exercised")
+    for role in training.ROLES:
+        meta = json.loads((out / role / "model.json").read_text())
+        assert meta["role"] == role and len(meta["data_hash"]) == 64
+        assert "holdout_accuracy" in meta["metrics"]
+        assert meta["synthetic"] == (role != "sg")
+    assert json.loads((out / "dg_full" / "model.json").read_text())["class_names"][0] == "DG1"
+
+
+def test_load_deployed_runtime_api(models_dir, data_dir):
+    from gesture_hri.data.locate import static_file
+    from gesture_hri.data.uc2017 import load_static
+    dep = load_deployed(models_dir[0])
+    static = load_static(static_file(data_dir))
+    proba = dep.classify_static(static.frames[0])
+    assert proba.shape == (24,) and abs(proba.sum() - 1) < 1e-9
+    assert dep.static_class_names[0] == "SG1" and len(dep.dynamic_class_names) == 10
+    sample = generate_dynamic(n_subjects=1, reps_per_class=1, seed=5, static_set=static).samples[0]
+    state = dep.dynamic_start()
+    for frame in sample:
+        p = dep.dynamic_step(state, frame)
+    np.testing.assert_allclose(p, dep.dg_online.predict_proba_prefix(sample, len(sample)), atol=1e-9)
+    assert dep.classify_full(sample).shape == (10,)
+
+
+def test_load_deployed_missing_index_is_clear(tmp_path):
+    with pytest.raises(ModelFormatError, match="gesture-hri train"):
+        load_deployed(tmp_path)
+
+
+def test_evaluate_json_on_static_file(models_dir, data_dir, capsys):
+    from gesture_hri.data.locate import static_file
+    assert main(["evaluate", "--models", str(models_dir[0]), "--data", str(static_file(data_dir)), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    rep = result["models"]["sg"]
+    assert result["layout"] == "static" and rep["n_samples"] == 2280
+    assert rep["accuracy"] > 0.9 and set(rep["per_subject"]) == {str(s) for s in range(1, 8)}
+    assert len(rep["per_class"]) == 24
+
+
+def test_evaluate_json_on_generated_dynamic_file(models_dir, data_dir, tmp_path, capsys):
+    ds = generate_dynamic(n_subjects=1, reps_per_class=2, seed=9)
+    path = tmp_path / "DG10_dataset_euler.h5"
+    save_dynamic(path, ds)
+    assert main(["evaluate", "--models", str(models_dir[0]), "--data", str(path), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["layout"] == "dynamic" and result["synthetic"] is True
+    assert set(result["models"]) == {"dg_online", "dg_full"}
+    assert set(result["models"]["dg_online"]["accuracy_at_completion"]) == {"0.25", "0.5", "0.75", "1.0"}
+    assert result["models"]["dg_full"]["n_samples"] == 20
+
+
+def test_evaluate_bad_file_is_clear(models_dir, tmp_path, capsys):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"garbage")
+    assert main(["evaluate", "--models", str(models_dir[0]), "--data", str(bad), "--json"]) == 1
+    assert "bad.h5" in capsys.readouterr().err
+
+
+def test_paper_split_is_stratified_and_holds_out_one_subject():
+    rng = np.random.default_rng(0)
+    labels = np.repeat(np.arange(1, 5), 60)
+    subjects = rng.integers(1, 5, len(labels))
+    split = paper_split(labels, subjects, seed=3)
+    assert split.other_subject == 4 and np.all(subjects[split.other] == 4)
+    parts = [split.train, split.val, split.test]
+    assert sum(len(p) for p in parts) + len(split.other) == len(labels)
+    assert len(np.intersect1d(split.train, split.test)) == 0 and not np.any(subjects[split.train] == 4)
+    n_trained = np.sum(subjects != 4)
+    assert abs(len(split.train) / n_trained - 0.70) < 0.02
+    expected = 0.15 * np.bincount(labels[subjects != 4])[1:]
+    assert np.all(np.abs(np.bincount(labels[split.test])[1:] - expected) <= 1.5)
+    assert [s for s, _, _ in loso_folds(subjects)] == [1, 2, 3, 4]
+
+
+def test_threshold_tradeoff_counts():
+    scores = np.array([0.9, 0.8, 0.4, 0.3, 0.95])
+    correct = np.array([True, True, False, True, False])
+    th, fnr, tnr = threshold_tradeoff(scores, correct, [0.0, 0.5, 1.0])
+    np.testing.assert_allclose(fnr, [0.0, 1 / 3, 1.0])
+    np.testing.assert_allclose(tnr, [0.0, 0.5, 1.0])
+
+
+def test_prefix_lengths_ceil():
+    assert prefix_lengths(10) == [3, 5, 8, 10]
+    assert prefix_lengths(20) == [5, 10, 15, 20]
