@@ -1,0 +1,280 @@
+"""`gesture-hri pipeline nodes|monitor|summary`: the Python side of scripts/run_pipeline.sh.
+
+- ``nodes``: the command line of every node of params/pipeline.yaml, one per line
+  (``NAME<TAB>ARG<TAB>ARG...``), for the script to start;
+- ``monitor``: waits until every expected endpoint of the graph is matched, picks
+  the replay's common ``start_at`` (written to ``<run-dir>/ready.json``), records
+  what the summary needs until the replay is over (or TERM / Ctrl-C), then saves
+  the final scene (iiwa_sim's /save_image), ``record.json``, ``summary.json``,
+  ``summary.txt`` and ``trajectory.png`` in the run directory and prints the summary;
+- ``summary``: re-renders the summary and plot of a recorded run.
+"""
+import json
+import sys
+import time
+from pathlib import Path
+
+READY_FILE = "ready.json"
+FAILURE_FILE = "failure.txt"
+
+
+def register(subparsers):
+    parser = subparsers.add_parser("pipeline", help="helpers of scripts/run_pipeline.sh (node list, run monitor)")
+    sub = parser.add_subparsers(dest="pipeline_command", required=True)
+    p = sub.add_parser("nodes", help="print the command line of each node of the pipeline file")
+    p.add_argument("--pipeline", default=None, help="pipeline file (default params/pipeline.yaml)")
+    p.add_argument("--models", default="models", help="models directory for the nodes marked `models: true`")
+    p.add_argument("--drivers", action="store_true", help="list the drivers instead of the graph's nodes")
+    p.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                   help="extra parameter of one node (repeatable)")
+    p.set_defaults(func=nodes_cmd)
+    p = sub.add_parser("monitor", help="wait for the graph, record the run, write the summary")
+    p.add_argument("--pipeline", default=None, help="pipeline file (default params/pipeline.yaml)")
+    p.add_argument("--run-dir", required=True)
+    p.add_argument("--bag", default=None, help="the bag the drivers replay (duration, frame count)")
+    p.add_argument("--rate", type=float, default=1.0)
+    p.add_argument("--live", action="store_true", help="no replay: record until TERM / Ctrl-C")
+    p.add_argument("--start-delay", type=float, default=5.0,
+                   help="s from the graph being up to the replay's first frame (driver start-up)")
+    p.add_argument("--ready-timeout", type=float, default=90.0, help="s to wait for the graph to come up")
+    p.add_argument("--settle", type=float, default=2.0, help="s recorded after the replay's last frame")
+    p.add_argument("--no-image", action="store_true", help="do not save the final scene image")
+    p.add_argument("--no-plot", action="store_true", help="do not plot the trajectory")
+    p.set_defaults(func=monitor_cmd)
+    p = sub.add_parser("summary", help="print (and re-plot) the summary of a run directory")
+    p.add_argument("run_dir")
+    p.add_argument("--plot", action="store_true", help="re-draw trajectory.png")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=summary_cmd)
+
+
+def parse_overrides(items) -> dict:
+    """``["task_manager:jog_hold_time:=2.0", ...]`` -> ``{"task_manager": {"jog_hold_time": "2.0"}}``."""
+    out = {}
+    for item in items:
+        node, sep, rest = item.partition(":")
+        name, sep2, value = rest.partition(":=")
+        if not (sep and sep2 and node and name):
+            raise ValueError(f"--set {item!r}: expected NODE:NAME:=VALUE")
+        out.setdefault(node, {})[name] = value
+    return out
+
+
+def nodes_cmd(args) -> int:
+    from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
+
+    try:
+        config = load_pipeline(args.pipeline)
+        overrides = parse_overrides(args.set)
+    except (PipelineConfigError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    specs = config.drivers if args.drivers else config.nodes
+    unknown = set(overrides) - {s.name for s in config.nodes + config.drivers}
+    if unknown:
+        print(f"error: --set names node(s) not in {config.source}: {sorted(unknown)}", file=sys.stderr)
+        return 2
+    for spec in specs:
+        print("\t".join([spec.name, *spec.command(args.models, overrides.get(spec.name))]))
+    return 0
+
+
+def summary_cmd(args) -> int:
+    from gesture_hri.pipeline.plots import plot_run
+    from gesture_hri.pipeline.summary import RunRecord, format_summary, summarize
+
+    run_dir = Path(args.run_dir)
+    record = RunRecord.load(run_dir / "record.json")
+    summary = summarize(record)
+    if args.plot:
+        plot_run(record, run_dir / "trajectory.png")
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
+    return 0
+
+
+def missing_endpoints(node, expected) -> list[str]:
+    """The (node, pub/sub, topic) endpoints of ``expected`` that discovery has not shown yet."""
+    missing = []
+    for name, kind, topic in expected:
+        infos = node.get_publishers_info_by_topic(topic) if kind == "pub" else \
+            node.get_subscriptions_info_by_topic(topic)
+        if not any(i.node_name == name for i in infos):
+            missing.append(f"{name} {'publishes' if kind == 'pub' else 'subscribes to'} {topic}")
+    return missing
+
+
+def monitor_cmd(args) -> int:
+    import signal
+
+    import rclpy
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from gesture_hri_msgs.msg import GestureDecision, GroundTruth, HandFrame, ServoStatus, TaskState
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Bool
+
+    from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
+    from gesture_hri.pipeline.summary import DecisionRecord, RunRecord
+    from gesture_hri.ros import qos
+    from gesture_hri.ros.node_main import loopback_default
+    from gesture_hri.ros.time import to_ns
+
+    run_dir = Path(args.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        config = load_pipeline(args.pipeline)
+    except PipelineConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    duration_s, expected_frames = 0.0, 0
+    if args.bag:
+        from gesture_hri.stream.bag import BagError, bag_info
+
+        try:
+            info = bag_info(args.bag)
+        except BagError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        duration_s = info["duration_s"]
+        expected_frames = info["topics"].get("/glove/raw", {}).get("count", 0)
+    elif not args.live:
+        print("error: give --bag (the replayed bag) or --live", file=sys.stderr)
+        return 2
+
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True
+
+    loopback_default()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = rclpy.create_node("pipeline_monitor", start_parameter_services=False)
+    record = RunRecord(rate=args.rate, source=f"bag {args.bag}" if args.bag else "live input",
+                       expected_frames=expected_frames)
+
+    def on_truth(m):
+        record.truth_stamps_ns.append(to_ns(m.header.stamp))
+        record.truth_phase.append(int(m.phase))
+        record.truth_label.append(m.label)
+        record.truth_index.append(int(m.gesture_index))
+
+    def on_decision(m):
+        record.decisions.append(DecisionRecord(time.time_ns(), to_ns(m.header.stamp), m.label, int(m.kind),
+                                               float(m.score), bool(m.early), int(m.elapsed_frames),
+                                               int(m.segment_id)))
+
+    def on_twist(m):
+        v, w = m.twist.linear, m.twist.angular
+        record.twists.append((time.time_ns(), to_ns(m.header.stamp), v.x, v.y, v.z, w.x, w.y, w.z))
+
+    def on_tool(m):
+        p, o = m.pose.position, m.pose.orientation
+        record.tool.append((to_ns(m.header.stamp), p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+
+    def on_task(m):
+        record.task.append((time.time_ns(), m.mode, m.last_gesture, m.last_command, m.pending))
+
+    subscriptions = [
+        (GroundTruth, "/ground_truth", on_truth, qos.RELIABLE),
+        (GestureDecision, "/gesture/decision", on_decision, qos.RELIABLE),
+        (TwistStamped, "/servo/twist_cmd", on_twist, qos.RELIABLE),
+        (Bool, "/gripper/command", lambda m: record.gripper.append((time.time_ns(), bool(m.data))), qos.RELIABLE),
+        (PoseStamped, "/tool_pose", on_tool, qos.SENSOR),
+        (ServoStatus, "/servo/status", lambda m: record.status.append((time.time_ns(), int(m.code))), qos.RELIABLE),
+        (TaskState, "/task/state", on_task, qos.LATCHED),
+        (HandFrame, "/hand/frame", lambda m: record.hand_seq.append(int(m.seq)), qos.SENSOR),
+    ]
+    for msg_type, topic, callback, profile in subscriptions:
+        node.create_subscription(msg_type, topic, callback, profile)
+    expected = config.expected_endpoints()
+    mine = [t for _, t, _, _ in subscriptions if any(t in spec.publishes for spec in config.nodes)]
+
+    def log(text):
+        print(f"[monitor] {text}", flush=True)
+
+    rc = 0
+    try:
+        deadline = time.monotonic() + args.ready_timeout
+        next_report = time.monotonic() + 5.0
+        while not stop["flag"]:
+            missing = missing_endpoints(node, expected)
+            missing += [f"monitor not matched with the publisher of {t}" for t in mine
+                        if node.count_publishers(t) == 0]
+            if not missing:
+                break
+            if time.monotonic() > deadline:
+                log(f"graph not up after {args.ready_timeout:g} s; missing: " + "; ".join(missing))
+                rc = 3
+                break
+            if time.monotonic() > next_report:
+                log("waiting for: " + "; ".join(missing))
+                next_report += 5.0
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if rc == 0 and not stop["flag"]:
+            start_at = 0.0 if args.live else time.time() + args.start_delay
+            record.start_wall_ns = int(start_at * 1e9)
+            (run_dir / READY_FILE).write_text(json.dumps({"start_at": start_at, "duration_s": duration_s,
+                                                          "rate": args.rate}))
+            log(f"graph up ({len(expected)} endpoints matched)" +
+                ("" if args.live else f"; replay starts at {start_at:.3f} ({duration_s:.1f} s of data at rate "
+                                      f"{args.rate:g})"))
+            end = None if args.live else start_at + duration_s / args.rate + args.settle
+            drivers = [] if args.live else [(s.name, "pub", t) for s in config.drivers for t in s.publishes]
+            while not stop["flag"] and (end is None or time.time() < end):
+                rclpy.spin_once(node, timeout_sec=0.05)
+                if drivers and time.time() >= start_at:
+                    late = missing_endpoints(node, drivers)
+                    if late:
+                        record.warnings.append("replay started before " + "; ".join(late) +
+                                               ": the first frames may be lost (raise --start-delay)")
+                        log(f"warning: {record.warnings[-1]}")
+                    drivers = []
+        record.end_ns = time.time_ns()
+        failure = run_dir / FAILURE_FILE
+        if failure.exists():
+            record.failure = failure.read_text().strip()
+        if rc == 0 and not args.no_image:
+            save_scene(node, run_dir / "final_scene.png", log)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if rc == 0 or record.decisions or record.tool:
+        write_outputs(record, run_dir, plot=not args.no_plot)
+    return rc
+
+
+def save_scene(node, path: Path, log, timeout: float = 5.0) -> bool:
+    """Ask iiwa_sim (/save_image) for a PNG of the scene."""
+    import rclpy
+    from gesture_hri_msgs.srv import SaveImage
+
+    client = node.create_client(SaveImage, "/save_image")
+    if not client.wait_for_service(timeout_sec=timeout):
+        log("no /save_image service: no final scene image")
+        return False
+    future = client.call_async(SaveImage.Request(path=str(path.resolve())))
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    result = future.result()
+    if result is None or not result.success:
+        log(f"final scene image failed: {result.message if result else 'no answer'}")
+        return False
+    log(f"final scene: {path}")
+    return True
+
+
+def write_outputs(record, run_dir: Path, plot: bool = True) -> dict:
+    """record.json, summary.json, summary.txt (+ trajectory.png) in ``run_dir``; prints the summary."""
+    from gesture_hri.pipeline.summary import format_summary, summarize
+
+    record.save(run_dir / "record.json")
+    summary = summarize(record)
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    text = format_summary(summary)
+    (run_dir / "summary.txt").write_text(text + "\n")
+    if plot:
+        from gesture_hri.pipeline.plots import plot_run
+
+        plot_run(record, run_dir / "trajectory.png")
+    print(text, flush=True)
+    return summary

@@ -1,0 +1,256 @@
+"""What a pipeline run recorded, and its summary: gestures versus ground truth, commands, robot motion, latency.
+
+Plain Python (no ROS): the monitor (`gesture-hri pipeline monitor`) fills a
+:class:`RunRecord` from the live topics; :func:`summarize` turns it into plain
+numbers (JSON), :func:`format_summary` into the text the script prints.
+
+Times: ``*_ns`` are wall-clock epoch nanoseconds (receive times, or the stamps
+iiwa_sim and the task manager put on their messages, which are wall time).
+Sensor stamps of replayed frames keep the recorded spacing from the replay
+start (docs/architecture.md), so the frame stamped ``s`` was published at
+``start_wall_ns + (s - start_wall_ns) / rate``: :meth:`RunRecord.publish_time_ns`.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gesture_hri.online.scoring import ScoredDecision, score_stream
+from gesture_hri.robot.status import ServoCode
+from gesture_hri.stream.compose import DYNAMIC, STATIC, GestureEvent
+
+MOTION_EPS_M = 1e-7
+"""m: a tool-pose sample that moved more than this from the previous one (or turned MOTION_EPS_RAD) is motion."""
+MOTION_EPS_RAD = 1e-6
+
+
+@dataclass
+class DecisionRecord:
+    receive_ns: int
+    stamp_ns: int  # sensor stamp of the frame that triggered the decision
+    label: str
+    kind: int
+    score: float
+    early: bool
+    elapsed_frames: int
+    segment_id: int
+
+
+@dataclass
+class RunRecord:
+    """Everything the summary needs, as recorded by the monitor."""
+
+    start_wall_ns: int = 0  # wall time of the replay's first frame (0: live input)
+    rate: float = 1.0
+    source: str = ""
+    truth_stamps_ns: list = field(default_factory=list)
+    truth_phase: list = field(default_factory=list)
+    truth_label: list = field(default_factory=list)
+    truth_index: list = field(default_factory=list)
+    decisions: list = field(default_factory=list)  # DecisionRecord
+    twists: list = field(default_factory=list)  # (receive_ns, stamp_ns, vx, vy, vz, wx, wy, wz)
+    gripper: list = field(default_factory=list)  # (receive_ns, close)
+    tool: list = field(default_factory=list)  # (stamp_ns, x, y, z, qx, qy, qz, qw)
+    status: list = field(default_factory=list)  # (receive_ns, code)
+    task: list = field(default_factory=list)  # (receive_ns, mode, last_gesture, last_command, pending)
+    hand_seq: list = field(default_factory=list)  # seq of each /hand/frame received
+    expected_frames: int = 0  # glove frames of the replayed recording (0: unknown)
+    end_ns: int = 0
+    failure: str = ""
+    warnings: list = field(default_factory=list)
+
+    def publish_time_ns(self, stamp_ns: int) -> int:
+        """Wall time at which the replayed frame stamped ``stamp_ns`` was published (the stamp itself when live)."""
+        if not self.start_wall_ns:
+            return int(stamp_ns)
+        return self.start_wall_ns + int((stamp_ns - self.start_wall_ns) / self.rate)
+
+    def save(self, path) -> Path:
+        """Write the record as JSON (for re-plotting and offline checks)."""
+        path = Path(path)
+        data = asdict(self)
+        path.write_text(json.dumps(data))
+        return path
+
+    @classmethod
+    def load(cls, path) -> "RunRecord":
+        data = json.loads(Path(path).read_text())
+        data["decisions"] = [DecisionRecord(**d) for d in data["decisions"]]
+        return cls(**data)
+
+
+def truth_events(record: RunRecord) -> list[GestureEvent]:
+    """The gestures of the ground truth (one per gesture_index), spans from its STATIC/DYNAMIC frames."""
+    stamps = np.asarray(record.truth_stamps_ns, dtype=np.int64)
+    phase = np.asarray(record.truth_phase)
+    index = np.asarray(record.truth_index)
+    labels = np.asarray(record.truth_label, dtype=object)
+    events = []
+    for i in np.unique(index[(index >= 0) & np.isin(phase, (STATIC, DYNAMIC))]):
+        rows = np.flatnonzero((index == i) & np.isin(phase, (STATIC, DYNAMIC)))
+        kind = "dynamic" if phase[rows[0]] == DYNAMIC else "static"
+        events.append(GestureEvent(int(i), str(labels[rows[0]]), kind, int(stamps[rows].min()),
+                                   int(stamps[rows].max()), -1, -1, -1))
+    return sorted(events, key=lambda e: e.start_stamp)
+
+
+def tool_motion(record: RunRecord) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps_ns, moving) of the /tool_pose samples: moving = changed since the previous sample."""
+    tool = np.asarray(record.tool, dtype=float).reshape(-1, 8)
+    if len(tool) < 2:
+        return tool[:, 0].astype(np.int64), np.zeros(len(tool), bool)
+    step = np.linalg.norm(np.diff(tool[:, 1:4], axis=0), axis=1)
+    dq = np.abs(np.sum(tool[1:, 4:] * tool[:-1, 4:], axis=1)).clip(max=1.0)
+    turn = 2 * np.arccos(dq)
+    moving = np.r_[False, (step > MOTION_EPS_M) | (turn > MOTION_EPS_RAD)]
+    return tool[:, 0].astype(np.int64), moving
+
+
+def _percentiles(values_s) -> dict:
+    values = np.asarray(values_s, dtype=float) * 1e3
+    if not len(values):
+        return {"n": 0, "p50_ms": None, "p99_ms": None, "max_ms": None}
+    return {"n": int(len(values)), "p50_ms": float(np.percentile(values, 50)),
+            "p99_ms": float(np.percentile(values, 99)), "max_ms": float(values.max())}
+
+
+def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
+    """Per decision: triggering frame -> decision received, -> first twist, -> first robot motion.
+
+    The robot counts as starting for a decision only if it was still just before
+    the decision arrived and a non-zero twist followed within ``window_s``;
+    otherwise the motion fields are None (stop, gripper, unmapped gestures, or a
+    robot already moving).
+    """
+    twists = np.asarray([t for t in record.twists if np.any(np.asarray(t[2:]) != 0.0)], dtype=float).reshape(-1, 8)
+    stamps, moving = tool_motion(record)
+    out = []
+    window = int(window_s * 1e9)
+    received = [d.receive_ns for d in record.decisions]
+    for k, d in enumerate(record.decisions):
+        trigger = record.publish_time_ns(d.stamp_ns)
+        entry = {"label": d.label, "early": d.early, "trigger_ns": trigger,
+                 "decision_s": (d.receive_ns - trigger) * 1e-9, "twist_s": None, "motion_s": None}
+        # a twist or motion belongs to the latest decision before it
+        until = min([d.receive_ns + window] + [r for r in received[k + 1:] if r > d.receive_ns])
+        after = twists[(twists[:, 0] >= d.receive_ns - 1e6) & (twists[:, 0] <= until)]
+        before = np.flatnonzero(stamps < d.receive_ns)
+        still = len(before) == 0 or not moving[before[-1]]
+        if len(after) and still:
+            entry["twist_s"] = (after[0, 0] - trigger) * 1e-9
+            started = stamps[(stamps >= d.receive_ns) & moving]
+            if len(started) and started[0] <= until:
+                entry["motion_s"] = (started[0] - trigger) * 1e-9
+        out.append(entry)
+    return out
+
+
+def robot_motion(record: RunRecord) -> dict:
+    """Path length, displacement, rotation, top speed and status codes of the tool."""
+    tool = np.asarray(record.tool, dtype=float).reshape(-1, 8)
+    codes = {}
+    for _, code in record.status:
+        name = ServoCode(code).name if code in ServoCode._value2member_map_ else str(code)
+        codes[name] = codes.get(name, 0) + 1
+    stamps, moving = tool_motion(record)
+    result = {"tool_samples": int(len(tool)), "status_codes": codes,
+              "moving_s": float(np.sum(np.diff(stamps)[moving[1:]]) * 1e-9) if len(stamps) > 1 else 0.0,
+              "last_motion_ns": int(stamps[moving][-1]) if moving.any() else None,
+              "still_at_end": bool(len(moving) == 0 or not moving[-3:].any())}
+    if len(tool) < 2:
+        return result
+    from scipy.spatial.transform import Rotation
+
+    p = tool[:, 1:4]
+    steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    dt = np.diff(tool[:, 0]) * 1e-9
+    speed = np.divide(steps, dt, out=np.zeros_like(steps), where=dt > 0)
+    turned = (Rotation.from_quat(tool[0, 4:]).inv() * Rotation.from_quat(tool[-1, 4:])).magnitude()
+    result.update({
+        "start_position_m": p[0].tolist(), "end_position_m": p[-1].tolist(),
+        "displacement_m": (p[-1] - p[0]).tolist(), "path_length_m": float(steps.sum()),
+        "max_speed_m_s": float(np.percentile(speed, 99.5)) if len(speed) else 0.0,
+        "rotation_deg": float(np.degrees(turned)),
+    })
+    return result
+
+
+def summarize(record: RunRecord, tolerance_s: float = 0.6) -> dict:
+    """The run summary as plain numbers (JSON-ready)."""
+    events = truth_events(record)
+    latencies = motion_latencies(record)
+    scored = [ScoredDecision(d.stamp_ns, d.label, d.early) for d in record.decisions]
+    gestures = {"ground_truth": [e.label for e in events], "decided": [d.label for d in record.decisions]}
+    if events:
+        score = score_stream(scored, events, record.truth_stamps_ns, record.truth_phase, tolerance_s)
+        numbers = score.summary()
+        gestures.update({k: numbers[k] for k in ("events", "decisions", "true_positives", "precision", "recall",
+                                                  "f1", "false_activations", "early_commits", "confusion")})
+    origin = record.start_wall_ns or (record.decisions[0].receive_ns if record.decisions else 0)
+    gestures["timeline"] = [
+        {"t_s": round((lat["trigger_ns"] - origin) * 1e-9, 3), "label": d.label, "score": round(d.score, 3),
+         "early": d.early, "motion_ms": None if lat["motion_s"] is None else round(1e3 * lat["motion_s"], 1)}
+        for d, lat in zip(record.decisions, latencies)]
+    nonzero = [t for t in record.twists if np.any(np.asarray(t[2:]) != 0.0)]
+    commands = {"twists": len(record.twists), "nonzero_twists": len(nonzero),
+                "gripper": ["close" if c else "open" for _, c in record.gripper],
+                "task_commands": [c for _, _, _, c, _ in _changes(record.task, 3) if c]}
+    seqs = np.asarray(record.hand_seq, dtype=np.int64)
+    frames = {"expected_glove_frames": record.expected_frames, "fused_frames_received": int(len(seqs)),
+              "fused_frames_produced": int(seqs.max() + 1) if len(seqs) else 0}
+    if record.expected_frames:
+        frames["dropped_frames"] = max(record.expected_frames - frames["fused_frames_produced"], 0)
+    return {
+        "source": record.source, "rate": record.rate, "failure": record.failure or None,
+        "warnings": list(record.warnings),
+        "duration_s": (record.end_ns - origin) * 1e-9 if record.end_ns and origin else None,
+        "gestures": gestures, "commands": commands, "robot": robot_motion(record), "frames": frames,
+        "latency": {
+            "frame_to_decision": _percentiles([e["decision_s"] for e in latencies]),
+            "frame_to_twist": _percentiles([e["twist_s"] for e in latencies if e["twist_s"] is not None]),
+            "frame_to_motion": _percentiles([e["motion_s"] for e in latencies if e["motion_s"] is not None]),
+        },
+    }
+
+
+def _changes(rows, column: int):
+    """Rows whose ``column`` differs from the previous row's."""
+    last = object()
+    for row in rows:
+        if row[column] != last:
+            last = row[column]
+            yield row
+
+
+def format_summary(summary: dict) -> str:
+    """Human-readable summary (what run_pipeline.sh prints at the end)."""
+    g, c, r, lat, f = (summary[k] for k in ("gestures", "commands", "robot", "latency", "frames"))
+    lines = [f"run summary ({summary['source']}, rate {summary['rate']:g})"]
+    if summary.get("failure"):
+        lines.append(f"  FAILURE: {summary['failure']}")
+    lines += [f"  warning: {w}" for w in summary.get("warnings", [])]
+    lines.append(f"  ground truth ({len(g['ground_truth'])}): {' '.join(g['ground_truth']) or '-'}")
+    lines.append(f"  decided      ({len(g['decided'])}): {' '.join(g['decided']) or '-'}")
+    if "f1" in g:
+        lines.append(f"  correct {g['true_positives']}/{g['events']}, precision {g['precision']:.2f}, "
+                     f"recall {g['recall']:.2f}, false activations {g['false_activations']}, "
+                     f"early commits {g['early_commits']}")
+    lines.append(f"  commands: {c['nonzero_twists']} jog twists ({c['twists']} incl. stops), gripper "
+                 f"{' '.join(c['gripper']) or '-'}; task: {' '.join(c['task_commands']) or '-'}")
+    if "path_length_m" in r:
+        d = ", ".join(f"{v:+.3f}" for v in r["displacement_m"])
+        lines.append(f"  robot: path {r['path_length_m']:.3f} m, displacement ({d}) m, rotation "
+                     f"{r['rotation_deg']:.1f} deg, moving {r['moving_s']:.1f} s, "
+                     f"{'still' if r['still_at_end'] else 'MOVING'} at the end")
+    lines.append("  servo status: " + (", ".join(f"{k} x{v}" for k, v in sorted(r["status_codes"].items())) or "-"))
+    for name, entry in lat.items():
+        if entry["n"]:
+            lines.append(f"  latency {name.replace('_', ' ')}: p50 {entry['p50_ms']:.1f} ms, "
+                         f"p99 {entry['p99_ms']:.1f} ms (n={entry['n']})")
+    if f.get("expected_glove_frames"):
+        lines.append(f"  frames: {f['fused_frames_produced']} fused of {f['expected_glove_frames']} glove frames "
+                     f"({f.get('dropped_frames', 0)} dropped)")
+    return "\n".join(lines)

@@ -1,0 +1,240 @@
+#!/usr/bin/env bash
+# Start the whole gesture_hri graph without a launch system: one process per node
+# (params/pipeline.yaml: node -> parameter file), one log per node in the run
+# directory; wait until every expected topic is matched; then replay a bag, or a
+# scenario composed into a bag first, with both drivers on a common start time,
+# or wait for live input. Prints the run summary at the end (docs/pipeline.md).
+#
+#   scripts/run_pipeline.sh [--scenario NAME|FILE | --bag BAG | --live] [options]
+#
+#   --scenario S     compose scenario S (name in params/scenarios/ or a file; default: default)
+#   --bag BAG        replay a rosbag2 bag holding /glove/raw and /tracker/pose
+#   --live           no replay: wait for live sensor input until Ctrl-C
+#   --data DIR       UC2017 data directory for composing (default: data discovery)
+#   --rate F         replay speed factor (default 1 = real time)
+#   --models DIR     trained models (default models/; trained there if missing)
+#   --run-dir DIR    where logs, bags and the summary go (default runs/<timestamp>)
+#   --pipeline FILE  node list (default params/pipeline.yaml)
+#   --set N:P:=V     extra parameter P of node N (repeatable), e.g. --set task_manager:jog_hold_time:=2.0
+#   --record         also record /glove/raw /tracker/pose /ground_truth to <run-dir>/recorded
+#   --start-delay S  seconds between the graph being up and the first frame (default 5)
+#   --ready-timeout S  give up if the graph is not up after S seconds (default 90)
+#   --no-image       do not save the final scene image
+#
+# Exit status: 0 done, 1 a node died (its name and log tail are printed), 2 bad
+# arguments, 3 the graph did not come up, 130 / 143 interrupted (Ctrl-C / TERM).
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+cd "$GESTURE_HRI_ROOT"
+
+usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
+die() { echo "run_pipeline: $*" >&2; exit 2; }
+
+MODE=scenario SCENARIO=default BAG="" DATA="" RATE=1 MODELS=models RUN_DIR="" PIPELINE="" RECORD=0
+START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 STOP_TIMEOUT=5
+SETS=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) MODE=scenario SCENARIO="${2:?--scenario needs a value}"; shift 2 ;;
+    --bag) MODE=bag BAG="${2:?--bag needs a value}"; shift 2 ;;
+    --live) MODE=live; shift ;;
+    --data) DATA="${2:?--data needs a value}"; shift 2 ;;
+    --rate) RATE="${2:?--rate needs a value}"; shift 2 ;;
+    --models) MODELS="${2:?--models needs a value}"; shift 2 ;;
+    --run-dir) RUN_DIR="${2:?--run-dir needs a value}"; shift 2 ;;
+    --pipeline) PIPELINE="${2:?--pipeline needs a value}"; shift 2 ;;
+    --set) SETS+=(--set "${2:?--set needs NODE:NAME:=VALUE}"); shift 2 ;;
+    --record) RECORD=1; shift ;;
+    --start-delay) START_DELAY="${2:?}"; shift 2 ;;
+    --ready-timeout) READY_TIMEOUT="${2:?}"; shift 2 ;;
+    --no-image) NO_IMAGE=1; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
+  esac
+done
+[ "$MODE" != bag ] || [ -e "$BAG" ] || die "--bag $BAG: no such bag"
+[[ "$RATE" =~ ^[0-9]*\.?[0-9]+$ ]] || die "--rate $RATE: expected a positive number"
+[[ "$RATE" == *.* ]] || RATE="$RATE.0"   # the drivers' rate parameter is a double
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "[pipeline] no .venv: running scripts/setup.sh"
+  "$GESTURE_HRI_ROOT/scripts/setup.sh"
+  source "$GESTURE_HRI_ROOT/scripts/env.sh"
+fi
+GH="$VENV/bin/gesture-hri"
+
+if [ -z "$RUN_DIR" ]; then
+  RUN_DIR="runs/$(date +%Y%m%d-%H%M%S)"
+  [ ! -e "$RUN_DIR" ] || RUN_DIR="$RUN_DIR-$$"
+fi
+mkdir -p "$RUN_DIR/logs"
+RUN_DIR="$(cd "$RUN_DIR" && pwd)"
+rm -f "$RUN_DIR/ready.json" "$RUN_DIR/failure.txt"
+echo "[pipeline] run directory $RUN_DIR (ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, discovery $ROS_AUTOMATIC_DISCOVERY_RANGE)"
+
+PIPELINE_ARGS=()
+[ -z "$PIPELINE" ] || PIPELINE_ARGS=(--pipeline "$PIPELINE")
+NODE_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" "${SETS[@]}")" || exit 2
+DRIVER_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" --drivers "${SETS[@]}")" || exit 2
+
+if grep -q "models_dir:=" <<<"$NODE_LINES" && [ ! -f "$MODELS/deployed.json" ]; then
+  echo "[pipeline] no trained models in $MODELS: training them (gesture-hri train --out $MODELS)"
+  "$GH" train --out "$MODELS" ${DATA:+--data "$DATA"}
+fi
+
+if [ "$MODE" = scenario ]; then
+  BAG="$RUN_DIR/stream"
+  echo "[pipeline] composing scenario $SCENARIO into $BAG"
+  "$GH" compose --scenario "$SCENARIO" ${DATA:+--data "$DATA"} --out "$BAG" --overwrite > "$RUN_DIR/logs/compose.log" 2>&1 \
+    || { tail -20 "$RUN_DIR/logs/compose.log" >&2; echo "run_pipeline: composing $SCENARIO failed" >&2; exit 2; }
+  sed 's/^/  /' "$RUN_DIR/logs/compose.log"
+fi
+
+declare -A PID=()      # name -> pid of every process this script started
+NAMES=()               # graph nodes and drivers, in start order
+DRIVERS=()
+INTERRUPTED=""
+on_signal() { INTERRUPTED="$1"; }
+trap 'on_signal INT' INT
+trap 'on_signal TERM' TERM
+
+# setsid: the children are not in the terminal's process group, so Ctrl-C reaches
+# only this script, which then stops them in order (monitor first: final image).
+SETSID=""
+command -v setsid >/dev/null 2>&1 && SETSID=setsid
+
+start() {  # start NAME LOG CMD...
+  local name="$1" log="$2"; shift 2
+  $SETSID "$@" > "$log" 2>&1 < /dev/null &
+  PID[$name]=$!
+}
+
+alive() { kill -0 "${PID[$1]}" 2>/dev/null; }
+
+stop_all() {
+  local name deadline
+  for name in "${!PID[@]}"; do alive "$name" && kill -INT "${PID[$name]}" 2>/dev/null || true; done
+  deadline=$((SECONDS + STOP_TIMEOUT))
+  while [ $SECONDS -lt $deadline ]; do
+    local any=""
+    for name in "${!PID[@]}"; do alive "$name" && any=1; done
+    [ -n "$any" ] || break
+    sleep 0.1
+  done
+  for name in "${!PID[@]}"; do
+    if alive "$name"; then
+      echo "[pipeline] $name did not stop within $STOP_TIMEOUT s of SIGINT: killing it" >&2
+      kill -KILL "${PID[$name]}" 2>/dev/null || true
+    fi
+    wait "${PID[$name]}" 2>/dev/null || true
+  done
+  PID=()
+}
+trap stop_all EXIT
+
+stop_monitor() {  # TERM the monitor and let it write the summary
+  [ -n "${PID[monitor]:-}" ] || return 0
+  if alive monitor; then
+    kill -TERM "${PID[monitor]}" 2>/dev/null || true
+    local deadline=$((SECONDS + 30))
+    while alive monitor && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
+  fi
+}
+
+print_summary() {
+  [ -f "$RUN_DIR/summary.txt" ] && { echo; cat "$RUN_DIR/summary.txt"; echo "[pipeline] outputs in $RUN_DIR"; }
+  return 0
+}
+
+# A node that exits is a failure, except a driver that finished its replay (status 0).
+# Sets DEAD="NAME STATUS" and returns 0 when one died.
+FINISHED=" "
+check_nodes() {
+  local name rc
+  for name in "${NAMES[@]}"; do
+    [[ "$FINISHED" == *" $name "* ]] && continue
+    alive "$name" && continue
+    rc=0; wait "${PID[$name]}" || rc=$?
+    if [[ " ${DRIVERS[*]} " == *" $name "* ]] && [ "$rc" -eq 0 ]; then
+      FINISHED+="$name "; continue
+    fi
+    DEAD="$name $rc"
+    return 0
+  done
+  return 1
+}
+
+report_failure() {  # report_failure NAME RC
+  local name="$1" rc="$2"
+  {
+    echo "run_pipeline: node '$name' died (exit status $rc); last lines of $RUN_DIR/logs/$name.log:"
+    tail -n 25 "$RUN_DIR/logs/$name.log" | sed 's/^/  | /'
+  } >&2
+  echo "node $name died (exit status $rc)" > "$RUN_DIR/failure.txt"
+  sleep 1  # the robot halts on stale commands by itself; let the monitor record it
+  stop_monitor
+  print_summary
+  echo "run_pipeline: FAILED: node '$name' died" >&2
+  exit 1
+}
+
+while IFS=$'\t' read -r -a fields; do
+  [ ${#fields[@]} -gt 0 ] || continue
+  name="${fields[0]}"
+  start "$name" "$RUN_DIR/logs/$name.log" "${fields[@]:1}"
+  NAMES+=("$name")
+done <<<"$NODE_LINES"
+echo "[pipeline] started ${#NAMES[@]} nodes: ${NAMES[*]}"
+
+MONITOR=("$GH" pipeline monitor "${PIPELINE_ARGS[@]}" --run-dir "$RUN_DIR" --rate "$RATE"
+         --ready-timeout "$READY_TIMEOUT" --start-delay "$(awk -v d="$START_DELAY" -v r="$RECORD" 'BEGIN { print d + 3 * r }')")
+[ "$MODE" = live ] && MONITOR+=(--live) || MONITOR+=(--bag "$BAG")
+[ "$NO_IMAGE" = 1 ] && MONITOR+=(--no-image)
+start monitor "$RUN_DIR/logs/monitor.log" "${MONITOR[@]}"
+
+until [ -f "$RUN_DIR/ready.json" ]; do
+  [ -z "$INTERRUPTED" ] || { echo "[pipeline] interrupted ($INTERRUPTED) before the graph was up"; exit 130; }
+  if check_nodes; then report_failure $DEAD; fi
+  if ! alive monitor; then
+    rc=0; wait "${PID[monitor]}" || rc=$?
+    tail -n 5 "$RUN_DIR/logs/monitor.log" >&2
+    echo "run_pipeline: the graph did not come up (monitor exit status $rc)" >&2
+    exit 3
+  fi
+  sleep 0.2
+done
+START_AT="$("$VENV/bin/python" -c 'import json,sys; print(json.load(open(sys.argv[1]))["start_at"])' "$RUN_DIR/ready.json")"
+echo "[pipeline] graph up"
+
+if [ "$RECORD" = 1 ]; then
+  start recorder "$RUN_DIR/logs/recorder.log" "$GH" bag record /glove/raw /tracker/pose /ground_truth \
+    -o "$RUN_DIR/recorded" --overwrite
+fi
+if [ "$MODE" != live ]; then
+  while IFS=$'\t' read -r -a fields; do
+    [ ${#fields[@]} -gt 0 ] || continue
+    name="${fields[0]}"
+    start "$name" "$RUN_DIR/logs/$name.log" "${fields[@]:1}" -p "bag:=$BAG" -p "rate:=$RATE" \
+      -p "start_at:=$START_AT" -p exit_when_done:=true
+    NAMES+=("$name"); DRIVERS+=("$name")
+  done <<<"$DRIVER_LINES"
+  echo "[pipeline] replaying $BAG at rate $RATE (drivers: ${DRIVERS[*]})"
+else
+  echo "[pipeline] live: waiting for sensor input on /glove/raw and /tracker/pose (Ctrl-C to stop)"
+fi
+
+while alive monitor; do
+  if [ -n "$INTERRUPTED" ]; then
+    echo "[pipeline] interrupted ($INTERRUPTED): shutting down"
+    stop_monitor
+    print_summary
+    [ "$INTERRUPTED" = INT ] && exit 130 || exit 143
+  fi
+  if check_nodes; then report_failure $DEAD; fi
+  sleep 0.2
+done
+rc=0; wait "${PID[monitor]}" || rc=$?
+unset "PID[monitor]"
+print_summary
+[ "$rc" -eq 0 ] || { echo "run_pipeline: monitor failed (exit status $rc), see $RUN_DIR/logs/monitor.log" >&2; exit 1; }
+echo "[pipeline] done"
