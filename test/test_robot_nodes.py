@@ -138,11 +138,19 @@ def test_sim_reports_joint_limit_singularity_and_workspace_halts(nodes, probe):
     t0 = time.time_ns()
     robot.stream([0.25, 0, 0], [0, 0, 0], BASE, 2.0)
     codes = robot.codes_since(t0)
+    codes = [c for c in codes if c != ServoCode.STALE_COMMAND]
     assert ServoCode.DECELERATE_FOR_SINGULARITY in codes and codes[-1] == ServoCode.HALT_FOR_SINGULARITY
-    assert robot.still_since(time.time_ns() - int(0.3e9))
+    # Once it has settled into the halt (the status may flip once at the threshold), the robot
+    # stays still for the rest of the stream although the commands keep pushing toward the singularity.
+    statuses = [(t, m.code) for t, m in list(robot.status) if t >= t0 and m.code != ServoCode.STALE_COMMAND]
+    halted_at = max(t for (t, code), (_, before) in zip(statuses[1:], statuses)
+                    if code == ServoCode.HALT_FOR_SINGULARITY and before != code)
+    assert time.time_ns() - halted_at > int(0.5e9), "halted too late to check that it stays halted"
+    assert robot.still_since(halted_at + int(0.05e9))
     t0 = time.time_ns()
     robot.stream([-0.1, 0, -0.25], [0, 0, 0], BASE, 2.5)
-    assert robot.codes_since(t0)[-1] == ServoCode.HALT_FOR_WORKSPACE
+    # (a STALE_COMMAND may interleave when the loaded test machine delays the command stream)
+    assert [c for c in robot.codes_since(t0) if c != ServoCode.STALE_COMMAND][-1] == ServoCode.HALT_FOR_WORKSPACE
     assert 0.03 - 1e-6 <= robot.position()[2] < 0.04
     t0 = time.time_ns()
     robot.stream([0, 0, 0], [0, 0, 1.0], TOOL, 1.0)

@@ -160,6 +160,7 @@ class JogController:
         self.half_range = 0.5 * (self.upper - self.lower)
         self.ws_lo = np.asarray(self.params.workspace_min, float)
         self.ws_hi = np.asarray(self.params.workspace_max, float)
+        self._singularity_halted = False
         self._pose, self._jac = model.tool_jacobian(self.q)
         self._dt = 1.0
 
@@ -172,6 +173,7 @@ class JogController:
         """Jump to ``q`` at rest (e.g. after the simulation was reset)."""
         self.q = np.asarray(q, float).copy()
         self.twist = np.zeros(6)
+        self._singularity_halted = False
         self._pose, self._jac = self.model.tool_jacobian(self.q)
 
     # -- pipeline stages -------------------------------------------------------------
@@ -279,8 +281,11 @@ class JogController:
             return 1.0
         ahead = self._condition(self.model.tool_jacobian(self.q + qdot * dt)[1])
         if ahead <= condition:
+            self._singularity_halted = False
             return 1.0
-        if condition >= p.hard_stop_singularity_threshold:
+        # Hysteresis: once halted, motion toward the singularity stays halted (no creeping
+        # up to the threshold in ever smaller steps) until the command turns away from it.
+        if condition >= p.hard_stop_singularity_threshold or self._singularity_halted:
             flags.add(ServoCode.HALT_FOR_SINGULARITY)
             return 0.0
         span = p.hard_stop_singularity_threshold - p.lower_singularity_threshold
@@ -322,6 +327,7 @@ class JogController:
         condition_next = self._condition(jac)
         if condition_next >= self.params.hard_stop_singularity_threshold and condition_next > condition:
             flags.add(ServoCode.HALT_FOR_SINGULARITY)
+            self._singularity_halted = True
             return None
         return pose, jac
 
