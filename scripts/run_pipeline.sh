@@ -10,9 +10,11 @@
 #   --scenario S     compose scenario S (name in params/scenarios/ or a file; default: default)
 #   --bag BAG        replay a rosbag2 bag holding /glove/raw and /tracker/pose
 #   --live           no replay: wait for live sensor input until Ctrl-C
-#   --data DIR       UC2017 data directory for composing (default: data discovery)
+#   --data DIR       UC2017 data directory for composing and training (default: data discovery;
+#                    without UC2017 static files on the machine: SYNTHETIC static gestures)
 #   --rate F         replay speed factor (default 1 = real time)
-#   --models DIR     trained models (default models/; trained there if missing)
+#   --models DIR     trained models (default models/, or models-synthetic/ on SYNTHETIC data;
+#                    trained there if missing)
 #   --run-dir DIR    where logs, bags and the summary go (default runs/<timestamp>)
 #   --pipeline FILE  node list (default params/pipeline.yaml)
 #   --set N:P:=V     extra parameter P of node N (repeatable), e.g. --set task_manager:jog_hold_time:=2.0
@@ -30,7 +32,7 @@ cd "$GESTURE_HRI_ROOT"
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
 die() { echo "run_pipeline: $*" >&2; exit 2; }
 
-MODE=scenario SCENARIO=default BAG="" DATA="" RATE=1 MODELS=models RUN_DIR="" PIPELINE="" RECORD=0
+MODE=scenario SCENARIO=default BAG="" DATA="" RATE=1 MODELS="" RUN_DIR="" PIPELINE="" RECORD=0
 START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 STOP_TIMEOUT=5
 SETS=()
 while [ $# -gt 0 ]; do
@@ -62,6 +64,24 @@ if [ ! -x "$VENV/bin/python" ]; then
   source "$GESTURE_HRI_ROOT/scripts/env.sh"
 fi
 GH="$VENV/bin/gesture-hri"
+PY="$VENV/bin/python"
+
+# Which static gestures: UC2017 (models/) or, without the files, SYNTHETIC (models-synthetic/).
+DATA_MODELS=""
+if [ "$MODE" = scenario ] || [ -z "$MODELS" ]; then
+  DATA_MODELS="$("$PY" -c 'import sys
+from gesture_hri.data.locate import DataNotFoundError
+from gesture_hri.data.sources import default_models_dir
+try:
+    print(default_models_dir(sys.argv[1] or None))
+except DataNotFoundError as exc:
+    sys.exit(f"run_pipeline: {exc}")' "$DATA")" || exit 2
+  if [ "$DATA_MODELS" = models-synthetic ]; then
+    echo "[pipeline] UC2017 static files not found on this machine: composing and training on SYNTHETIC"
+    echo "[pipeline] static gestures (gesture_hri.data.synthetic_static); models default to models-synthetic/"
+  fi
+  MODELS="${MODELS:-$DATA_MODELS}"
+fi
 
 if [ -z "$RUN_DIR" ]; then
   RUN_DIR="runs/$(date +%Y%m%d-%H%M%S)"
@@ -77,9 +97,26 @@ PIPELINE_ARGS=()
 NODE_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" "${SETS[@]}")" || exit 2
 DRIVER_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" --drivers "${SETS[@]}")" || exit 2
 
-if grep -q "models_dir:=" <<<"$NODE_LINES" && [ ! -f "$MODELS/deployed.json" ]; then
-  echo "[pipeline] no trained models in $MODELS: training them (gesture-hri train --out $MODELS)"
-  "$GH" train --out "$MODELS" ${DATA:+--data "$DATA"}
+# 0 when the SG model in $MODELS was trained on SYNTHETIC static data (its model.json says so).
+models_synthetic() {
+  "$PY" -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1])).get("synthetic") else 1)' \
+    "$MODELS/sg/model.json" 2>/dev/null
+}
+if grep -q "models_dir:=" <<<"$NODE_LINES"; then
+  RETRAIN=0
+  if [ ! -f "$MODELS/deployed.json" ]; then
+    echo "[pipeline] no trained models in $MODELS: training them (gesture-hri train --out $MODELS)"
+    RETRAIN=1
+  elif [ "$DATA_MODELS" = models ] && models_synthetic; then
+    echo "[pipeline] the models in $MODELS were trained on SYNTHETIC static gestures but the UC2017 files are here" >&2
+    if [ "$(basename "$MODELS")" != models-synthetic ]; then
+      echo "[pipeline] retraining them on the real data (gesture-hri train --out $MODELS)" >&2
+      RETRAIN=1
+    fi
+  elif [ "$DATA_MODELS" = models-synthetic ] && ! models_synthetic; then
+    echo "[pipeline] note: the models in $MODELS were trained on UC2017 data; the stream is SYNTHETIC" >&2
+  fi
+  [ "$RETRAIN" = 0 ] || "$GH" train --out "$MODELS" ${DATA:+--data "$DATA"}
 fi
 
 if [ "$MODE" = scenario ]; then

@@ -67,13 +67,14 @@ def _fetch(args) -> int:
 
 
 def _generate(args) -> int:
-    from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
+    from gesture_hri.data.locate import DataNotFoundError
+    from gesture_hri.data.sources import static_data
     from gesture_hri.data.synthetic import GestureConfigError, generate_dynamic, load_gesture_config
-    from gesture_hri.data.uc2017 import UC2017Error, load_static, save_dynamic
+    from gesture_hri.data.uc2017 import UC2017Error, save_dynamic
 
     try:
         config = load_gesture_config(args.config)
-        static_set = load_static(static_file(find_data_dir(args.data)))
+        static_set = static_data(args.data)  # hand shapes: real SG frames, else the synthetic static set
         ds = generate_dynamic(args.subjects, args.reps, args.seed, config, static_set, args.first_subject_id)
         save_dynamic(args.out, ds)
     except (UC2017Error, DataNotFoundError, GestureConfigError, ValueError) as exc:

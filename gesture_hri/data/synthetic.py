@@ -31,15 +31,20 @@ class GestureConfigError(ValueError):
     """The gesture definition file is missing a field or has a bad value."""
 
 
-def default_config_path() -> Path:
-    """params/dg10_gestures.yaml of the source tree, else of the install (share/gesture_hri/params)."""
-    candidates = [REPO_ROOT / "params" / CONFIG_NAME]
+def params_file(name: str) -> Path:
+    """params/<name> of the source tree, else of the install (share/gesture_hri/params)."""
+    candidates = [REPO_ROOT / "params" / name]
     prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
-    candidates += [Path(p) / "share" / "gesture_hri" / "params" / CONFIG_NAME for p in prefixes]
+    candidates += [Path(p) / "share" / "gesture_hri" / "params" / name for p in prefixes]
     for path in candidates:
         if path.is_file():
             return path
-    raise GestureConfigError(f"{CONFIG_NAME} not found; tried: {', '.join(map(str, candidates))}")
+    raise GestureConfigError(f"{name} not found; tried: {', '.join(map(str, candidates))}")
+
+
+def default_config_path() -> Path:
+    """params/dg10_gestures.yaml of the source tree, else of the install (share/gesture_hri/params)."""
+    return params_file(CONFIG_NAME)
 
 
 def _require(mapping, key, where):

@@ -46,6 +46,8 @@ class StaticSet:
     subjects: np.ndarray  # (N,) int64
     source: Path | None
     class_names: tuple[str, ...] = SG_CLASS_NAMES
+    synthetic: bool = False  # True for generated stand-in data (gesture_hri.data.synthetic_static)
+    description: str = ""
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -53,7 +55,8 @@ class StaticSet:
     def subset(self, mask_or_index) -> "StaticSet":
         """The samples selected by a boolean mask or an index array."""
         idx = _select(self.labels, mask_or_index)
-        return StaticSet(self.frames[idx], self.labels[idx], self.subjects[idx], self.source, self.class_names)
+        return StaticSet(self.frames[idx], self.labels[idx], self.subjects[idx], self.source, self.class_names,
+                         self.synthetic, self.description)
 
 
 @dataclass(frozen=True, eq=False)

@@ -9,7 +9,8 @@ transitions (movement epenthesis) between them. Each sensor samples that signal
 period plus bounded jitter, the tracker with a constant offset - and adds white
 measurement noise. See docs/streams.md.
 """
-from dataclasses import dataclass, field
+import logging
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -108,30 +109,56 @@ class ComposedStream:
 def load_gesture_data(data_dir=None, synthetic_seed: int = 1):
     """(StaticSet, DynamicSet, description of the DG source) for composing streams.
 
-    The DG10 file is used when the data directory has one, else the synthetic
-    generator (seeded with ``synthetic_seed``) provides the dynamic gestures.
+    Static gestures: the UC2017 SG24 file, or the SYNTHETIC static set when no UC2017
+    file is on the machine (announced; see gesture_hri.data.sources.static_data). A
+    ``data_dir`` without the files is an error. The DG10 file is used when the data
+    directory has one, else the synthetic generator (seeded with ``synthetic_seed``)
+    provides the dynamic gestures, with hand shapes from the static set.
     """
-    from gesture_hri.data.locate import dynamic_file, find_data_dir, static_file
+    from gesture_hri.data.locate import dynamic_file
+    from gesture_hri.data.sources import locate_data_dir, static_data
     from gesture_hri.data.synthetic import generate_dynamic
-    from gesture_hri.data.uc2017 import load_dynamic, load_static
+    from gesture_hri.data.uc2017 import load_dynamic
 
-    directory = find_data_dir(data_dir)
-    static_set = load_static(static_file(directory))
-    path = dynamic_file(directory)
+    static_set = static_data(data_dir)
+    directory = locate_data_dir(data_dir)
+    path = dynamic_file(directory) if directory is not None else None
     if path is not None:
         dynamic_set = load_dynamic(path)
         source = f"synthetic (file {path})" if dynamic_set.synthetic else f"uc2017 ({path})"
     else:
         dynamic_set = generate_dynamic(seed=synthetic_seed, static_set=static_set)
-        source = f"synthetic (generated, seed {synthetic_seed})"
+        shapes = ", SYNTHETIC static hand shapes" if static_set.synthetic else ""
+        source = f"synthetic (generated, seed {synthetic_seed}{shapes})"
     return static_set, dynamic_set, source
+
+
+def _on_synthetic_subjects(scenario: Scenario, static_set) -> Scenario:
+    """``scenario`` with its subjects replaced by the SYNTHETIC static set's subjects, in order.
+
+    Scenarios name UC2017 subject ids; on synthetic data (ids 201..) the k-th
+    scenario subject is played by the k-th synthetic subject.
+    """
+    synthetic_ids = sorted(int(s) for s in np.unique(static_set.subjects))
+    if all(s in synthetic_ids for s in scenario.subjects):
+        return scenario
+    if len(scenario.subjects) > len(synthetic_ids):
+        raise ScenarioError(f"{scenario.source}: subjects: {len(scenario.subjects)} subjects, the synthetic "
+                            f"static set has {len(synthetic_ids)}")
+    mapping = dict(zip(scenario.subjects, synthetic_ids))
+    logging.getLogger(__name__).warning(
+        "SYNTHETIC static data: scenario subjects %s are played by synthetic subjects %s",
+        list(mapping), list(mapping.values()))
+    items = tuple(replace(i, subject=mapping[i.subject]) if i.subject is not None else i for i in scenario.items)
+    return replace(scenario, subjects=tuple(mapping.values()), items=items)
 
 
 def compose(scenario, data_dir=None, *, static_set=None, dynamic_set=None, dynamic_source=None) -> ComposedStream:
     """Compose ``scenario`` (Scenario, dict, file path or shipped name) into sensor streams.
 
     Gesture data come from ``data_dir`` (see :func:`load_gesture_data`) unless
-    ``static_set`` and ``dynamic_set`` are given.
+    ``static_set`` and ``dynamic_set`` are given. On a SYNTHETIC static set the
+    scenario's subjects are mapped onto the synthetic subjects.
     """
     scenario = load_scenario(scenario)
     if static_set is None or dynamic_set is None:
@@ -141,6 +168,8 @@ def compose(scenario, data_dir=None, *, static_set=None, dynamic_set=None, dynam
             dynamic_set, dynamic_source = loaded_dynamic, loaded_source
     if dynamic_source is None:
         dynamic_source = "synthetic" if dynamic_set.synthetic else "uc2017"
+    if getattr(static_set, "synthetic", False):
+        scenario = _on_synthetic_subjects(scenario, static_set)
     return _Composer(scenario, static_set, dynamic_set, dynamic_source).run()
 
 
