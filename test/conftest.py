@@ -36,3 +36,12 @@ def uc2017_dir():
         return find_data_dir()
     except DataNotFoundError as exc:
         pytest.skip(f"UC2017 data not available: {exc}")
+
+
+@pytest.fixture(scope="session")
+def uc2017_static(uc2017_dir):
+    """The real UC2017 static set (the `_euler` file); skips without the data."""
+    from gesture_hri.data.locate import static_file
+    from gesture_hri.data.uc2017 import load_static
+
+    return load_static(static_file(uc2017_dir))

@@ -12,7 +12,6 @@ import pytest
 from gesture_hri.cli.main import main as cli_main
 from gesture_hri.data import fetch as fetch_mod
 from gesture_hri.data.fetch import FetchError, ManifestEntry, fetch, fetch_file, sha256_of
-from gesture_hri.data.locate import DataNotFoundError, find_data_dir
 
 EULER = "SG24_dataset_euler.h5"
 
@@ -44,11 +43,8 @@ def server(tmp_path):
 
 
 @pytest.fixture
-def shared_euler():
-    try:
-        return find_data_dir() / EULER
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 data not available: {exc}")
+def shared_euler(uc2017_dir):
+    return uc2017_dir / EULER
 
 
 def _closed_port() -> int:

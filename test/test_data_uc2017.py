@@ -17,11 +17,8 @@ from gesture_hri.data.uc2017 import (
 
 
 @pytest.fixture(scope="module")
-def data_dir():
-    try:
-        return find_data_dir()
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 data not available: {exc}")
+def data_dir(uc2017_dir):
+    return uc2017_dir
 
 
 @pytest.fixture(scope="module")

@@ -68,16 +68,12 @@ def test_stamps():
     assert stamp_to_ns(*ns_to_stamp(5)) == 5
 
 
-def test_matches_the_uc2017_quaternion_file():
+def test_matches_the_uc2017_quaternion_file(uc2017_dir):
     """The euler file's angles, converted here, give the quaternion file's orientation (subjects 3-7)."""
     h5py = pytest.importorskip("h5py")
-    from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
+    from gesture_hri.data.locate import static_file
 
-    try:
-        directory = find_data_dir()
-        euler_path, quat_path = static_file(directory), static_file(directory, euler=False)
-    except DataNotFoundError as exc:
-        pytest.skip(str(exc))
+    euler_path, quat_path = static_file(uc2017_dir), static_file(uc2017_dir, euler=False)
     with h5py.File(euler_path) as f, h5py.File(quat_path) as g:
         euler, quat, users = np.asarray(f["Predictors"]).T, np.asarray(g["Predictors"]).T, np.asarray(f["User"]).ravel()
     full = users >= 3

@@ -12,19 +12,15 @@ from sklearn.preprocessing import StandardScaler
 
 from gesture_hri import channels
 from gesture_hri.cli.main import main as cli_main
-from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
 from gesture_hri.data.synthetic import (
     GestureConfigError, default_config_path, generate_dynamic, load_gesture_config, minimum_jerk,
 )
-from gesture_hri.data.uc2017 import load_dynamic, load_static, save_dynamic
+from gesture_hri.data.uc2017 import load_dynamic, save_dynamic
 
 
 @pytest.fixture(scope="module")
-def static_set():
-    try:
-        return load_static(static_file(find_data_dir()))
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 data not available: {exc}")
+def static_set(uc2017_static):
+    return uc2017_static
 
 
 @pytest.fixture(scope="module")
