@@ -19,6 +19,10 @@ COMMAND_MODULES = [
     "gesture_hri.cli.bag_cmd",
     "gesture_hri.cli.train_cmd",
     "gesture_hri.cli.evaluate_cmd",
+    "gesture_hri.cli.calibrate_cmd",
+    "gesture_hri.cli.param_cmd",
+    "gesture_hri.cli.score_stream_cmd",
+    "gesture_hri.cli.pipeline_cmd",
 ]
 
 

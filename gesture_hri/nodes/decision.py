@@ -46,6 +46,9 @@ class Decision(Node):
         self.create_subscription(MotionState, "/motion/state", self.on_motion, qos.SENSOR)
         self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
         self.decisions = 0
+        # A periodic wake-up also lets the spin loop see Ctrl-C / TERM while no message arrives.
+        self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
+        self._reported = None
 
     def on_set_parameters(self, params):
         values = self.rule.params.as_dict()
@@ -56,8 +59,9 @@ class Decision(Node):
             new = DecisionParams(**values)
         except (TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        if new != self.rule.params:
+            self.get_logger().info(f"decision parameters now {new.as_dict()}")
         self.rule.params = new
-        self.get_logger().info(f"decision parameters now {new.as_dict()}")
         return SetParametersResult(successful=True)
 
     def on_motion(self, msg: MotionState):
@@ -93,6 +97,11 @@ class Decision(Node):
         self.decisions += 1
         self.get_logger().info(f"decision {d.label} ({d.score:.3f}) segment {d.segment_id}"
                                f"{' early at frame %d' % d.elapsed_frames if d.early else ''}")
+
+    def report(self):
+        if self.decisions != self._reported:
+            self.get_logger().info(f"decisions published: {self.decisions}")
+            self._reported = self.decisions
 
     def close(self):
         self.get_logger().info(f"decisions published: {self.decisions}")

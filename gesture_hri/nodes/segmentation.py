@@ -30,6 +30,7 @@ DESCRIPTIONS = {
     "min_static_frames": "consecutive still frames that close it",
     "margin_frames": "still frames added to each side of a block",
     "static_sample_frames": "frames averaged into the static sample (1 = the paper's first static frame)",
+    "max_invalid_frames": "consecutive frames without tracker data skipped before an open block is aborted",
 }
 
 

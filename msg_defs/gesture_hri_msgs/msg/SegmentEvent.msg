@@ -1,8 +1,10 @@
 # Start or end of a dynamic block, or a static sample (first frame after a
-# dynamic-to-static transition).
+# dynamic-to-static transition). DYNAMIC_ABORT: the open block ended without
+# valid motion data (e.g. a tracker dropout); it must not be classified.
 uint8 DYNAMIC_START = 0
 uint8 DYNAMIC_END = 1
 uint8 STATIC_SAMPLE = 2
+uint8 DYNAMIC_ABORT = 3
 # Stamp of the frame that produced the event.
 std_msgs/Header header
 uint8 event

@@ -1,0 +1,124 @@
+"""Thresholded gesture decisions (the paper's output rule), with early commit of dynamic gestures.
+
+    o = SG_t  if p(t | z) >= tau_static  and the motion is static  (m = 0)
+        DG_t  if p(t | z) >= tau_dynamic and the motion is dynamic (m = 1)
+        nothing otherwise
+
+- Static scores come from a static sample; they are accepted only if the motion
+  state at that sample is static.
+- Per-frame online scores of an open dynamic block are accepted early when the
+  same class keeps a score >= ``tau_early`` for ``early_frames`` consecutive
+  frames, at least ``min_early_frames`` frames into the block, while the motion
+  is dynamic (the *early commit*).
+- Otherwise the full-gesture (final) scores at the block's end decide with
+  ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
+- At most one decision per segment and kind; an aborted block gives none.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+STATIC, DYNAMIC = 0, 1  # values of GestureScores.kind / GestureDecision.kind
+
+
+@dataclass(frozen=True)
+class DecisionParams:
+    """Thresholds of the decision rule (params/decision.yaml); changeable at run time."""
+
+    tau_static: float = 0.8
+    tau_dynamic: float = 0.8
+    tau_early: float = 0.9
+    early_frames: int = 5
+    min_early_frames: int = 10
+    early_commit: bool = True
+
+    def __post_init__(self):
+        for name in ("tau_static", "tau_dynamic", "tau_early"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        if self.early_frames < 1 or self.min_early_frames < 1:
+            raise ValueError("early_frames and min_early_frames must be >= 1")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+
+@dataclass(frozen=True)
+class Decision:
+    """An accepted gesture (the fields of gesture_hri_msgs/GestureDecision)."""
+
+    kind: int
+    label: str
+    score: float
+    segment_id: int
+    stamp_ns: int  # the frame that triggered the decision
+    early: bool = False
+    elapsed_frames: int = 1
+
+
+class DecisionRule:
+    """Applies the rule of the module docstring to a stream of classifier scores."""
+
+    def __init__(self, params: DecisionParams | None = None):
+        self.params = params or DecisionParams()
+        self._decided: set[tuple[int, int]] = set()
+        self._streak: dict[int, tuple[int, int]] = {}  # segment -> (class index, consecutive frames)
+
+    def static_scores(self, segment_id: int, proba, class_names, stamp_ns: int, motion_static: bool) -> Decision | None:
+        """Scores of a static sample; a decision or None."""
+        key = (STATIC, int(segment_id))
+        if key in self._decided or not motion_static:
+            return None
+        best, score = _top(proba)
+        if score < self.params.tau_static:
+            return None
+        self._decided.add(key)
+        return Decision(STATIC, class_names[best], score, int(segment_id), int(stamp_ns))
+
+    def dynamic_scores(self, segment_id: int, proba, class_names, stamp_ns: int, elapsed_frames: int,
+                       final: bool, motion_dynamic: bool = True) -> Decision | None:
+        """Per-frame online scores (final=False) or the block's full-gesture scores (final=True)."""
+        key = (DYNAMIC, int(segment_id))
+        if key in self._decided:
+            return None
+        best, score = _top(proba)
+        p = self.params
+        if final:
+            self._streak.pop(int(segment_id), None)
+            self._decided.add(key)
+            if score < p.tau_dynamic:
+                return None
+            return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), False,
+                            int(elapsed_frames))
+        if not (p.early_commit and motion_dynamic):
+            self._streak.pop(int(segment_id), None)
+            return None
+        last, count = self._streak.get(int(segment_id), (-1, 0))
+        count = count + 1 if (score >= p.tau_early and best == last) else int(score >= p.tau_early)
+        self._streak[int(segment_id)] = (best, count)
+        if count >= p.early_frames and elapsed_frames >= p.min_early_frames:
+            self._decided.add(key)
+            self._streak.pop(int(segment_id), None)
+            return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), True,
+                            int(elapsed_frames))
+        return None
+
+    def abort(self, segment_id: int) -> None:
+        """An aborted block (invalid data): nothing will be decided for it."""
+        self._decided.add((DYNAMIC, int(segment_id)))
+        self._streak.pop(int(segment_id), None)
+
+
+def _top(proba) -> tuple[int, float]:
+    proba = np.asarray(proba, dtype=np.float64)
+    if proba.ndim != 1 or proba.size == 0 or not np.all(np.isfinite(proba)):
+        raise ValueError(f"scores must be a non-empty finite vector, got {proba!r}")
+    best = int(np.argmax(proba))
+    return best, float(proba[best])

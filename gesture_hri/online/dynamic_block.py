@@ -1,0 +1,125 @@
+"""Online classification of a dynamic block from its first frame, although its start is detected late.
+
+The segmentation reports DYNAMIC_START some frames after the block's first frame
+(the motion window's delay plus the debounce). A ring buffer of recent frames
+lets the classifier step through the block from its first frame (``start_stamp``)
+at the start event, then one incremental step per new frame (cost independent of
+the gesture length) until DYNAMIC_END, where the complete block is also
+classified by the full-gesture model.
+
+Movement epenthesis (the hand moving from one gesture to the next) also forms
+dynamic blocks. It is short-range: scores are given only once the hand has moved
+``min_excursion_cm`` away from the block's first position, so a block that never
+does (a transition) is never classified, online or at its end. Frames without
+tracker data (NaN) are never given to a model.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from gesture_hri import channels
+
+
+@dataclass(frozen=True)
+class BlockScores:
+    """Scores of an open or finished block (the fields of GestureScores, kind DYNAMIC)."""
+
+    segment_id: int
+    stamp_ns: int  # newest frame used
+    proba: np.ndarray
+    elapsed_frames: int
+    final: bool
+
+
+class DynamicBlockClassifier:
+    """Drives ``models`` (a `DeployedModels`) over the frames of dynamic blocks.
+
+    Frames arrive with `add_frame` (any order relative to the events, by stamp);
+    `start`, `end` and `abort` follow the segment events.
+    """
+
+    def __init__(self, models, buffer_frames: int = 64, min_excursion_cm: float = 0.0):
+        if buffer_frames < 1:
+            raise ValueError(f"buffer_frames must be >= 1, got {buffer_frames}")
+        if not min_excursion_cm >= 0:
+            raise ValueError(f"min_excursion_cm must be >= 0, got {min_excursion_cm}")
+        self.min_excursion_cm = float(min_excursion_cm)
+        self.excursion_cm = 0.0
+        self.models = models
+        self._ring: deque[tuple[int, np.ndarray]] = deque(maxlen=int(buffer_frames))
+        self.segment_id: int | None = None
+        self._state = None
+        self._frames: list[tuple[int, np.ndarray]] = []
+        self._start_ns = 0
+        self.counters = {"blocks": 0, "steps": 0, "invalid_frames": 0, "start_not_buffered": 0, "aborted": 0,
+                         "below_excursion": 0}
+
+    @property
+    def open(self) -> bool:
+        return self.segment_id is not None
+
+    def add_frame(self, stamp_ns: int, frame) -> BlockScores | None:
+        """Buffer a frame; while a block is open, step it and return the block's scores so far."""
+        frame = np.asarray(frame, dtype=np.float64)
+        if not np.all(np.isfinite(frame)):
+            self.counters["invalid_frames"] += 1
+            return None
+        stamp_ns = int(stamp_ns)
+        if self._ring and stamp_ns <= self._ring[-1][0]:
+            return None
+        self._ring.append((stamp_ns, frame))
+        if self.open and stamp_ns >= self._start_ns:
+            return self._step(stamp_ns, frame)
+        return None
+
+    def start(self, segment_id: int, start_stamp_ns: int) -> BlockScores | None:
+        """Open block ``segment_id`` at its first frame; step the buffered frames from there."""
+        self._close()  # a block still open (its end was missed) is dropped
+        self.segment_id, self._start_ns = int(segment_id), int(start_stamp_ns)
+        self._state = self.models.dynamic_start()
+        self.counters["blocks"] += 1
+        if self._ring and self._ring[0][0] > self._start_ns:
+            self.counters["start_not_buffered"] += 1
+        scores = None
+        for stamp, frame in list(self._ring):
+            if stamp >= self._start_ns:
+                scores = self._step(stamp, frame)
+        return scores
+
+    def end(self, segment_id: int, length: int) -> BlockScores | None:
+        """Close the block: full-gesture scores of its first ``length`` frames (None if not open)."""
+        if self.segment_id != int(segment_id) or not self._frames:
+            self._close()
+            return None
+        if self.excursion_cm < self.min_excursion_cm:
+            self.counters["below_excursion"] += 1
+            self._close()
+            return None
+        frames = self._frames[: max(int(length), 1)]
+        proba = self.models.classify_full(np.stack([f for _, f in frames]))
+        scores = BlockScores(int(segment_id), frames[-1][0], proba, len(frames), True)
+        self._close()
+        return scores
+
+    def abort(self, segment_id: int) -> None:
+        """Drop the open block without classifying it."""
+        if self.segment_id == int(segment_id):
+            self.counters["aborted"] += 1
+            self._close()
+
+    def _step(self, stamp_ns: int, frame) -> BlockScores | None:
+        proba = self.models.dynamic_step(self._state, frame)
+        self._frames.append((stamp_ns, frame))
+        self.counters["steps"] += 1
+        moved = float(np.linalg.norm(frame[channels.POSITION] - self._frames[0][1][channels.POSITION]))
+        self.excursion_cm = max(self.excursion_cm, moved)
+        if self.excursion_cm < self.min_excursion_cm:
+            return None
+        return BlockScores(self.segment_id, stamp_ns, proba, len(self._frames), False)
+
+    def _close(self):
+        self.segment_id, self._state, self._frames = None, None, []
+        self.excursion_cm = 0.0

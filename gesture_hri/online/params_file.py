@@ -1,0 +1,33 @@
+"""ROS 2 parameter files (``node: {ros__parameters: {...}}``) read and written without ROS."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+
+def read_node_parameters(path, node: str) -> dict:
+    """The ``ros__parameters`` of ``node`` in the YAML file ``path``."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such parameter file") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML ({exc})") from None
+    try:
+        params = data[node]["ros__parameters"]
+    except (TypeError, KeyError):
+        raise ValueError(f"{path}: expected '{node}: {{ros__parameters: ...}}'") from None
+    if not isinstance(params, dict):
+        raise ValueError(f"{path}: {node}.ros__parameters must be a mapping")
+    return params
+
+
+def write_node_parameters(path, node: str, params: dict, header: str = "") -> Path:
+    """Write ``params`` as the ``ros__parameters`` of ``node``, after ``header`` comment lines."""
+    path = Path(path)
+    comments = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
+    body = yaml.safe_dump({node: {"ros__parameters": params}}, sort_keys=False, default_flow_style=False)
+    path.write_text(comments + body)
+    return path

@@ -1,0 +1,80 @@
+"""The recognition graph's logic in one process: segmentation -> SG / DG classifiers -> decision.
+
+The nodes run the same pieces (`Segmenter`, `DynamicBlockClassifier`,
+`DecisionRule`) connected by topics; this synchronous version runs them on an
+offline fused stream, for calibration checks, tests and the offline benchmark.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gesture_hri.online.decision import DecisionParams, DecisionRule
+from gesture_hri.online.dynamic_block import DynamicBlockClassifier
+from gesture_hri.online.segmentation import (DYNAMIC, DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
+                                             SegmentationParams, Segmenter)
+
+
+@dataclass
+class PipelineRun:
+    """What the pipeline produced on a stream."""
+
+    decisions: list = field(default_factory=list)  # Decision
+    processing_s: list = field(default_factory=list)  # per decision: compute time from its frame's arrival
+    events: list = field(default_factory=list)  # SegmentEventData
+    states: list = field(default_factory=list)  # (stamp_ns, state) per measured frame
+
+
+class OnlineRecognizer:
+    """Segmenter + classifiers + decision rule over a stream of fused frames."""
+
+    def __init__(self, models, segmentation: SegmentationParams | None = None,
+                 decision: DecisionParams | None = None, buffer_frames: int = 64, min_excursion_cm: float = 8.0):
+        self.models = models
+        self.segmenter = Segmenter(segmentation)
+        self.dynamic = DynamicBlockClassifier(models, buffer_frames, min_excursion_cm)
+        self.rule = DecisionRule(decision)
+
+    def run(self, stamps_ns, frames) -> PipelineRun:
+        """Process every frame in order; see `PipelineRun`."""
+        out = PipelineRun()
+        for stamp, frame in zip(np.asarray(stamps_ns, dtype=np.int64), np.asarray(frames, dtype=np.float64)):
+            t0 = time.perf_counter()
+            decisions = self.step(int(stamp), frame, out)
+            if decisions:
+                elapsed = time.perf_counter() - t0
+                out.decisions.extend(decisions)
+                out.processing_s.extend([elapsed] * len(decisions))
+        return out
+
+    def step(self, stamp_ns: int, frame, out: PipelineRun) -> list:
+        names_s, names_d = self.models.static_class_names, self.models.dynamic_class_names
+        result = self.segmenter.process(stamp_ns, frame)
+        if result.measure is not None:
+            out.states.append((result.stamp_ns, result.state))
+        decisions = []
+        scores = self.dynamic.add_frame(stamp_ns, frame)
+        for event in result.events:
+            out.events.append(event)
+            if event.event == DYNAMIC_START:
+                scores = self.dynamic.start(event.segment_id, event.start_stamp_ns)
+            elif event.event == DYNAMIC_END:
+                final = self.dynamic.end(event.segment_id, event.length)
+                if final is not None:
+                    decisions.append(self.rule.dynamic_scores(final.segment_id, final.proba, names_d, stamp_ns,
+                                                              final.elapsed_frames, True))
+                scores = None
+            elif event.event == DYNAMIC_ABORT:
+                self.dynamic.abort(event.segment_id)
+                self.rule.abort(event.segment_id)
+                scores = None
+            elif event.event == STATIC_SAMPLE:
+                proba = self.models.classify_static(event.frame)
+                decisions.append(self.rule.static_scores(event.segment_id, proba, names_s, stamp_ns,
+                                                         result.state != DYNAMIC))
+        if scores is not None:
+            decisions.append(self.rule.dynamic_scores(scores.segment_id, scores.proba, names_d, stamp_ns,
+                                                      scores.elapsed_frames, False, result.state == DYNAMIC))
+        return [d for d in decisions if d is not None]

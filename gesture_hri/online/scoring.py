@@ -1,0 +1,146 @@
+"""Gesture-by-gesture scoring of decisions on a stream with ground truth.
+
+A decision belongs to the gesture whose span ``[start, end + tolerance]`` holds
+the stamp of the frame that triggered it, preferring gestures of the decision's
+kind (an SG label to static gestures, a DG label to dynamic ones) and, among
+those, the latest started: the tolerance covers the segmentation's detection lag
+at a gesture's end (for a dynamic gesture followed directly by a transition, the
+block ends only with the transition). For each gesture, the first decision with the
+right label is a true positive; any other decision is a false positive — inside a
+gesture's span it is a confusion, outside every span (idle, transitions) a
+*false activation*. Earliness of a dynamic decision is the fraction of the
+gesture elapsed at its triggering frame.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gesture_hri.stream.compose import IDLE, TRANSITION
+
+NONE = "none"  # confusion label: no decision for a gesture
+
+
+@dataclass(frozen=True)
+class ScoredDecision:
+    """A decision as the scorer needs it; ``latency_s`` is optional (live runs)."""
+
+    stamp_ns: int
+    label: str
+    early: bool = False
+    latency_s: float = float("nan")
+
+
+@dataclass
+class StreamScore:
+    """Event-level results of one stream (see the module docstring)."""
+
+    events: int = 0
+    decisions: int = 0
+    true_positives: int = 0
+    false_activations: int = 0
+    idle_transition_s: float = 0.0
+    confusion: Counter = field(default_factory=Counter)  # (true label, decided label or "none") -> count
+    earliness: list = field(default_factory=list)  # completion fraction of correct dynamic decisions
+    early_commits: int = 0
+    early_correct: int = 0
+    after_end_s: list = field(default_factory=list)  # decision stamp - gesture end, correct decisions (s)
+    latency_s: list = field(default_factory=list)
+
+    @property
+    def precision(self) -> float:
+        return self.true_positives / self.decisions if self.decisions else 1.0
+
+    @property
+    def recall(self) -> float:
+        return self.true_positives / self.events if self.events else 1.0
+
+    @property
+    def f1(self) -> float:
+        p, r = self.precision, self.recall
+        return 2 * p * r / (p + r) if p + r else 0.0
+
+    @property
+    def false_activations_per_min(self) -> float:
+        return self.false_activations / (self.idle_transition_s / 60.0) if self.idle_transition_s else 0.0
+
+    def summary(self) -> dict:
+        """Plain numbers (for printing or JSON)."""
+        def pct(values, q):
+            return float(np.percentile(values, q)) if len(values) else float("nan")
+
+        return {
+            "events": self.events, "decisions": self.decisions, "true_positives": self.true_positives,
+            "precision": self.precision, "recall": self.recall, "f1": self.f1,
+            "false_activations": self.false_activations, "idle_transition_min": self.idle_transition_s / 60.0,
+            "false_activations_per_10min": 10 * self.false_activations_per_min,
+            "early_commits": self.early_commits,
+            "early_correct_fraction": self.early_correct / self.early_commits if self.early_commits else float("nan"),
+            "earliness_median": pct(self.earliness, 50),
+            "after_end_s_median": pct(self.after_end_s, 50),
+            "latency_ms_p50": 1e3 * pct(self.latency_s, 50), "latency_ms_p99": 1e3 * pct(self.latency_s, 99),
+            "confusion": {f"{t}->{p}": n for (t, p), n in sorted(self.confusion.items())},
+        }
+
+    def merge(self, other: "StreamScore") -> "StreamScore":
+        """Pool two streams' results."""
+        out = StreamScore()
+        for name in ("events", "decisions", "true_positives", "false_activations", "idle_transition_s",
+                     "early_commits", "early_correct"):
+            setattr(out, name, getattr(self, name) + getattr(other, name))
+        out.confusion = self.confusion + other.confusion
+        for name in ("earliness", "after_end_s", "latency_s"):
+            setattr(out, name, getattr(self, name) + getattr(other, name))
+        return out
+
+
+def idle_transition_seconds(truth_stamps_ns, phase) -> float:
+    """Time spent in IDLE or TRANSITION frames (each frame counts its spacing to the next)."""
+    stamps = np.asarray(truth_stamps_ns, dtype=np.int64)
+    phase = np.asarray(phase)
+    if len(stamps) < 2:
+        return 0.0
+    dt = np.diff(stamps) * 1e-9
+    dt = np.r_[dt, np.median(dt)]
+    return float(np.sum(dt[(phase == IDLE) | (phase == TRANSITION)]))
+
+
+def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float = 1.0) -> StreamScore:
+    """Match ``decisions`` (ScoredDecision) with ``events`` (GestureEvent) and score them."""
+    events = sorted(events, key=lambda e: e.start_stamp)
+    tol = int(tolerance_s * 1e9)
+    starts = np.array([e.start_stamp for e in events], dtype=np.int64)
+    ends = np.array([e.end_stamp for e in events], dtype=np.int64)
+    score = StreamScore(events=len(events), decisions=len(decisions),
+                        idle_transition_s=idle_transition_seconds(truth_stamps_ns, phase))
+    matched = [False] * len(events)
+    for d in sorted(decisions, key=lambda d: d.stamp_ns):
+        if d.early:
+            score.early_commits += 1
+        near = np.flatnonzero((starts <= d.stamp_ns) & (d.stamp_ns <= ends + tol))
+        same = [i for i in near if events[i].label[:2] == d.label[:2]]
+        hit = same[-1] if same else (near[-1] if len(near) else None)
+        if hit is None:
+            score.false_activations += 1
+            score.confusion[(NONE, d.label)] += 1
+            continue
+        event = events[hit]
+        if d.label == event.label and not matched[hit]:
+            matched[hit] = True
+            score.true_positives += 1
+            score.confusion[(event.label, d.label)] += 1
+            if not np.isnan(d.latency_s):
+                score.latency_s.append(d.latency_s)
+            if event.kind == "dynamic":
+                span = max(event.end_stamp - event.start_stamp, 1)
+                score.earliness.append(min((d.stamp_ns - event.start_stamp) / span, 1.0) if d.early else 1.0)
+                score.after_end_s.append((d.stamp_ns - event.end_stamp) * 1e-9)
+                score.early_correct += int(d.early)
+        else:
+            score.confusion[(event.label, d.label)] += 1
+    for event, ok in zip(events, matched):
+        if not ok:
+            score.confusion[(event.label, NONE)] += 1
+    return score

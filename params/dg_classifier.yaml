@@ -1,0 +1,6 @@
+# DG classifier node (gesture-hri run dg_classifier --ros-args --params-file params/dg_classifier.yaml).
+dg_classifier:
+  ros__parameters:
+    models_dir: models            # written by `gesture-hri train --out models`
+    buffer_frames: 64             # recent frames kept to step a block from its first frame (> detection lag)
+    min_excursion_cm: 8.0         # a block is scored only once the hand moved this far from its start

@@ -1,0 +1,175 @@
+"""Decision rule, dynamic-block classification from the block's first frame, stream scoring."""
+import numpy as np
+import pytest
+
+from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule
+from gesture_hri.online.dynamic_block import DynamicBlockClassifier
+from gesture_hri.online.scoring import ScoredDecision, score_stream
+from gesture_hri.stream.compose import DYNAMIC as PH_DYNAMIC, IDLE, STATIC as PH_STATIC, TRANSITION, GestureEvent
+
+SG = ["SG1", "SG2", "SG3"]
+DG = ["DG1", "DG2"]
+MS = 10_000_000
+
+
+def test_static_decision_needs_threshold_and_static_motion_once_per_segment():
+    rule = DecisionRule(DecisionParams(tau_static=0.7))
+    assert rule.static_scores(1, [0.2, 0.6, 0.2], SG, 5, motion_static=True) is None  # below tau
+    assert rule.static_scores(2, [0.1, 0.8, 0.1], SG, 6, motion_static=False) is None  # moving
+    d = rule.static_scores(2, [0.1, 0.8, 0.1], SG, 7, motion_static=True)
+    assert (d.kind, d.label, d.segment_id, d.stamp_ns, d.early) == (STATIC, "SG2", 2, 7, False)
+    assert rule.static_scores(2, [0.9, 0.05, 0.05], SG, 8, motion_static=True) is None  # one per segment
+    rule.params = DecisionParams(tau_static=0.95)  # thresholds change at run time
+    assert rule.static_scores(3, [0.1, 0.9, 0.0], SG, 9, motion_static=True) is None
+
+
+def test_early_commit_after_k_consecutive_confident_frames():
+    rule = DecisionRule(DecisionParams(tau_early=0.9, early_frames=3, min_early_frames=4))
+    seq = [([0.95, 0.05], 1), ([0.95, 0.05], 2), ([0.05, 0.95], 3),  # class change breaks the streak
+           ([0.05, 0.95], 4), ([0.5, 0.5], 5),  # below tau breaks it
+           ([0.02, 0.98], 6), ([0.02, 0.98], 7), ([0.03, 0.97], 8)]
+    out = [rule.dynamic_scores(1, p, DG, 100 + n, n, final=False, motion_dynamic=True) for p, n in seq]
+    assert all(d is None for d in out[:-1])
+    d = out[-1]
+    assert (d.kind, d.label, d.early, d.elapsed_frames, d.stamp_ns) == (DYNAMIC, "DG2", True, 8, 108)
+    assert rule.dynamic_scores(1, [0.0, 1.0], DG, 200, 60, final=True) is None  # already decided
+
+
+def test_early_commit_waits_for_min_frames_and_dynamic_motion():
+    rule = DecisionRule(DecisionParams(tau_early=0.9, early_frames=2, min_early_frames=5))
+    assert all(rule.dynamic_scores(1, [1.0, 0.0], DG, n, n, False, True) is None for n in range(1, 5))
+    assert rule.dynamic_scores(1, [1.0, 0.0], DG, 5, 5, False, True).early
+    assert all(rule.dynamic_scores(2, [1.0, 0.0], DG, n, n, False, motion_dynamic=False) is None
+               for n in range(1, 20))
+
+
+def test_final_decision_uses_tau_dynamic_and_abort_blocks_everything():
+    rule = DecisionRule(DecisionParams(tau_dynamic=0.8, early_commit=False))
+    assert rule.dynamic_scores(1, [1.0, 0.0], DG, 1, 30, False, True) is None  # early commits off
+    assert rule.dynamic_scores(1, [0.7, 0.3], DG, 2, 60, final=True) is None
+    d = rule.dynamic_scores(2, [0.1, 0.9], DG, 3, 70, final=True)
+    assert d.label == "DG2" and not d.early and d.elapsed_frames == 70
+    rule.abort(3)
+    assert rule.dynamic_scores(3, [1.0, 0.0], DG, 4, 70, final=True) is None
+
+
+def test_decision_parameters_are_validated():
+    with pytest.raises(ValueError, match="tau_static"):
+        DecisionParams(tau_static=1.5)
+    with pytest.raises(ValueError, match="early_frames"):
+        DecisionParams(early_frames=0)
+
+
+class FakeModels:
+    """Counts calls; the online score of class 0 is the number of frames seen / 100."""
+
+    def __init__(self):
+        self.steps, self.full = [], []
+
+    def dynamic_start(self):
+        return {"n": 0}
+
+    def dynamic_step(self, state, frame):
+        assert np.all(np.isfinite(frame))
+        state["n"] += 1
+        self.steps.append(frame[6])
+        p = min(state["n"] / 100, 1.0)
+        return np.array([p, 1 - p])
+
+    def classify_full(self, sample):
+        self.full.append(np.asarray(sample))
+        return np.array([0.9, 0.1])
+
+
+def frame(i, x_cm=0.0):
+    f = np.zeros(28)
+    f[0], f[6] = x_cm, i
+    return f
+
+
+def test_block_is_stepped_from_its_first_frame_then_once_per_frame():
+    models = FakeModels()
+    dg = DynamicBlockClassifier(models, buffer_frames=32)
+    for i in range(20):  # block starts at frame 10, detected at frame 19
+        assert dg.add_frame(i * MS, frame(i)) is None
+    scores = dg.start(1, 10 * MS)
+    assert models.steps == list(range(10, 20)) and scores.elapsed_frames == 10 and scores.stamp_ns == 19 * MS
+    for i in range(20, 40):
+        s = dg.add_frame(i * MS, frame(i))
+        assert s.elapsed_frames == i - 9 and not s.final
+    assert len(models.steps) == 30  # one step per frame
+    final = dg.end(1, length=25)
+    assert final.final and final.elapsed_frames == 25
+    np.testing.assert_array_equal(models.full[0][:, 6], np.arange(10, 35))
+    assert dg.add_frame(40 * MS, frame(40)) is None and len(models.steps) == 30  # block closed
+
+
+def test_nan_frames_are_never_classified_and_abort_drops_the_block():
+    models = FakeModels()
+    dg = DynamicBlockClassifier(models)
+    dg.start(1, 0)
+    dg.add_frame(0, frame(0))
+    bad = frame(1)
+    bad[:6] = np.nan
+    assert dg.add_frame(MS, bad) is None and dg.counters["invalid_frames"] == 1
+    dg.abort(1)
+    assert dg.end(1, 5) is None and models.full == []
+
+
+def test_short_range_blocks_are_not_scored():
+    models = FakeModels()
+    dg = DynamicBlockClassifier(models, min_excursion_cm=8.0)
+    dg.start(1, 0)
+    out = [dg.add_frame(i * MS, frame(i, x_cm=0.5 * i)) for i in range(30)]
+    assert all(s is None for s in out[:16]) and all(s is not None for s in out[16:])  # 8 cm at frame 16
+    dg.start(2, 30 * MS)
+    assert all(dg.add_frame(i * MS, frame(i, x_cm=2.0)) is None for i in range(30, 60))
+    assert dg.end(2, 30) is None and dg.counters["below_excursion"] == 1
+
+
+def _events():
+    return [GestureEvent(0, "SG1", "static", 100 * MS, 200 * MS, 3, 0, 3),
+            GestureEvent(1, "DG2", "dynamic", 300 * MS, 400 * MS, 3, 0, 101),
+            GestureEvent(2, "SG2", "static", 500 * MS, 600 * MS, 3, 0, 3)]
+
+
+def _truth():
+    stamps = np.arange(700) * MS
+    phase = np.full(700, IDLE)
+    phase[100:201] = PH_STATIC
+    phase[300:401] = PH_DYNAMIC
+    phase[500:601] = PH_STATIC
+    phase[250:300] = TRANSITION
+    return stamps, phase
+
+
+def test_stream_scoring_matches_decisions_gesture_by_gesture():
+    decisions = [ScoredDecision(150 * MS, "SG1", latency_s=0.004),
+                 ScoredDecision(160 * MS, "SG1"),  # duplicate: false positive
+                 ScoredDecision(350 * MS, "DG2", early=True, latency_s=0.006),
+                 ScoredDecision(450 * MS, "SG3"),  # idle, beyond the tolerance: false activation
+                 ScoredDecision(550 * MS, "SG3")]  # wrong class: confusion, SG2 missed
+    score = score_stream(decisions, _events(), *_truth(), tolerance_s=0.3)
+    assert (score.true_positives, score.decisions, score.events) == (2, 5, 3)
+    assert score.precision == pytest.approx(0.4) and score.recall == pytest.approx(2 / 3)
+    assert score.f1 == pytest.approx(2 * 0.4 * (2 / 3) / (0.4 + 2 / 3))
+    assert score.false_activations == 1
+    assert score.idle_transition_s == pytest.approx(3.97, abs=0.02)
+    assert score.confusion[("SG2", "SG3")] == 1 and score.confusion[("SG2", "none")] == 1
+    assert score.earliness == [pytest.approx(0.5)] and score.early_correct == score.early_commits == 1
+    summary = score.summary()
+    assert summary["latency_ms_p50"] == pytest.approx(5.0)
+
+
+def test_decision_after_gesture_end_within_tolerance_counts():
+    late = ScoredDecision(430 * MS, "DG2")  # 0.3 s after the end: the segmentation's lag
+    score = score_stream([late], _events(), *_truth(), tolerance_s=0.5)
+    assert score.true_positives == 1 and score.after_end_s == [pytest.approx(0.3)]
+    assert score_stream([late], _events(), *_truth(), tolerance_s=0.2).false_activations == 1
+
+
+def test_late_dynamic_decision_inside_the_next_static_hold_goes_to_the_dynamic_gesture():
+    events = _events()
+    events[2] = GestureEvent(2, "SG2", "static", 410 * MS, 600 * MS, 3, 0, 3)  # hold right after DG2
+    score = score_stream([ScoredDecision(450 * MS, "DG2"), ScoredDecision(460 * MS, "SG2")], events, *_truth())
+    assert score.true_positives == 2 and score.false_activations == 0

@@ -1,0 +1,58 @@
+"""`gesture-hri param get|set` against a running decision node: thresholds change without a restart."""
+import subprocess
+import sys
+import time
+
+import pytest
+from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState
+
+from gesture_hri.ros import qos
+from gesture_hri.ros.graph import REPO, ros_env
+from gesture_hri.ros.time import from_ns
+
+pytestmark = pytest.mark.ros
+
+
+def param(domain_id, *args):
+    cmd = [sys.executable, "-m", "gesture_hri.cli.main", "param", *args, "--timeout", "8"]
+    return subprocess.run(cmd, env=ros_env(domain_id), cwd=REPO, capture_output=True, text=True, timeout=60)
+
+
+def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
+    decisions = probe.collect(GestureDecision, "/gesture/decision", qos.RELIABLE)
+    nodes.start("decision", "decision", "--params-file", str(REPO / "params/decision.yaml"))
+    scores_pub = probe.node.create_publisher(GestureScores, "/gesture/static_scores", qos.RELIABLE)
+    motion_pub = probe.node.create_publisher(MotionState, "/motion/state", qos.SENSOR)
+    assert probe.wait_for(lambda: scores_pub.get_subscription_count() and motion_pub.get_subscription_count()
+                          and probe.node.count_publishers("/gesture/decision"), timeout=20)
+    time.sleep(0.5)
+
+    def static_sample(segment_id, score=0.9):
+        motion_pub.publish(MotionState(state=MotionState.STATIC))
+        msg = GestureScores(kind=GestureScores.STATIC, class_names=["SG1", "SG2"], scores=[score, 1 - score],
+                            segment_id=segment_id, elapsed_frames=1)
+        msg.header.stamp = from_ns(time.time_ns())
+        time.sleep(0.05)
+        scores_pub.publish(msg)
+
+    static_sample(1)
+    assert probe.wait_for(lambda: len(decisions) == 1, timeout=5)
+    assert decisions[0][1].label == "SG1" and decisions[0][1].segment_id == 1
+
+    got = param(domain_id, "get", "decision", "tau_static")
+    assert got.returncode == 0 and float(got.stdout.strip()) == pytest.approx(0.8), got
+    done = param(domain_id, "set", "decision", "tau_static", "0.95")
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert float(param(domain_id, "get", "/decision", "tau_static").stdout.strip()) == pytest.approx(0.95)
+    static_sample(2)  # 0.9 < 0.95 now: no decision
+    time.sleep(1.0)
+    assert len(decisions) == 1
+    static_sample(3, score=0.97)
+    assert probe.wait_for(lambda: len(decisions) == 2, timeout=5)
+
+    refused = param(domain_id, "set", "decision", "tau_static", "1.5")
+    assert refused.returncode == 1 and "refused" in refused.stdout, refused.stdout
+    assert float(param(domain_id, "get", "decision", "tau_static").stdout.strip()) == pytest.approx(0.95)
+    missing = param(domain_id, "get", "no_such_node", "tau_static")
+    assert missing.returncode == 1 and "not available" in missing.stdout
+    nodes.assert_alive()

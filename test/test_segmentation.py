@@ -1,0 +1,168 @@
+"""Segmentation core: motion measures, online/batch equivalence, reversals, dropouts, GA calibration."""
+import numpy as np
+import pytest
+
+from gesture_hri.data.locate import DataNotFoundError, find_data_dir
+from gesture_hri.online.calibration import calibrate_segmentation, score_segmentation
+from gesture_hri.online.motion import MotionDetector, MotionThresholds, raw_measures
+from gesture_hri.online.offline import fuse_stream, scenario_variant
+from gesture_hri.online.params_file import read_node_parameters
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
+                                             SegmentationParams, Segmenter, segment_frames)
+from gesture_hri.ros.graph import REPO
+from gesture_hri.stream.compose import compose, minimum_jerk
+
+PARAMS = SegmentationParams(thresholds=MotionThresholds(2.0, 400.0, 60.0, 5000.0), window=15,
+                            min_dynamic_frames=4, min_static_frames=15, margin_frames=2)
+MS = 10_000_000  # one frame at 100 Hz in ns
+
+
+def _data_available():
+    try:
+        find_data_dir()
+        return True
+    except DataNotFoundError:
+        return False
+
+
+needs_data = pytest.mark.skipif(not _data_available(), reason="UC2017 data not found")
+
+
+def synthetic_stream(seed=0, still=100, move=80, reverse=False):
+    """Still hand, a minimum-jerk move of 20 cm (there and back if ``reverse``), still hand."""
+    rng = np.random.default_rng(seed)
+    tau = np.linspace(0, 1, move)
+    path = 20 * minimum_jerk(tau)
+    if reverse:
+        half = move // 2
+        path = np.r_[20 * minimum_jerk(np.linspace(0, 1, half)), 20 * (1 - minimum_jerk(np.linspace(0, 1, move - half)))]
+    x = np.r_[np.zeros(still), path, np.full(still, path[-1])]
+    frames = np.zeros((len(x), 28))
+    frames[:, 0] = 90 + x
+    frames[:, 6:] = 100
+    frames += rng.normal(0, [0.05] * 6 + [1.0] * 22, frames.shape)
+    truth = np.zeros(len(x), dtype=bool)
+    truth[still:still + move] = True
+    return np.arange(len(x)) * MS, frames, truth
+
+
+def run_online(stamps, frames, params=PARAMS):
+    seg = Segmenter(params)
+    events = []
+    for s, f in zip(stamps, frames):
+        events.extend(seg.process(int(s), f).events)
+    return seg, events
+
+
+def gamma_from_events(stamps, events):
+    gamma = np.zeros(len(stamps), dtype=bool)
+    for e in events:
+        if e.event == DYNAMIC_END:
+            i = int(np.searchsorted(stamps, e.start_stamp_ns))
+            gamma[i:i + e.length] = True
+    return gamma
+
+
+def test_measures_are_centred_and_detector_matches_batch():
+    stamps, frames, _ = synthetic_stream()
+    batch = raw_measures(frames, window=15)
+    assert np.all(np.isnan(batch[:7])) and np.all(np.isnan(batch[-7:]))
+    det = MotionDetector(MotionThresholds(1.0, 1.0, 1.0, 1.0), window=15)
+    online = [det.update(f) for f in frames]
+    assert all(m is None for m in online[:14])
+    for i in range(14, len(frames)):  # the measure of frame i - 7
+        np.testing.assert_allclose(online[i].ratios, batch[i - 7], rtol=1e-9)
+    # a linear ramp of 1 cm per frame is 100 cm/s at 100 Hz, with zero acceleration
+    ramp = np.zeros((15, 28))
+    ramp[:, 1] = np.arange(15)
+    m = raw_measures(ramp, window=15)[7]
+    assert m[0] == pytest.approx(100.0) and m[1] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_one_block_with_events_in_order_and_static_sample_after_it():
+    stamps, frames, truth = synthetic_stream()
+    seg, events = run_online(stamps, frames)
+    assert [e.event for e in events] == [DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE]
+    start, end, sample = events
+    assert start.segment_id == end.segment_id == sample.segment_id == 1
+    first, last = int(start.start_stamp_ns // MS), int(end.start_stamp_ns // MS) + end.length - 1
+    assert abs(first - 100) <= 10 and abs(last - 179) <= 10  # the move spans frames 100..179
+    assert start.stamp_ns > start.start_stamp_ns  # detected with a lag, stamped back to the first frame
+    np.testing.assert_array_equal(sample.frame, frames[last + 1])  # first still frame after the block
+    gamma = gamma_from_events(stamps, events)
+    assert np.mean(gamma == truth) > 0.93
+    assert seg.counters["blocks"] == 1 and seg.counters["static_samples"] == 1
+
+
+def test_reversal_inside_a_gesture_does_not_split_it():
+    stamps, frames, truth = synthetic_stream(reverse=True, move=100)
+    _, events = run_online(stamps, frames)
+    assert [e.event for e in events] == [DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE]
+    short = SegmentationParams(thresholds=PARAMS.thresholds, window=15, min_dynamic_frames=4, min_static_frames=1)
+    _, split = run_online(stamps, frames, short)  # without hysteresis the reversal splits it
+    assert sum(e.event == DYNAMIC_START for e in split) >= 2
+
+
+def test_online_blocks_equal_batch_segmentation():
+    stamps, frames, _ = synthetic_stream(seed=3, reverse=True, move=120)
+    frames = np.concatenate([frames, synthetic_stream(seed=4)[1]])
+    stamps = np.arange(len(frames)) * MS
+    _, events = run_online(stamps, frames)
+    np.testing.assert_array_equal(gamma_from_events(stamps, events), segment_frames(frames, PARAMS))
+
+
+def test_nan_burst_aborts_the_open_block_and_the_rest_of_the_move_opens_none():
+    stamps, frames, _ = synthetic_stream()
+    frames[140:150, :6] = np.nan  # tracker dropout in the middle of the move
+    seg, events = run_online(stamps, frames)
+    assert [e.event for e in events] == [DYNAMIC_START, DYNAMIC_ABORT, STATIC_SAMPLE]
+    assert events[2].length == 0 and events[2].stamp_ns > 185 * MS  # the rest once the hand stopped
+    assert events[1].stamp_ns == 143 * MS  # the 4th invalid frame in a row (max_invalid_frames = 3)
+    assert seg.counters["invalid_frames"] == 10 and seg.counters["aborted_blocks"] == 1
+    # the segmenter is armed again after the hand was still: the next move is a block
+    more = synthetic_stream(seed=1)[1]
+    more[:, 0] += 20  # continues where the hand stopped
+    for s, f in zip(np.arange(len(more)) * MS + stamps[-1] + MS, more):
+        events.extend(seg.process(int(s), f).events)
+    assert [e.event for e in events[3:]] == [DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE]
+
+
+def test_short_tracker_gap_is_skipped():
+    stamps, frames, _ = synthetic_stream()
+    frames[140:143, :6] = np.nan
+    seg, events = run_online(stamps, frames)
+    assert [e.event for e in events] == [DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE]
+    assert seg.counters["invalid_frames"] == 3 and seg.counters["aborted_blocks"] == 0
+
+
+def test_parameters_are_validated_with_clear_errors():
+    with pytest.raises(ValueError, match="position_velocity"):
+        MotionThresholds(position_velocity=0.0)
+    with pytest.raises(ValueError, match="odd"):
+        MotionDetector(window=10)
+    with pytest.raises(ValueError, match="margin_frames"):
+        SegmentationParams(min_static_frames=4, margin_frames=2)
+    with pytest.raises(ValueError, match=r"my.yaml: unknown parameter\(s\) \['treshold'\]"):
+        SegmentationParams.from_dict({"treshold": 1}, "my.yaml")
+    assert SegmentationParams.from_dict(PARAMS.as_dict()) == PARAMS
+
+
+@needs_data
+def test_calibration_improves_frame_accuracy(tmp_path):
+    stream = compose(scenario_variant("short", seed=5))
+    fused = fuse_stream(stream)
+    bad = SegmentationParams(thresholds=MotionThresholds(30.0, 3000.0, 1000.0, 50000.0))
+    before = score_segmentation(segment_frames(fused.frames, bad), stream.truth.phase).accuracy
+    fitted, score = calibrate_segmentation([(fused.frames, stream.truth.phase)], bad, maxiter=8, popsize=6)
+    assert score.accuracy > max(before + 0.1, 0.95)
+    assert score.accuracy == pytest.approx(
+        score_segmentation(segment_frames(fused.frames, fitted), stream.truth.phase).accuracy)
+
+
+@needs_data
+def test_shipped_parameters_segment_unseen_subjects_at_98_percent():
+    params = SegmentationParams.from_dict(read_node_parameters(REPO / "params/segmentation.yaml", "segmentation"))
+    stream = compose(scenario_variant("default", subjects=[6, 7], dg_subjects=[105, 106], seed=21))
+    fused = fuse_stream(stream)
+    score = score_segmentation(segment_frames(fused.frames, params), stream.truth.phase)
+    assert score.accuracy >= 0.98, score
