@@ -1,0 +1,145 @@
+"""Integration: drivers, fusion, segmentation, SG and DG classifiers and decision as separate processes.
+
+One short composed stream (subjects the models were not trained on) is replayed
+at real time through the live graph, with a tracker dropout in the middle of a
+dynamic gesture. Checked on that one run: the decisions against the ground truth
+and against the same pipeline run offline, nothing decided for the interrupted
+gesture and nobody crashed, per-frame motion states and segment events, latency.
+"""
+import dataclasses
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, SegmentEvent
+
+from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
+from gesture_hri.data.synthetic import generate_dynamic
+from gesture_hri.data.uc2017 import load_static
+from gesture_hri.online.decision import DecisionParams
+from gesture_hri.online.offline import fuse_stream
+from gesture_hri.online.params_file import read_node_parameters
+from gesture_hri.online.pipeline import OnlineRecognizer
+from gesture_hri.online.scoring import ScoredDecision, score_stream
+from gesture_hri.online.segmentation import SegmentationParams
+from gesture_hri.recognition.deployed import load_deployed
+from gesture_hri.recognition.full_models import FullGestureClassifier
+from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
+from gesture_hri.recognition.static_models import StaticGestureClassifier
+from gesture_hri.recognition.training import write_index
+from gesture_hri.ros import qos
+from gesture_hri.ros.graph import REPO
+from gesture_hri.ros.time import to_ns
+from gesture_hri.stream.compose import compose
+from gesture_hri.stream.stream_bag import write_stream_bag
+
+pytestmark = pytest.mark.ros
+
+TRAIN_SUBJECTS = [1, 2, 3, 4, 5]  # the stream's subjects 6 and 7 stay unseen
+SCENARIO = {
+    "name": "recognition_graph", "subjects": [6, 7], "dg_subjects": [105, 106], "seed": 3,
+    "start": {"position_cm": [90.0, -10.0, 10.0], "yaw_deg": -80.0},
+    "sequence": [{"idle": 1.0}, {"static": "SG2", "hold_s": 1.5}, {"dynamic": "DG3"},
+                 {"static": "SG7", "hold_s": 1.5}, {"dynamic": "DG4"},
+                 {"static": "SG12", "hold_s": 1.5}, {"dynamic": "DG1"}, {"static": "SG24", "hold_s": 1.5},
+                 {"idle": 1.0}],
+}
+DROPOUT_EVENT = 5  # the DG1: the tracker goes silent in its middle
+
+
+def _data_dir():
+    try:
+        return find_data_dir()
+    except DataNotFoundError:
+        pytest.skip("UC2017 data not found")
+
+
+@pytest.fixture(scope="module")
+def models_dir(tmp_path_factory):
+    """Small, fast models of the deployed kinds, trained without the stream's subjects."""
+    out = tmp_path_factory.mktemp("models")
+    static = load_static(static_file(_data_dir()))
+    static = static.subset(np.isin(static.subjects, TRAIN_SUBJECTS))
+    StaticGestureClassifier(method="knn").fit(static.frames, static.labels).save(
+        out / "sg", class_names=static.class_names, role="sg")
+    dynamic = generate_dynamic(n_subjects=3, reps_per_class=8, seed=0, static_set=static)
+    RocketOnlineClassifier(kernels_per_dilation=6, prefix_stride=10).fit(dynamic.samples, dynamic.labels).save(
+        out / "dg_online", class_names=dynamic.class_names, role="dg_online", synthetic=True)
+    FullGestureClassifier(features="ci", method="lda").fit(dynamic.samples, dynamic.labels).save(
+        out / "dg_full", class_names=dynamic.class_names, role="dg_full", synthetic=True)
+    write_index(out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def stream_with_dropout(tmp_path_factory):
+    """The composed stream with 0.3 s of tracker frames removed in the middle of a dynamic gesture."""
+    stream = compose(SCENARIO, _data_dir())
+    event = stream.events[DROPOUT_EVENT]
+    assert event.kind == "dynamic"
+    middle = (event.start_stamp + event.end_stamp) // 2
+    keep = np.abs(stream.tracker_stamps - middle) > 150_000_000
+    stream = dataclasses.replace(stream, tracker_stamps=stream.tracker_stamps[keep], tracker=stream.tracker[keep])
+    bag = tmp_path_factory.mktemp("bag") / "stream"
+    write_stream_bag(stream, bag)
+    return stream, bag, (middle - 150_000_000, middle + 150_000_000)
+
+
+def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nodes, probe, models_dir,
+                                                                          stream_with_dropout):
+    stream, bag, (gap_start, gap_end) = stream_with_dropout
+    decisions = probe.collect(GestureDecision, "/gesture/decision", qos.RELIABLE)
+    events = probe.collect(SegmentEvent, "/segment/events", qos.RELIABLE)
+    states = probe.collect(MotionState, "/motion/state", qos.SENSOR)
+    dyn_scores = probe.collect(GestureScores, "/gesture/dynamic_scores", qos.RELIABLE)
+    params = {name: REPO / f"params/{name}.yaml" for name in ("segmentation", "decision")}
+    nodes.start("fusion", "fusion")
+    nodes.start("segmentation", "segmentation", "--params-file", str(params["segmentation"]))
+    nodes.start("sg_classifier", "sg_classifier", params={"models_dir": models_dir})
+    nodes.start("dg_classifier", "dg_classifier", params={"models_dir": models_dir})
+    nodes.start("decision", "decision", "--params-file", str(params["decision"]))
+    for topic in ("/gesture/decision", "/gesture/static_scores", "/gesture/dynamic_scores", "/segment/events"):
+        assert probe.wait_for_publishers(topic, timeout=30), topic
+    start_at = time.time() + 4.0
+    drivers = {"bag": str(bag), "start_at": start_at}
+    nodes.start("glove_driver", "glove_driver", params=drivers)
+    nodes.start("tracker_driver", "tracker_driver", params=drivers)
+    assert probe.wait_for_publishers("/glove/raw", timeout=20)
+    n_frames = len(stream.glove_stamps)
+    duration = stream.duration_s
+    probe.wait_for(lambda: len(states) >= n_frames, timeout=start_at + duration + 8 - time.time())
+    time.sleep(1.0)
+    nodes.assert_alive()
+
+    offset = int(start_at * 1e9) - min(int(stream.glove_stamps[0]), int(stream.tracker_stamps[0]))
+    live = [(t, m) for t, m in decisions]
+    scored = [ScoredDecision(to_ns(m.header.stamp) - offset, m.label, m.early) for _, m in live]
+    # Against the ground truth (tiny models, unseen subjects): most gestures right, nothing in idle.
+    score = score_stream(scored, stream.events, stream.glove_stamps, stream.truth.phase)
+    assert score.true_positives >= 4, score.summary()
+    assert score.false_activations == 0, score.summary()
+    # The tracker dropout: the interrupted gesture is aborted, never classified at its end, never decided.
+    aborts = [m for _, m in events if m.event == SegmentEvent.DYNAMIC_ABORT]
+    assert len(aborts) == 1
+    aborted = aborts[0].segment_id
+    assert not any(m.segment_id == aborted and m.kind == GestureDecision.DYNAMIC for _, m in live)
+    assert not any(m.final and m.segment_id == aborted for _, m in dyn_scores)
+    gap = (gap_start + offset, gap_end + offset)
+    assert not any(gap[0] <= to_ns(m.header.stamp) <= gap[1] + 200_000_000 for _, m in live)
+    # The same pipeline offline on the same stream gives the same decisions.
+    seg = SegmentationParams.from_dict(read_node_parameters(params["segmentation"], "segmentation"))
+    dec = DecisionParams(**read_node_parameters(params["decision"], "decision"))
+    fused = fuse_stream(stream)
+    offline = OnlineRecognizer(load_deployed(models_dir), seg, dec).run(fused.stamps_ns, fused.frames)
+    live_labels, offline_labels = [m.label for _, m in live], [d.label for d in offline.decisions]
+    assert len(offline_labels) >= 4
+    assert sum((Counter(live_labels) - Counter(offline_labels)).values()) <= 1, (live_labels, offline_labels)
+    assert sum((Counter(offline_labels) - Counter(live_labels)).values()) <= 1, (live_labels, offline_labels)
+    # One motion state per frame; decision latency from the triggering frame's stamp (= its publication time).
+    assert len(states) >= 0.98 * n_frames
+    latency = np.array([t - to_ns(m.header.stamp) for t, m in live]) * 1e-9
+    assert np.median(latency) < 0.1, latency
+    for name in ("segmentation", "dg_classifier", "decision"):
+        assert nodes.stop(name) == 0
+    assert "aborted" in nodes.log("segmentation")
