@@ -9,7 +9,10 @@ Prints the results next to the issue's targets.
 Models: ``--models DIR``, or (default) deployable models trained here with the
 static subjects 6 and 7 held out (`make_deployable`, as `gesture-hri train`).
 
-Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33] [--no-live]
+Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33] [--no-live] [--domain-id N]
+
+params/decision.yaml must be calibrated for models of this configuration
+(`gesture-hri calibrate --decision --models DIR`).
 """
 import argparse
 import json
@@ -83,6 +86,7 @@ def main() -> int:
     ap.add_argument("--models", default=None, help="models directory (default: train held-out models here)")
     ap.add_argument("--seeds", nargs="+", type=int, default=[31, 32, 33])
     ap.add_argument("--no-live", action="store_true", help="skip the live (real-time) run")
+    ap.add_argument("--domain-id", type=int, default=58, help="ROS_DOMAIN_ID of the live run (default 58)")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="bench_online_"))
     models = Path(args.models) if args.models else train_held_out(work / "models")
@@ -110,7 +114,7 @@ def main() -> int:
              if earliness else "no early commits"),
             ("early commits correct", f"{100 * np.mean(early_ok):.0f} %" if early_ok else "-")]
     if not args.no_live:
-        live = score(bags[0], models, offline=False)
+        live = score(bags[0], models, offline=False, domain_id=args.domain_id)
         rows += [("latency p99", f"{live['latency_ms_p99']:.1f} ms (p50 {live['latency_ms_p50']:.1f} ms), live, "
                                  f"seed {args.seeds[0]}: F1 {live['f1']:.3f}"),
                  ("dropped frames", f"{live['frames_dropped']} of {live['frames_in']} (live)")]

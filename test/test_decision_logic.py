@@ -173,3 +173,53 @@ def test_late_dynamic_decision_inside_the_next_static_hold_goes_to_the_dynamic_g
     events[2] = GestureEvent(2, "SG2", "static", 410 * MS, 600 * MS, 3, 0, 3)  # hold right after DG2
     score = score_stream([ScoredDecision(450 * MS, "DG2"), ScoredDecision(460 * MS, "SG2")], events, *_truth())
     assert score.true_positives == 2 and score.false_activations == 0
+
+
+def _calibration_record():
+    """Two SGs (correct at 0.6), an idle static sample (0.5), two DGs: DG1's block first holds a wrong
+    confident class (DG2 at 0.92) before the right one (0.995); block-end scores are weak (0.5)."""
+    from gesture_hri.online.decision import ScoreInput
+    from gesture_hri.online.decision_calibration import ScoreRecord
+
+    events = [GestureEvent(0, "SG1", "static", 100 * MS, 200 * MS, 3, 0, 3),
+              GestureEvent(1, "DG1", "dynamic", 300 * MS, 500 * MS, 3, 0, 101),
+              GestureEvent(2, "DG2", "dynamic", 700 * MS, 900 * MS, 3, 0, 101),
+              GestureEvent(3, "SG2", "static", 1100 * MS, 1200 * MS, 3, 0, 3)]
+    phase = np.full(1600, IDLE)
+    for e in events:
+        phase[e.start_stamp // MS:e.end_stamp // MS + 1] = PH_STATIC if e.kind == "static" else PH_DYNAMIC
+    scores = [ScoreInput(STATIC, 1, np.array([0.6, 0.4]), ("SG1", "SG2"), 110 * MS, 1, False, True)]
+    for seg, start, right in ((2, 300, 0), (3, 700, 1)):
+        for e in range(1, 151):
+            p = np.full(2, 0.5)
+            if right == 0 and 10 <= e <= 30:
+                p = np.array([0.08, 0.92])
+            elif e >= 40:
+                p = np.eye(2)[right] * 0.99 + 0.005
+            scores.append(ScoreInput(DYNAMIC, seg, p, ("DG1", "DG2"), (start + e) * MS, e, False, True))
+        scores.append(ScoreInput(DYNAMIC, seg, np.array([0.5, 0.5]) + 0.01 * (np.eye(2)[right] - 0.5), ("DG1", "DG2"),
+                                 (start + 200) * MS, 200, True, True))
+    scores += [ScoreInput(STATIC, 4, np.array([0.4, 0.6]), ("SG1", "SG2"), 1110 * MS, 1, False, True),
+               ScoreInput(STATIC, 5, np.array([0.5, 0.5]), ("SG1", "SG2"), 1500 * MS, 1, False, True)]  # idle
+    return ScoreRecord(scores, events, np.arange(1600) * MS, phase)
+
+
+def test_decision_calibration_maximises_f1_under_the_early_precision_constraint():
+    from gesture_hri.online.decision_calibration import fit_decision_params, replay_decisions
+
+    record = _calibration_record()
+    fit = fit_decision_params([record], min_early_precision=0.95)
+    p = fit.params
+    assert 0.5 < p.tau_static <= 0.6  # accepts both SGs, rejects the idle sample
+    assert p.early_commit and (p.tau_early > 0.92 or p.min_early_frames > 30)  # the wrong streak is skipped
+    assert fit.early_precision == 1.0
+    assert fit.f1 == pytest.approx(1.0) and fit.early_commits == 2
+    labels = [(d.label, d.early) for d in replay_decisions(record, p)]
+    assert labels == [("SG1", False), ("DG1", True), ("DG2", True), ("SG2", False)]
+    # Without a usable early rule (wrong streak everywhere above tau_early) the fit turns early commits off.
+    low = fit_decision_params([record], min_early_precision=0.95,
+                              dynamic_grid={"tau_dynamic": (0.3, 0.9), "tau_early": (0.9,), "early_frames": (5,),
+                                            "min_early_frames": (10,)})
+    assert not low.params.early_commit and low.params.tau_dynamic == 0.3 and low.f1 == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="no calibration streams"):
+        fit_decision_params([])

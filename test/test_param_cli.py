@@ -6,6 +6,7 @@ import time
 import pytest
 from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState
 
+from gesture_hri.online.params_file import read_node_parameters
 from gesture_hri.ros import qos
 from gesture_hri.ros.graph import REPO, ros_env
 from gesture_hri.ros.time import from_ns
@@ -39,8 +40,10 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     assert probe.wait_for(lambda: len(decisions) == 1, timeout=5)
     assert decisions[0][1].label == "SG1" and decisions[0][1].segment_id == 1
 
+    shipped = float(read_node_parameters(REPO / "params/decision.yaml", "decision")["tau_static"])
+    assert shipped < 0.9
     got = param(domain_id, "get", "decision", "tau_static")
-    assert got.returncode == 0 and float(got.stdout.strip()) == pytest.approx(0.8), got
+    assert got.returncode == 0 and float(got.stdout.strip()) == pytest.approx(shipped), got
     done = param(domain_id, "set", "decision", "tau_static", "0.95")
     assert done.returncode == 0, done.stdout + done.stderr
     assert float(param(domain_id, "get", "/decision", "tau_static").stdout.strip()) == pytest.approx(0.95)

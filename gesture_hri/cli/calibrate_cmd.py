@@ -1,4 +1,5 @@
-"""`gesture-hri calibrate`: fit the segmentation thresholds on composed streams (genetic algorithm)."""
+"""`gesture-hri calibrate`: fit the segmentation thresholds (genetic algorithm) or, with ``--decision``,
+the decision thresholds (grid search on recorded classifier outputs) on composed streams."""
 import time
 
 from gesture_hri.online.calibration import calibrate_segmentation
@@ -9,7 +10,8 @@ from gesture_hri.stream.compose import compose
 
 
 def register(subparsers):
-    p = subparsers.add_parser("calibrate", help="fit the segmentation thresholds on composed streams (writes params/)")
+    p = subparsers.add_parser("calibrate", help="fit the segmentation (or, --decision, the decision) thresholds on "
+                                               "composed streams (writes params/)")
     p.add_argument("--scenario", nargs="+", default=["default"],
                    help="scenario names/files to compose (default: default)")
     p.add_argument("--seeds", nargs="+", type=int, default=[10, 11],
@@ -21,11 +23,26 @@ def register(subparsers):
     p.add_argument("--maxiter", type=int, default=60, help="generations of the evolutionary search")
     p.add_argument("--popsize", type=int, default=12, help="population size factor (x number of parameters)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search")
-    p.add_argument("--out", default="params/segmentation.yaml", help="parameter file to write")
+    p.add_argument("--out", default=None,
+                   help="parameter file to write (default: params/segmentation.yaml, or params/decision.yaml)")
+    d = p.add_argument_group("decision thresholds (--decision)")
+    d.add_argument("--decision", action="store_true",
+                   help="fit tau_static, tau_dynamic, tau_early, early_frames, min_early_frames instead")
+    d.add_argument("--models", default="models", help="deployed models (gesture-hri train); the static model is "
+                                                      "refitted per stream without that stream's subjects")
+    d.add_argument("--dg-subjects", nargs="+", type=int, default=[101, 102, 103, 104],
+                   help="dynamic-data subjects of the streams, unseen by the DG models (default: 101-104 of the "
+                        "scenario's synthetic set, whose DG models are trained on another seed)")
+    d.add_argument("--segmentation", default="params/segmentation.yaml", help="segmentation parameters to use")
+    d.add_argument("--min-early-precision", type=float, default=0.95,
+                   help="fraction of early commits that must be correct (default 0.95)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if args.decision:
+        return run_decision(args)
+    args.out = args.out or "params/segmentation.yaml"
     streams, names = [], []
     for scenario in args.scenario:
         for seed in args.seeds:
@@ -61,3 +78,52 @@ def run(args) -> int:
     print(f"written to {args.out}")
     return 0
 
+
+
+def run_decision(args) -> int:
+    """Fit the decision thresholds on cross-fitted classifier outputs; write params/decision.yaml."""
+    from gesture_hri.data.locate import find_data_dir, static_file
+    from gesture_hri.data.uc2017 import load_static
+    from gesture_hri.online.decision_calibration import cross_fitted_static, fit_decision_params, record_scores
+    from gesture_hri.online.params_file import read_node_parameters
+    from gesture_hri.recognition.deployed import load_deployed
+    from gesture_hri.recognition.training import make_deployable
+
+    out = args.out or "params/decision.yaml"
+    subjects = list(args.subjects or [1, 2, 3, 4, 5])
+    if len(subjects) < 3 or len(args.dg_subjects) < 2:
+        raise SystemExit("calibrate --decision: needs at least 3 --subjects and 2 --dg-subjects")
+    seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
+    models = load_deployed(args.models)
+    static_set = load_static(static_file(args.data or find_data_dir()))
+    records, names = [], []
+    t0 = time.perf_counter()
+    for i, (scenario, seed) in enumerate((sc, sd) for sc in args.scenario for sd in args.seeds):
+        pair = [subjects[i % len(subjects)], subjects[(i + 1) % len(subjects)]]
+        dg_pair = [args.dg_subjects[i % len(args.dg_subjects)], args.dg_subjects[(i + 1) % len(args.dg_subjects)]]
+        stream = compose(scenario_variant(scenario, seed=seed, subjects=pair, dg_subjects=dg_pair), args.data)
+        fold = cross_fitted_static(models, static_set, subjects, pair, lambda: make_deployable("sg"))
+        records.append(record_scores(fold, seg, stream, fuse_stream(stream)))
+        names.append(f"{stream.name} (seed {seed}, subjects {pair}, DG subjects {dg_pair}, {stream.duration_s:.0f} s)")
+        print(f"  recorded {names[-1]}")
+    fit = fit_decision_params(records, min_early_precision=args.min_early_precision)
+    early = (f"{fit.early_commits} early commits, {100 * fit.early_precision:.0f} % correct" if fit.early_commits
+             else "no early commits")
+    print(f"done in {time.perf_counter() - t0:.1f} s ({fit.candidates} candidates): event F1 {fit.f1:.3f} "
+          f"(precision {fit.precision:.3f}, recall {fit.recall:.3f}), {early}")
+    header = (f"Decision node (gesture-hri run decision --ros-args --params-file {out}).\n"
+              "All of these can be changed while the node runs: gesture-hri param set decision tau_static 0.9\n"
+              "Rule (docs/online.md): SG_t if p >= tau_static and motion static; DG_t if the full-gesture\n"
+              "p >= tau_dynamic at the block's end; early commit of a dynamic gesture when the same class\n"
+              "keeps an online score >= tau_early for early_frames consecutive frames, at least\n"
+              "min_early_frames into the block. At most one decision per segment.\n"
+              f"Written by `gesture-hri calibrate --decision` (grid search, early commits >= "
+              f"{100 * args.min_early_precision:.0f} % correct) for the models of {args.models}, static model\n"
+              f"refitted without each stream's subjects, on: {'; '.join(names)}.\n"
+              f"Event F1 on these streams {fit.f1:.3f} (precision {fit.precision:.3f}, recall {fit.recall:.3f}), "
+              f"{early}.\nRe-run after retraining the models: the scores' scale depends on the model.")
+    write_node_parameters(out, "decision", fit.params.as_dict(), header)
+    for name, value in fit.params.as_dict().items():
+        print(f"  {name:<18} {value}")
+    print(f"written to {out}")
+    return 0

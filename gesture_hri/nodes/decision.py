@@ -46,7 +46,6 @@ class Decision(Node):
         self.create_subscription(MotionState, "/motion/state", self.on_motion, qos.SENSOR)
         self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
         self.decisions = 0
-        # A periodic wake-up also lets the spin loop see Ctrl-C / TERM while no message arrives.
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
 

@@ -38,7 +38,6 @@ class DGClassifier(Node):
         self.pub = self.create_publisher(GestureScores, "/gesture/dynamic_scores", qos.RELIABLE)
         self.create_subscription(HandFrame, "/hand/frame", self.on_frame, qos.SENSOR)
         self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
-        # A periodic wake-up also lets the spin loop see Ctrl-C / TERM while no message arrives.
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
         self.get_logger().info(f"online model {self.online_name}, full model {self.full_name} from {models_dir}")

@@ -26,7 +26,6 @@ class SGClassifier(Node):
         self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
         self.classified = 0
         self.rejected = 0
-        # A periodic wake-up also lets the spin loop see Ctrl-C / TERM while no message arrives.
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
         self.get_logger().info(f"static model {self.model_name} from {models_dir}")

@@ -51,6 +51,20 @@ class DecisionParams:
 
 
 @dataclass(frozen=True)
+class ScoreInput:
+    """One classifier output given to the rule (the fields of GestureScores, plus the motion check)."""
+
+    kind: int  # STATIC or DYNAMIC
+    segment_id: int
+    proba: np.ndarray
+    class_names: tuple
+    stamp_ns: int
+    elapsed_frames: int
+    final: bool
+    motion_ok: bool  # the latest motion state agrees with the kind (static / dynamic)
+
+
+@dataclass(frozen=True)
 class Decision:
     """An accepted gesture (the fields of gesture_hri_msgs/GestureDecision)."""
 
@@ -109,6 +123,14 @@ class DecisionRule:
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), True,
                             int(elapsed_frames))
         return None
+
+    def apply(self, score: ScoreInput) -> Decision | None:
+        """Dispatch one `ScoreInput` to `static_scores` or `dynamic_scores`."""
+        if score.kind == STATIC:
+            return self.static_scores(score.segment_id, score.proba, score.class_names, score.stamp_ns,
+                                      score.motion_ok)
+        return self.dynamic_scores(score.segment_id, score.proba, score.class_names, score.stamp_ns,
+                                   score.elapsed_frames, score.final, score.motion_ok)
 
     def abort(self, segment_id: int) -> None:
         """An aborted block (invalid data): nothing will be decided for it."""

@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gesture_hri.online.decision import DecisionParams, DecisionRule
+from gesture_hri.online.decision import (DYNAMIC as KIND_DYNAMIC, STATIC as KIND_STATIC, DecisionParams, DecisionRule,
+                                         ScoreInput)
 from gesture_hri.online.dynamic_block import DynamicBlockClassifier
 from gesture_hri.online.segmentation import (DYNAMIC, DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
                                              SegmentationParams, Segmenter)
@@ -25,6 +26,7 @@ class PipelineRun:
     processing_s: list = field(default_factory=list)  # per decision: compute time from its frame's arrival
     events: list = field(default_factory=list)  # SegmentEventData
     states: list = field(default_factory=list)  # (stamp_ns, state) per measured frame
+    scores: list = field(default_factory=list)  # ScoreInput: every classifier output given to the rule
 
 
 class OnlineRecognizer:
@@ -54,7 +56,7 @@ class OnlineRecognizer:
         result = self.segmenter.process(stamp_ns, frame)
         if result.measure is not None:
             out.states.append((result.stamp_ns, result.state))
-        decisions = []
+        inputs = []
         scores = self.dynamic.add_frame(stamp_ns, frame)
         for event in result.events:
             out.events.append(event)
@@ -63,8 +65,8 @@ class OnlineRecognizer:
             elif event.event == DYNAMIC_END:
                 final = self.dynamic.end(event.segment_id, event.length)
                 if final is not None:
-                    decisions.append(self.rule.dynamic_scores(final.segment_id, final.proba, names_d, stamp_ns,
-                                                              final.elapsed_frames, True))
+                    inputs.append(ScoreInput(KIND_DYNAMIC, final.segment_id, final.proba, names_d, stamp_ns,
+                                             final.elapsed_frames, True, True))
                 scores = None
             elif event.event == DYNAMIC_ABORT:
                 self.dynamic.abort(event.segment_id)
@@ -72,9 +74,10 @@ class OnlineRecognizer:
                 scores = None
             elif event.event == STATIC_SAMPLE:
                 proba = self.models.classify_static(event.frame)
-                decisions.append(self.rule.static_scores(event.segment_id, proba, names_s, stamp_ns,
-                                                         result.state != DYNAMIC))
+                inputs.append(ScoreInput(KIND_STATIC, event.segment_id, proba, names_s, stamp_ns, 1, False,
+                                         result.state != DYNAMIC))
         if scores is not None:
-            decisions.append(self.rule.dynamic_scores(scores.segment_id, scores.proba, names_d, stamp_ns,
-                                                      scores.elapsed_frames, False, result.state == DYNAMIC))
-        return [d for d in decisions if d is not None]
+            inputs.append(ScoreInput(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, stamp_ns,
+                                     scores.elapsed_frames, False, result.state == DYNAMIC))
+        out.scores.extend(inputs)
+        return [d for d in (self.rule.apply(i) for i in inputs) if d is not None]

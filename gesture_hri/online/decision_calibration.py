@@ -1,0 +1,133 @@
+"""Calibration of the decision thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames).
+
+The decision rule does not feed back into segmentation or classification, so the
+classifier outputs of a stream (`PipelineRun.scores`) are recorded once per
+calibration stream and the rule is replayed on them for every candidate
+parameter set (`replay_decisions`). `fit_decision_params` searches a grid and
+keeps the set with the best pooled event F1 among those whose early commits are
+at least ``min_early_precision`` correct (a set without early commits always
+qualifies). Static and dynamic decisions are independent, so the two parts of
+the grid are searched separately and combined by their pooled F1.
+
+Calibration streams must come from subjects the scoring models did not see; for
+the static model, `cross_fitted_static` refits it without the stream's subjects.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule
+from gesture_hri.online.pipeline import OnlineRecognizer
+from gesture_hri.online.scoring import ScoredDecision, score_stream
+
+STATIC_GRID = {"tau_static": tuple(round(0.2 + 0.05 * i, 2) for i in range(16))}  # 0.2 .. 0.95
+DYNAMIC_GRID = {
+    "tau_dynamic": (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9),
+    "tau_early": (0.8, 0.9, 0.95, 0.98, 0.99, 0.995),
+    "early_frames": (3, 5, 10, 20, 40),
+    "min_early_frames": (10, 30, 60),
+}
+
+
+@dataclass
+class ScoreRecord:
+    """The classifier outputs of one calibration stream, with its ground truth."""
+
+    scores: list  # ScoreInput, in processing order
+    events: list  # GestureEvent
+    truth_stamps_ns: np.ndarray
+    phase: np.ndarray
+
+
+@dataclass(frozen=True)
+class DecisionFit:
+    """Result of `fit_decision_params`: the parameters and their pooled score on the calibration streams."""
+
+    params: DecisionParams
+    f1: float
+    precision: float
+    recall: float
+    early_commits: int
+    early_precision: float
+    candidates: int
+
+    def as_dict(self) -> dict:
+        return {**self.params.as_dict(), "f1": self.f1, "precision": self.precision, "recall": self.recall,
+                "early_commits": self.early_commits, "early_precision": self.early_precision}
+
+
+def record_scores(models, segmentation, stream, fused, buffer_frames: int = 64,
+                  min_excursion_cm: float = 8.0) -> ScoreRecord:
+    """Run the pipeline on a composed ``stream`` (fused frames ``fused``) and keep its classifier outputs."""
+    run = OnlineRecognizer(models, segmentation, DecisionParams(), buffer_frames, min_excursion_cm).run(
+        fused.stamps_ns, fused.frames)
+    return ScoreRecord(run.scores, list(stream.events), np.asarray(stream.glove_stamps), np.asarray(stream.truth.phase))
+
+
+def replay_decisions(record: ScoreRecord, params: DecisionParams, kinds=(STATIC, DYNAMIC)) -> list:
+    """The decisions the rule with ``params`` takes on a recorded stream (only inputs of ``kinds``)."""
+    rule = DecisionRule(params)
+    return [d for d in (rule.apply(s) for s in record.scores if s.kind in kinds) if d is not None]
+
+
+def _counts(records, params, kinds) -> tuple[int, int, int, int]:
+    """(true positives, decisions, early commits, correct early commits) pooled over ``records``."""
+    tp = dec = early = early_ok = 0
+    for r in records:
+        decisions = [ScoredDecision(d.stamp_ns, d.label, d.early) for d in replay_decisions(r, params, kinds)]
+        s = score_stream(decisions, r.events, r.truth_stamps_ns, r.phase)
+        tp, dec, early, early_ok = tp + s.true_positives, dec + s.decisions, early + s.early_commits, \
+            early_ok + s.early_correct
+    return tp, dec, early, early_ok
+
+
+def fit_decision_params(records, base: DecisionParams | None = None, min_early_precision: float = 0.95,
+                        static_grid: dict | None = None, dynamic_grid: dict | None = None) -> DecisionFit:
+    """Grid search of the decision thresholds on recorded calibration streams (see the module docstring)."""
+    if not records:
+        raise ValueError("no calibration streams to fit the decision thresholds on")
+    if not 0.0 <= min_early_precision <= 1.0:
+        raise ValueError(f"min_early_precision must be in [0, 1], got {min_early_precision}")
+    base = base or DecisionParams()
+    static_grid, dynamic_grid = static_grid or STATIC_GRID, dynamic_grid or DYNAMIC_GRID
+    n_events = sum(len(r.events) for r in records)
+
+    static = []
+    for values in itertools.product(*static_grid.values()):
+        p = replace(base, **dict(zip(static_grid, values)))
+        static.append((p, _counts(records, p, (STATIC,))))
+    dynamic = []
+    for values in itertools.product(*dynamic_grid.values()):
+        p = replace(base, early_commit=True, **dict(zip(dynamic_grid, values)))
+        dynamic.append((p, _counts(records, p, (DYNAMIC,))))
+    for tau in dynamic_grid.get("tau_dynamic", (base.tau_dynamic,)):  # early commits off
+        p = replace(base, early_commit=False, tau_dynamic=tau)
+        dynamic.append((p, _counts(records, p, (DYNAMIC,))))
+    dynamic = [(p, c) for p, c in dynamic if c[2] == 0 or c[3] / c[2] >= min_early_precision]
+
+    best = None
+    for (ps, (tp_s, dec_s, _, _)), (pd, (tp_d, dec_d, early, early_ok)) in itertools.product(static, dynamic):
+        tp, dec = tp_s + tp_d, dec_s + dec_d
+        f1 = 2 * tp / (n_events + dec) if n_events + dec else 0.0
+        key = (f1, early_ok, -dec)
+        if best is None or key > best[0]:
+            params = replace(pd, **{name: getattr(ps, name) for name in static_grid})
+            best = (key, params, tp, dec, early, early_ok)
+    _, params, tp, dec, early, early_ok = best
+    return DecisionFit(params, best[0][0], tp / dec if dec else 1.0, tp / n_events if n_events else 1.0, early,
+                       early_ok / early if early else float("nan"), len(static) * len(dynamic))
+
+
+def cross_fitted_static(models, static_set, train_subjects, held_out, make_model):
+    """``models`` with the static model refitted on ``train_subjects`` minus ``held_out`` (a `DeployedModels`)."""
+    from gesture_hri.recognition.deployed import DeployedModels
+
+    keep = np.isin(static_set.subjects, list(train_subjects)) & ~np.isin(static_set.subjects, list(held_out))
+    if not np.any(keep):
+        raise ValueError(f"no static training data left for subjects {sorted(train_subjects)} minus {sorted(held_out)}")
+    sg = make_model()
+    sg.fit(static_set.frames[keep], static_set.labels[keep])
+    return DeployedModels(sg, models.dg_online, models.dg_full, models.metadata)
