@@ -1,13 +1,18 @@
 """`gesture-hri train`: train and save the deployable SG and DG models."""
 import json
+import sys
 
+from gesture_hri.data.locate import DataNotFoundError
+from gesture_hri.data.sources import REAL_MODELS_DIR, SYNTHETIC_MODELS_DIR, default_models_dir
 from gesture_hri.recognition.training import ONLINE_CHOICES, train_deployable
 
 
 def register(subparsers):
     p = subparsers.add_parser("train", help="train the deployable gesture models (SG, online DG, full DG)")
     p.add_argument("--data", default=None, help="UC2017 data directory (default: data discovery)")
-    p.add_argument("--out", default="models", help="output models directory (default: models)")
+    p.add_argument("--out", default=None,
+                   help=f"output models directory (default: {REAL_MODELS_DIR}, or {SYNTHETIC_MODELS_DIR} "
+                        f"when the UC2017 static files are absent and SYNTHETIC data are used)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--online-model", choices=ONLINE_CHOICES, default="lstm",
                    help="online DG model family (default: lstm, the best on the benchmark)")
@@ -16,12 +21,17 @@ def register(subparsers):
 
 
 def run(args) -> int:
-    summary = train_deployable(args.data, args.out, seed=args.seed, online=args.online_model,
-                               progress=not args.no_progress)
+    try:
+        out = args.out if args.out is not None else default_models_dir(args.data)
+        summary = train_deployable(args.data, out, seed=args.seed, online=args.online_model,
+                                   progress=not args.no_progress)
+    except DataNotFoundError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     for role, info in summary.items():
         tag = " (SYNTHETIC data)" if info["synthetic"] else ""
         print(f"{role:<10} {info['model']:<26} train {info['train_s']:6.1f} s   "
               f"hold-out accuracy {100 * info['holdout_accuracy']:5.1f} %{tag}")
-    print(f"models written to {args.out}")
+    print(f"models written to {out}")
     print(json.dumps({r: {k: v for k, v in i.items() if k != "params"} for r, i in summary.items()}))
     return 0

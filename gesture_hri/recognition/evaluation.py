@@ -48,6 +48,49 @@ def evaluate_split(name, factory, data, split, fractions=COMPLETIONS) -> dict:
     return row
 
 
+def _calibrated_accuracy(model, data, idx, calibration_idx_of) -> float | None:
+    if len(idx) == 0:
+        return None
+    correct = 0
+    for s in np.unique(data.subjects[idx]):
+        rows = idx[data.subjects[idx] == s]
+        model.calibrate(data.frames[calibration_idx_of(s, rows)])
+        correct += int(np.sum(model.predict(data.frames[rows]) == data.labels[rows]))
+    return correct / len(idx)
+
+
+def evaluate_split_calibrated(name, factory, data, split) -> dict:
+    """`evaluate_split` for SG models with user calibration (``fit(frames, y, subjects)``, ``calibrate``).
+
+    Each user is calibrated with unlabelled frames of their own: a trained subject with
+    their training frames, the held-out subject with all of their frames.
+    """
+    t0 = time.perf_counter()
+    model = factory().fit(data.frames[split.train], data.labels[split.train], subjects=data.subjects[split.train])
+    row = {"model": name, "online": False, "train_s": time.perf_counter() - t0}
+    trained = set(data.subjects[split.train].tolist())
+
+    def calibration_idx(s, rows):
+        return split.train[data.subjects[split.train] == s] if s in trained else rows
+
+    t0 = time.perf_counter()
+    for part in ("train", "val", "test", "other"):
+        row[part] = _calibrated_accuracy(model, data, np.asarray(getattr(split, part)), calibration_idx)
+    row["test_s"] = time.perf_counter() - t0
+    row["fitted"] = model
+    return row
+
+
+def evaluate_loso_calibrated(factory, data) -> dict:
+    """LOSO for SG models with user calibration: the left-out user is calibrated with their own frames."""
+    from gesture_hri.recognition.protocol import loso_folds
+    out = {}
+    for subject, train, test in loso_folds(data.subjects):
+        model = factory().fit(data.frames[train], data.labels[train], subjects=data.subjects[train])
+        out[subject] = _calibrated_accuracy(model, data, test, lambda s, rows: rows)
+    return out
+
+
 def evaluate_loso(factory, data, fractions=COMPLETIONS) -> dict:
     """Leave-one-subject-out: {subject: accuracy (or list per completion for online models)}."""
     from gesture_hri.recognition.protocol import loso_folds

@@ -1,11 +1,17 @@
-"""Full-gesture DG classifiers: Psi -> channel scaling -> CI or PV features -> head."""
+"""Full-gesture DG classifiers: Psi -> channel scaling -> CI or PV features -> head.
+
+``augment`` adds that many augmented copies of every training sample (speed, time warp,
+amplitude, rotation about the vertical axis, glove fit; see `augmentation`).
+"""
 import numpy as np
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
-from sklearn.ensemble import RandomForestClassifier
+from sklearn.ensemble import RandomForestClassifier, VotingClassifier
+from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import KNeighborsClassifier
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
+from gesture_hri.recognition.augmentation import expand_dynamic
 from gesture_hri.recognition.cubic_resample import CubicResample
 from gesture_hri.recognition.heads import rbf_svm
 from gesture_hri.recognition.estimator import GestureModel
@@ -14,7 +20,7 @@ from gesture_hri.recognition.principal_vector import PrincipalVectorFeatures
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
 from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
-FULL_METHODS = ("ann", "lda", "knn", "rf", "svm")
+FULL_METHODS = ("ann", "lda", "knn", "rf", "svm", "lr", "ann+lr")
 FULL_FEATURES = ("ci", "pv")
 
 
@@ -31,6 +37,11 @@ def make_full_head(method: str, features: str, seed: int = 0):
         return RandomForestClassifier(n_estimators=200, random_state=seed)
     if method == "svm":
         return rbf_svm(10.0, seed)
+    if method == "lr":
+        return LogisticRegression(C=0.1, max_iter=3000)
+    if method == "ann+lr":
+        members = [(m, make_full_head(m, features, seed)) for m in ("ann", "lr")]
+        return VotingClassifier(members, voting="soft")
     raise ValueError(f"unknown full-gesture method '{method}'; choose from {FULL_METHODS}")
 
 
@@ -39,11 +50,13 @@ class FullGestureClassifier(GestureModel):
 
     input_kind = "dynamic"
 
-    def __init__(self, features: str = "ci", method: str = "ann", n_knots: int = 20, seed: int = 0):
+    def __init__(self, features: str = "ci", method: str = "ann", n_knots: int = 20, seed: int = 0,
+                 augment: int = 0):
         self.features = features
         self.method = method
         self.n_knots = n_knots
         self.seed = seed
+        self.augment = augment
 
     def _feature_params(self):
         if self.features == "ci":
@@ -59,9 +72,15 @@ class FullGestureClassifier(GestureModel):
     def fit(self, samples, y):
         self.pipeline_ = make_pipeline(LocalFrame(), ChannelScaler(), self._extractor(), StandardScaler(),
                                        make_full_head(self.method, self.features, self.seed))
-        self.pipeline_.fit(list(samples), np.asarray(y))
+        samples, y = list(samples), np.asarray(y)
+        if self.augment:
+            samples, y = expand_dynamic(samples, y, self.augment, seed=self.seed)
+        self.pipeline_.fit(samples, y)
         self.classes_ = np.asarray(self.pipeline_.classes_)
         return self
 
     def predict_proba(self, samples):
         return self.pipeline_.predict_proba(list(samples))
+
+    def __setstate__(self, state):
+        self.__dict__.update({"augment": 0, **state})  # model files from before the augment option

@@ -3,6 +3,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from gesture_hri.recognition.augmentation import expand_dynamic
 from gesture_hri.recognition.estimator import OnlineGestureModel
 from gesture_hri.recognition.local_frame import LocalFrameTracker, to_local_frame
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
@@ -10,6 +11,7 @@ from gesture_hri.recognition.torch_nets import (CausalCNNNet, LSTMNet, load_modu
                                                module_to_bytes)
 
 SEQUENCE_ARCHS = ("lstm", "cnn")
+SCHEDULES = ("constant", "onecycle")
 
 
 class SequenceNetClassifier(OnlineGestureModel):
@@ -17,11 +19,15 @@ class SequenceNetClassifier(OnlineGestureModel):
 
     The loss weights timesteps after ``late_from`` of the gesture by ``late_weight``
     (the paper weights later timesteps more so the model is best near the end).
+    ``augment`` adds that many augmented copies of every training sample
+    (`augmentation.expand_dynamic`); ``schedule="onecycle"`` uses a one-cycle learning
+    rate (peak ``lr``) instead of a constant one; gradients are clipped to norm ``clip``.
     """
 
     def __init__(self, arch: str = "lstm", dense: int = 512, hidden: int = 256, noise_std: float = 0.4,
                  dropout: float = 0.5, epochs: int = 30, lr: float = 2e-3, batch_size: int = 32,
-                 late_from: float = 0.5, late_weight: float = 2.0, seed: int = 0):
+                 late_from: float = 0.5, late_weight: float = 2.0, augment: int = 0, schedule: str = "constant",
+                 clip: float = 0.0, seed: int = 0):
         self.arch = arch
         self.dense = dense
         self.hidden = hidden
@@ -32,6 +38,9 @@ class SequenceNetClassifier(OnlineGestureModel):
         self.batch_size = batch_size
         self.late_from = late_from
         self.late_weight = late_weight
+        self.augment = augment
+        self.schedule = schedule
+        self.clip = clip
         self.seed = seed
 
     def _feature_params(self):
@@ -49,8 +58,12 @@ class SequenceNetClassifier(OnlineGestureModel):
 
     def fit(self, samples, y, progress=None):
         """Train; ``progress`` is an optional callable(epoch, loss) for progress bars."""
-        samples = list(samples)
-        self.classes_, yi = np.unique(np.asarray(y), return_inverse=True)
+        samples, y = list(samples), np.asarray(y)
+        if self.schedule not in SCHEDULES:
+            raise ValueError(f"unknown schedule '{self.schedule}'; choose from {SCHEDULES}")
+        if self.augment:
+            samples, y = expand_dynamic(samples, y, self.augment, seed=self.seed)
+        self.classes_, yi = np.unique(y, return_inverse=True)
         self.channels_ = ChannelScaler().fit([to_local_frame(s) for s in samples])
         scaled = self._scaled(samples)
         torch.manual_seed(self.seed)
@@ -58,6 +71,9 @@ class SequenceNetClassifier(OnlineGestureModel):
         self.net_ = self._build(scaled[0].shape[1], len(self.classes_))
         opt = torch.optim.Adam(self.net_.parameters(), lr=self.lr)
         lengths = np.array([len(s) for s in scaled])
+        n_batches = int(np.ceil(len(scaled) / self.batch_size))
+        sched = (torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=self.lr, total_steps=self.epochs * n_batches)
+                 if self.schedule == "onecycle" else None)
         for epoch in range(self.epochs):
             self.net_.train()
             order = rng.permutation(len(scaled))
@@ -81,7 +97,11 @@ class SequenceNetClassifier(OnlineGestureModel):
                 loss = (ce * w).sum() / w.sum()
                 opt.zero_grad()
                 loss.backward()
+                if self.clip:
+                    nn.utils.clip_grad_norm_(self.net_.parameters(), self.clip)
                 opt.step()
+                if sched is not None:
+                    sched.step()
                 total += loss.item()
             if progress is not None:
                 progress(epoch, total / len(batches))
@@ -113,7 +133,7 @@ class SequenceNetClassifier(OnlineGestureModel):
 
     def __setstate__(self, state):
         net = state.get("net_")
-        self.__dict__.update(state)
+        self.__dict__.update({"augment": 0, "schedule": "constant", "clip": 0.0, **state})  # older model files
         if isinstance(net, bytes):
             self.net_ = load_module_bytes(self._build(len(self.channels_.mean_), len(self.classes_)), net)
             self.stepper_ = make_stepper(self.net_)

@@ -29,3 +29,34 @@ class StaticFeatures(BaseEstimator, TransformerMixin):
 
     def transform(self, frames):
         return (select_static_features(frames) - self.mean_) / self.scale_
+
+
+class UserGloveCalibration(BaseEstimator, TransformerMixin):
+    """Standardise the glove channels of (N, 28) frames with one user's own per-sensor mean / std.
+
+    Fitted on unlabelled frames of that user (a calibration recording); other channels
+    pass through unchanged.
+    """
+
+    def fit(self, frames, y=None):
+        glove = np.asarray(frames, dtype=np.float64)[:, ch.GLOVE]
+        if len(glove) < 2:
+            raise ValueError(f"user calibration needs at least 2 frames, got {len(glove)}")
+        self.mean_ = glove.mean(axis=0)
+        std = glove.std(axis=0)
+        self.scale_ = np.where(std > 1e-9, std, 1.0)
+        return self
+
+    def transform(self, frames):
+        out = np.array(frames, dtype=np.float64, copy=True)
+        out[:, ch.GLOVE] = (out[:, ch.GLOVE] - self.mean_) / self.scale_
+        return out
+
+    @staticmethod
+    def per_subject(frames, subjects) -> np.ndarray:
+        """Calibrate every subject's frames with that subject's own statistics."""
+        out = np.array(frames, dtype=np.float64, copy=True)
+        for s in np.unique(subjects):
+            rows = subjects == s
+            out[rows] = UserGloveCalibration().fit(frames[rows]).transform(frames[rows])
+        return out

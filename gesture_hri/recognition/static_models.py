@@ -1,22 +1,37 @@
-"""Static-gesture classifiers: glove + pitch features -> one of several heads."""
+"""Static-gesture classifiers: glove + pitch features -> one of several heads.
+
+Tree-ensemble heads (rf, et) are evaluated with `CompiledForest` at inference (same
+probabilities as scikit-learn, ~100x faster for one frame). ``augment`` adds that
+many glove-fit-augmented copies of the training frames (`augmentation`).
+``user_calibration=True`` standardises each user's glove channels with statistics
+of that user's own unlabelled frames: per training subject in `fit` (``subjects``
+required), and for the current user through `calibrate(frames)` before predicting.
+"""
 import numpy as np
 from sklearn.discriminant_analysis import QuadraticDiscriminantAnalysis
-from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier, VotingClassifier
+from sklearn.ensemble import (ExtraTreesClassifier, HistGradientBoostingClassifier,
+                              RandomForestClassifier, VotingClassifier)
 from sklearn.gaussian_process import GaussianProcessClassifier
 from sklearn.gaussian_process.kernels import RBF
 from sklearn.naive_bayes import GaussianNB
 from sklearn.neighbors import KNeighborsClassifier
 
-from gesture_hri.recognition.heads import rbf_svm
+from gesture_hri.recognition.augmentation import expand_static
+from gesture_hri.recognition.compiled_forest import CompiledForest
 from gesture_hri.recognition.estimator import GestureModel
-from gesture_hri.recognition.static_features import StaticFeatures
+from gesture_hri.recognition.heads import rbf_svm
+from gesture_hri.recognition.static_features import StaticFeatures, UserGloveCalibration
 from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
-STATIC_METHODS = ("ann", "qda", "svm", "gp", "knn", "nb", "rf", "et", "ensemble")
+STATIC_METHODS = ("ann", "qda", "svm", "gp", "knn", "nb", "rf", "et", "hgb", "ensemble")
 STATIC_METHOD_LABELS = {
     "ann": "ANN", "qda": "QDA", "svm": "RBF SVM", "gp": "Gaussian Process", "knn": "KNN",
-    "nb": "Naive Bayes", "rf": "Random Forest", "et": "Extra Trees", "ensemble": "ET+SVM+ANN vote",
+    "nb": "Naive Bayes", "rf": "Random Forest", "et": "Extra Trees", "hgb": "Hist. gradient boosting",
+    "ensemble": "ET+SVM+ANN vote",
 }
+# Extra trees: 200 trees, 30 % of the features per split (chosen by leave-one-subject-out
+# over the paper split's training subjects 1-6 only).
+ET_TREES, ET_MAX_FEATURES = 200, 0.3
 
 
 def make_static_head(method: str, seed: int = 0):
@@ -37,7 +52,9 @@ def make_static_head(method: str, seed: int = 0):
     if method == "rf":
         return RandomForestClassifier(n_estimators=100, random_state=seed)
     if method == "et":
-        return ExtraTreesClassifier(n_estimators=300, random_state=seed)
+        return ExtraTreesClassifier(n_estimators=ET_TREES, max_features=ET_MAX_FEATURES, random_state=seed)
+    if method == "hgb":
+        return HistGradientBoostingClassifier(max_iter=200, learning_rate=0.1, early_stopping=True, random_state=seed)
     if method == "ensemble":
         return VotingClassifier([("et", make_static_head("et", seed)), ("svm", make_static_head("svm", seed)),
                                  ("ann", make_static_head("ann", seed))], voting="soft")
@@ -49,18 +66,59 @@ class StaticGestureClassifier(GestureModel):
 
     input_kind = "static"
 
-    def __init__(self, method: str = "rf", seed: int = 0):
+    def __init__(self, method: str = "rf", seed: int = 0, augment: int = 0, user_calibration: bool = False):
         self.method = method
         self.seed = seed
+        self.augment = augment
+        self.user_calibration = user_calibration
 
     def _feature_params(self):
-        return {"features": "glove22+pitch", "scaling": "standardise"}
+        params = {"features": "glove22+pitch", "scaling": "standardise"}
+        if self.user_calibration:
+            params["user_calibration"] = "glove standardised per user (unlabelled frames)"
+        return params
 
-    def fit(self, frames, y):
+    def fit(self, frames, y, subjects=None):
+        """Fit on (N, 28) frames; ``subjects`` (N,) is required with ``user_calibration``."""
+        frames, y = np.asarray(frames, dtype=np.float64), np.asarray(y)
+        if self.user_calibration:
+            if subjects is None or len(subjects) != len(frames):
+                raise ValueError("user_calibration=True: fit needs subjects, one id per frame")
+            frames = UserGloveCalibration.per_subject(frames, np.asarray(subjects))
+        if self.augment:
+            frames, y = expand_static(frames, y, self.augment, seed=self.seed)
         self.features_ = StaticFeatures().fit(frames)
-        self.head_ = make_static_head(self.method, self.seed).fit(self.features_.transform(frames), np.asarray(y))
+        self.head_ = make_static_head(self.method, self.seed).fit(self.features_.transform(frames), y)
         self.classes_ = np.asarray(self.head_.classes_)
+        is_forest = isinstance(self.head_, (RandomForestClassifier, ExtraTreesClassifier))
+        self.compiled_ = CompiledForest(self.head_) if is_forest else None
+        self.calibration_ = None
+        return self
+
+    def calibrate(self, frames):
+        """Set the current user's glove statistics from their own unlabelled frames (N, 28)."""
+        if not self.user_calibration:
+            raise ValueError("this model was trained without user_calibration")
+        self.calibration_ = UserGloveCalibration().fit(frames)
         return self
 
     def predict_proba(self, frames):
-        return self.head_.predict_proba(self.features_.transform(frames))
+        frames = np.asarray(frames, dtype=np.float64)
+        if self.user_calibration:
+            if self.calibration_ is None:
+                raise RuntimeError("user_calibration=True: call calibrate(frames of the current user) first")
+            frames = self.calibration_.transform(frames)
+        X = self.features_.transform(frames)
+        fast = getattr(self, "compiled_", None)
+        return fast.predict_proba(X) if fast is not None else self.head_.predict_proba(X)
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        if state.get("compiled_") is not None:
+            state["compiled_"] = True  # rebuilt from head_ on load: keeps the file half the size
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update({"augment": 0, "user_calibration": False, **state})  # files from before these options
+        if state.get("compiled_") is True:
+            self.compiled_ = CompiledForest(self.head_)

@@ -8,7 +8,8 @@ import torch
 from sklearn.model_selection import train_test_split
 from tqdm import tqdm
 
-from gesture_hri.data.locate import dynamic_file, find_data_dir, static_file
+from gesture_hri.data.locate import dynamic_file, static_file
+from gesture_hri.data.sources import locate_data_dir, static_data
 from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.uc2017 import load_dynamic, load_static
 from gesture_hri.recognition.evaluation import COMPLETIONS, online_probas
@@ -22,30 +23,45 @@ ROLES = ("sg", "dg_online", "dg_full")
 ONLINE_CHOICES = ("rocket", "lstm", "cnn")
 INDEX_FILE = "deployed.json"
 HOLDOUT_FRACTION = 0.15
+# Augmented copies per DG training sample (full-gesture model / online LSTM); the
+# deployed configurations were chosen by leave-one-subject-out over the training
+# subjects and the validation split of the paper protocol (docs/recognition.md).
+DG_AUGMENT = 3
+LSTM_AUGMENT = 2
 
 
 def make_deployable(role: str, seed: int = 0, online: str = "lstm"):
     """The model trained for a deployment role ('sg', 'dg_online', 'dg_full')."""
     if role == "sg":
-        return StaticGestureClassifier(method="ann", seed=seed)
+        return StaticGestureClassifier(method="et", seed=seed)
     if role == "dg_full":
-        return FullGestureClassifier(features="ci", method="ann", seed=seed)
+        return FullGestureClassifier(features="ci", method="ann+lr", seed=seed, augment=DG_AUGMENT)
     if role == "dg_online":
         if online == "rocket":
             return RocketOnlineClassifier(seed=seed)
-        if online in ("lstm", "cnn"):
-            return SequenceNetClassifier(arch=online, dense=128, hidden=128, epochs=8, seed=seed)
+        if online == "lstm":
+            return SequenceNetClassifier(arch="lstm", dense=128, hidden=128, epochs=6, lr=3e-3, augment=LSTM_AUGMENT,
+                                         schedule="onecycle", clip=1.0, seed=seed)
+        if online == "cnn":
+            return SequenceNetClassifier(arch="cnn", dense=128, hidden=128, epochs=8, seed=seed)
         raise ValueError(f"unknown online model '{online}'; choose from {ONLINE_CHOICES}")
     raise ValueError(f"unknown role '{role}'; choose from {ROLES}")
 
 
-def dynamic_training_set(data_dir, seed: int = 0, log=print):
-    """The DG10 file of ``data_dir`` if there is one, else a generated SYNTHETIC set (announced on ``log``)."""
-    path = dynamic_file(data_dir)
+def dynamic_training_set(data_dir, seed: int = 0, log=print, static_set=None):
+    """The DG10 file of ``data_dir`` if there is one, else a generated SYNTHETIC set (announced on ``log``).
+
+    The synthetic set takes its hand shapes from ``static_set`` (default: the SG24 file
+    of ``data_dir``); ``data_dir`` may be None when no UC2017 directory exists.
+    """
+    path = dynamic_file(data_dir) if data_dir is not None else None
     if path is not None:
         return load_dynamic(path)
-    log(f"no DG10 file in {data_dir}: training the DG models on SYNTHETIC data (gesture_hri.data.synthetic)")
-    return generate_dynamic(seed=seed, static_set=load_static(static_file(data_dir)))
+    log(f"no DG10 file in {data_dir or 'any UC2017 directory'}: training the DG models on SYNTHETIC data "
+        f"(gesture_hri.data.synthetic)")
+    if static_set is None:
+        static_set = load_static(static_file(data_dir))
+    return generate_dynamic(seed=seed, static_set=static_set)
 
 
 def _holdout_metrics(model, X, y):
@@ -61,13 +77,15 @@ def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str
     """Train and save the three deployable models under ``out_dir``; returns a summary per role.
 
     Each model is fitted on a stratified 85 % of its data; the other 15 % gives the
-    recorded hold-out metrics. Torch uses 2 threads.
+    recorded hold-out metrics. Torch uses 2 threads. Without UC2017 static files the
+    SG model is trained on the SYNTHETIC static set (see gesture_hri.data.sources;
+    its metadata records ``synthetic: true``); an explicit ``data_dir`` must hold them.
     """
     torch.set_num_threads(2)
-    data_dir = find_data_dir(data_dir)
+    static = static_data(data_dir, seed=seed, log=log)
+    data_dir = locate_data_dir(data_dir)
     out_dir = Path(out_dir)
-    static = load_static(static_file(data_dir))
-    dynamic = dynamic_training_set(data_dir, seed=seed, log=log)
+    dynamic = dynamic_training_set(data_dir, seed=seed, log=log, static_set=static)
     sources = {"sg": static, "dg_online": dynamic, "dg_full": dynamic}
     summary = {}
     bar = tqdm(ROLES, desc="training", unit="model", disable=not progress)
