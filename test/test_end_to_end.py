@@ -124,7 +124,9 @@ def test_recorded_run_replayed_into_a_fresh_graph_gives_the_same_decisions(first
     replayed = json.loads((tmp_path / "replay" / "summary.json").read_text())
     before = json.loads((run_dir / "summary.json").read_text())
     assert replayed["gestures"]["decided"] == before["gestures"]["decided"]
-    np.testing.assert_allclose(replayed["robot"]["displacement_m"], before["robot"]["displacement_m"], atol=0.005)
+    # The robot's motion follows the decisions' wall-clock timing (jog hold time, stale-command
+    # halts when a loaded machine delays the twist stream), so it matches to within half a jog (3 cm).
+    np.testing.assert_allclose(replayed["robot"]["displacement_m"], before["robot"]["displacement_m"], atol=0.015)
 
 
 KILL_SCENARIO = SCENARIO.replace("""  - {static: SG6, hold_s: 1.5}
