@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule
+from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate
 from gesture_hri.online.dynamic_block import DynamicBlockClassifier
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.stream.compose import DYNAMIC as PH_DYNAMIC, IDLE, STATIC as PH_STATIC, TRANSITION, GestureEvent
@@ -223,3 +223,27 @@ def test_decision_calibration_maximises_f1_under_the_early_precision_constraint(
     assert not low.params.early_commit and low.params.tau_dynamic == 0.3 and low.f1 == pytest.approx(1.0)
     with pytest.raises(ValueError, match="no calibration streams"):
         fit_decision_params([])
+
+
+def test_motion_gate_follows_segment_events_whatever_order_the_scores_arrive_in():
+    gate = MotionGate()
+    assert gate.static_ok(0) and gate.dynamic_ok(1)
+    assert not gate.event(True, 1)  # block 1 starts
+    assert gate.dynamic_ok(1) and gate.static_ok(1)  # a sample of segment 1 only exists once block 1 ended
+    gate.event(False, 1)  # block 1 ends
+    assert not gate.dynamic_ok(1) and gate.static_ok(1)  # late online scores of block 1 no longer count
+    gate.event(True, 2)  # the hand moves again before the sample of segment 1 was judged
+    assert not gate.static_ok(1) and gate.static_ok(2) and gate.dynamic_ok(2)
+
+
+def test_motion_gate_starts_over_when_the_segmentation_restarts():
+    gate = MotionGate()
+    for k in (1, 2, 3):
+        gate.event(True, k)
+        gate.event(False, k)
+    assert gate.event(True, 1)  # ids restarted
+    assert gate.dynamic_ok(1) and gate.static_ok(1)
+    rule = DecisionRule(DecisionParams(tau_static=0.5))
+    assert rule.static_scores(1, [0.9, 0.1], ["A", "B"], 1, True) is not None
+    rule.reset()
+    assert rule.static_scores(1, [0.9, 0.1], ["A", "B"], 2, True) is not None

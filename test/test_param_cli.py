@@ -4,7 +4,7 @@ import sys
 import time
 
 import pytest
-from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState
+from gesture_hri_msgs.msg import GestureDecision, GestureScores
 
 from gesture_hri.online.params_file import read_node_parameters
 from gesture_hri.ros import qos
@@ -23,17 +23,13 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     decisions = probe.collect(GestureDecision, "/gesture/decision", qos.RELIABLE)
     nodes.start("decision", "decision", "--params-file", str(REPO / "params/decision.yaml"))
     scores_pub = probe.node.create_publisher(GestureScores, "/gesture/static_scores", qos.RELIABLE)
-    motion_pub = probe.node.create_publisher(MotionState, "/motion/state", qos.SENSOR)
-    assert probe.wait_for(lambda: scores_pub.get_subscription_count() and motion_pub.get_subscription_count()
-                          and probe.node.count_publishers("/gesture/decision"), timeout=20)
+    assert probe.wait_for(lambda: scores_pub.get_subscription_count() and probe.node.count_publishers("/gesture/decision"), timeout=20)
     time.sleep(0.5)
 
     def static_sample(segment_id, score=0.9):
-        motion_pub.publish(MotionState(state=MotionState.STATIC))
         msg = GestureScores(kind=GestureScores.STATIC, class_names=["SG1", "SG2"], scores=[score, 1 - score],
                             segment_id=segment_id, elapsed_frames=1)
         msg.header.stamp = from_ns(time.time_ns())
-        time.sleep(0.05)
         scores_pub.publish(msg)
 
     static_sample(1)

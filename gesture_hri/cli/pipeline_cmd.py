@@ -230,6 +230,7 @@ def monitor_cmd(args) -> int:
                                                ": the first frames may be lost (raise --start-delay)")
                         log(f"warning: {record.warnings[-1]}")
                     drivers = []
+        drain(node, record)
         record.end_ns = time.time_ns()
         failure = run_dir / FAILURE_FILE
         if failure.exists():
@@ -242,6 +243,17 @@ def monitor_cmd(args) -> int:
     if rc == 0 or record.decisions or record.tool:
         write_outputs(record, run_dir, plot=not args.no_plot)
     return rc
+
+
+def drain(node, record, limit_s: float = 2.0) -> None:
+    """Catch up with what is still queued when the run stops (a loaded machine lets the
+    monitor fall behind): spin until a tool pose stamped after the stop has arrived."""
+    import rclpy
+
+    stop_ns = time.time_ns()
+    deadline = time.monotonic() + limit_s
+    while record.tool and record.tool[-1][0] < stop_ns and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
 
 
 def save_scene(node, path: Path, log, timeout: float = 5.0) -> bool:

@@ -1,19 +1,19 @@
 """Decision node: thresholded gesture decisions (the paper's rule, with early commit of dynamic gestures).
 
 Subscribes ``/gesture/static_scores`` and ``/gesture/dynamic_scores``
-(GestureScores, reliable), ``/motion/state`` (sensor QoS) and ``/segment/events``
-(reliable, for aborted blocks); publishes ``/gesture/decision`` (GestureDecision,
+(GestureScores, reliable) and ``/segment/events`` (reliable: block starts, ends
+and aborts give the rule's motion check, `MotionGate`); publishes ``/gesture/decision`` (GestureDecision,
 reliable) stamped with the frame that triggered it. The rule is
 :class:`gesture_hri.online.decision.DecisionRule`; its thresholds (tau_static,
 tau_dynamic, tau_early, early_frames, min_early_frames, early_commit) can be
 changed at run time (`gesture-hri param set decision tau_static 0.9`); invalid
 values are refused with the reason.
 """
-from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, SegmentEvent
+from gesture_hri_msgs.msg import GestureDecision, GestureScores, SegmentEvent
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from gesture_hri.online.decision import DecisionParams, DecisionRule
+from gesture_hri.online.decision import DecisionParams, DecisionRule, MotionGate
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
@@ -39,11 +39,10 @@ class Decision(Node):
             values[name] = declare(self, name, default, DESCRIPTIONS[name], range_=range_)
         self.rule = DecisionRule(DecisionParams(**values))
         self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.motion_state = MotionState.STATIC
+        self.gate = MotionGate()
         self.pub = self.create_publisher(GestureDecision, "/gesture/decision", qos.RELIABLE)
         self.create_subscription(GestureScores, "/gesture/static_scores", self.on_static, qos.RELIABLE)
         self.create_subscription(GestureScores, "/gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE)
-        self.create_subscription(MotionState, "/motion/state", self.on_motion, qos.SENSOR)
         self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
         self.decisions = 0
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
@@ -63,21 +62,25 @@ class Decision(Node):
         self.rule.params = new
         return SetParametersResult(successful=True)
 
-    def on_motion(self, msg: MotionState):
-        self.motion_state = msg.state
-
     def on_event(self, msg: SegmentEvent):
-        if msg.event == SegmentEvent.DYNAMIC_ABORT:
-            self.rule.abort(msg.segment_id)
+        if msg.event == SegmentEvent.DYNAMIC_START:
+            if self.gate.event(True, msg.segment_id):
+                self.get_logger().warning(f"segment ids restarted at {msg.segment_id} (segmentation restarted?)")
+                self.rule.reset()
+        elif msg.event in (SegmentEvent.DYNAMIC_END, SegmentEvent.DYNAMIC_ABORT):
+            self.gate.event(False, msg.segment_id)
+            if msg.event == SegmentEvent.DYNAMIC_ABORT:
+                self.rule.abort(msg.segment_id)
 
     def on_static(self, msg: GestureScores):
         d = self.rule.static_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
-                                    self.motion_state == MotionState.STATIC)
+                                    self.gate.static_ok(msg.segment_id))
         self.publish(d)
 
     def on_dynamic(self, msg: GestureScores):
         d = self.rule.dynamic_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
-                                     msg.elapsed_frames, msg.final, self.motion_state == MotionState.DYNAMIC)
+                                     msg.elapsed_frames, msg.final,
+                                     msg.final or self.gate.dynamic_ok(msg.segment_id))
         self.publish(d)
 
     def publish(self, d):

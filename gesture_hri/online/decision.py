@@ -13,6 +13,10 @@
 - Otherwise the full-gesture (final) scores at the block's end decide with
   ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
 - At most one decision per segment and kind; an aborted block gives none.
+
+The motion check comes from the segmentation's events (`MotionGate`): they are
+reliable and ordered, so a classifier output cannot be judged against a motion
+state from another moment when the machine is loaded and topics queue up.
 """
 from __future__ import annotations
 
@@ -77,6 +81,38 @@ class Decision:
     elapsed_frames: int = 1
 
 
+class MotionGate:
+    """The rule's motion check, kept from the segmentation's segment events.
+
+    A static sample of segment k agrees with the motion while no block after k
+    has started; online scores of block k agree while block k has not ended.
+    Segment ids only grow; a start with an id not above the last one means the
+    segmentation restarted (`event` then returns True and the gate starts over).
+    """
+
+    def __init__(self):
+        self.last_started = 0
+        self.last_closed = 0
+
+    def event(self, started: bool, segment_id: int) -> bool:
+        """A block start (``started``) or end / abort of ``segment_id``; True if the ids restarted."""
+        segment_id = int(segment_id)
+        if started:
+            restarted = segment_id <= self.last_started
+            if restarted:
+                self.last_closed = 0
+            self.last_started = segment_id
+            return restarted
+        self.last_closed = max(self.last_closed, segment_id)
+        return False
+
+    def static_ok(self, segment_id: int) -> bool:
+        return self.last_started <= int(segment_id)
+
+    def dynamic_ok(self, segment_id: int) -> bool:
+        return self.last_closed < int(segment_id)
+
+
 class DecisionRule:
     """Applies the rule of the module docstring to a stream of classifier scores."""
 
@@ -131,6 +167,11 @@ class DecisionRule:
                                       score.motion_ok)
         return self.dynamic_scores(score.segment_id, score.proba, score.class_names, score.stamp_ns,
                                    score.elapsed_frames, score.final, score.motion_ok)
+
+    def reset(self) -> None:
+        """Forget every segment (the segmentation restarted and reuses ids)."""
+        self._decided.clear()
+        self._streak.clear()
 
     def abort(self, segment_id: int) -> None:
         """An aborted block (invalid data): nothing will be decided for it."""

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gesture_hri.online.decision import (DYNAMIC as KIND_DYNAMIC, STATIC as KIND_STATIC, DecisionParams, DecisionRule,
-                                         ScoreInput)
+                                         MotionGate, ScoreInput)
 from gesture_hri.online.dynamic_block import DynamicBlockClassifier
 from gesture_hri.online.segmentation import (DYNAMIC, DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
                                              SegmentationParams, Segmenter)
@@ -38,6 +38,7 @@ class OnlineRecognizer:
         self.segmenter = Segmenter(segmentation)
         self.dynamic = DynamicBlockClassifier(models, buffer_frames, min_excursion_cm)
         self.rule = DecisionRule(decision)
+        self.gate = MotionGate()
 
     def run(self, stamps_ns, frames) -> PipelineRun:
         """Process every frame in order; see `PipelineRun`."""
@@ -60,6 +61,8 @@ class OnlineRecognizer:
         scores = self.dynamic.add_frame(stamp_ns, frame)
         for event in result.events:
             out.events.append(event)
+            if event.event in (DYNAMIC_START, DYNAMIC_END, DYNAMIC_ABORT):
+                self.gate.event(event.event == DYNAMIC_START, event.segment_id)
             if event.event == DYNAMIC_START:
                 scores = self.dynamic.start(event.segment_id, event.start_stamp_ns)
             elif event.event == DYNAMIC_END:
@@ -75,9 +78,9 @@ class OnlineRecognizer:
             elif event.event == STATIC_SAMPLE:
                 proba = self.models.classify_static(event.frame)
                 inputs.append(ScoreInput(KIND_STATIC, event.segment_id, proba, names_s, stamp_ns, 1, False,
-                                         result.state != DYNAMIC))
+                                         self.gate.static_ok(event.segment_id)))
         if scores is not None:
             inputs.append(ScoreInput(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, stamp_ns,
-                                     scores.elapsed_frames, False, result.state == DYNAMIC))
+                                     scores.elapsed_frames, False, self.gate.dynamic_ok(scores.segment_id)))
         out.scores.extend(inputs)
         return [d for d in (self.rule.apply(i) for i in inputs) if d is not None]

@@ -201,7 +201,7 @@ def summarize(record: RunRecord, tolerance_s: float = 0.6) -> dict:
     seqs = np.asarray(record.hand_seq, dtype=np.int64)
     frames = {"expected_glove_frames": record.expected_frames, "fused_frames_received": int(len(seqs)),
               "fused_frames_produced": int(seqs.max() + 1) if len(seqs) else 0}
-    if record.expected_frames:
+    if record.expected_frames and not record.failure:
         frames["dropped_frames"] = max(record.expected_frames - frames["fused_frames_produced"], 0)
     return {
         "source": record.source, "rate": record.rate, "failure": record.failure or None,
@@ -252,5 +252,5 @@ def format_summary(summary: dict) -> str:
                          f"p99 {entry['p99_ms']:.1f} ms (n={entry['n']})")
     if f.get("expected_glove_frames"):
         lines.append(f"  frames: {f['fused_frames_produced']} fused of {f['expected_glove_frames']} glove frames "
-                     f"({f.get('dropped_frames', 0)} dropped)")
+                     + (f"({f['dropped_frames']} dropped)" if "dropped_frames" in f else "(run stopped early)"))
     return "\n".join(lines)
