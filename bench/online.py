@@ -85,6 +85,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", default=None, help="models directory (default: train held-out models here)")
     ap.add_argument("--seeds", nargs="+", type=int, default=[31, 32, 33])
+    ap.add_argument("--scenario", default="default", help="scenario name or file (default: default)")
     ap.add_argument("--no-live", action="store_true", help="skip the live (real-time) run")
     ap.add_argument("--domain-id", type=int, default=58, help="ROS_DOMAIN_ID of the live run (default 58)")
     args = ap.parse_args()
@@ -92,7 +93,7 @@ def main() -> int:
     models = Path(args.models) if args.models else train_held_out(work / "models")
     bags = []
     for seed in args.seeds:
-        stream = compose(scenario_variant("default", subjects=TEST_SUBJECTS, dg_subjects=TEST_DG_SUBJECTS, seed=seed))
+        stream = compose(scenario_variant(args.scenario, subjects=TEST_SUBJECTS, dg_subjects=TEST_DG_SUBJECTS, seed=seed))
         write_stream_bag(stream, work / f"stream_{seed}")
         bags.append(work / f"stream_{seed}")
     print(f"{len(bags)} streams of ~{stream.duration_s:.0f} s, static subjects {TEST_SUBJECTS}, DG subjects "

@@ -27,7 +27,7 @@ name: bench_pipeline
 subjects: [3]
 seed: 5
 start: {position_cm: [90.0, -10.0, 10.0], yaw_deg: -80.0}
-transition: {duration_s: [0.5, 0.7], move_cm: [2.0, 4.0], turn_deg: [0.0, 5.0]}
+transition: {duration_s: [0.5, 0.7], move_cm: [2.0, 4.0], turn_deg: [0.0, 5.0], rest_after_dynamic_s: [0.3, 0.5]}
 hold_s: [1.2, 1.5]
 sequence:
   - {idle: 0.5}

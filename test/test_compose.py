@@ -294,3 +294,16 @@ def test_recording_for_the_driver_nodes(short, tmp_path):
     from_bag = recording_from_bag(tmp_path / "bag")
     np.testing.assert_array_equal(from_bag.tracker_stamps_ns, short.tracker_stamps)
     assert from_bag.truth == recording.truth
+
+
+def test_rest_after_dynamic_holds_the_end_pose_before_the_next_transition(data):
+    sequence = [{"dynamic": "DG3"}, {"dynamic": "DG5"}, {"static": "SG2", "hold_s": 1.0}]
+    plain = compose_dict(base_scenario(sequence=sequence), data)
+    rested = compose_dict(base_scenario(sequence=sequence, transition={"rest_after_dynamic_s": [0.4, 0.4]}), data)
+    assert rested.duration_s == pytest.approx(plain.duration_s + 0.8, abs=0.02)
+    for e in (e for e in rested.events if e.kind == "dynamic"):
+        after = (rested.glove_stamps > e.end_stamp + 20 * MS) & (rested.glove_stamps < e.end_stamp + 380 * MS)
+        assert np.all(rested.truth.phase[after] == IDLE)
+        end = int(np.searchsorted(rested.hand_stamps, e.end_stamp))
+        rest = rested.hand[end + 1:end + 40]
+        assert np.abs(rest[:, channels.POSITION] - rested.hand[end, channels.POSITION]).max() < 0.5

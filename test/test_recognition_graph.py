@@ -40,6 +40,7 @@ TRAIN_SUBJECTS = [1, 2, 3, 4, 5]  # the stream's subjects 6 and 7 stay unseen
 SCENARIO = {
     "name": "recognition_graph", "subjects": [6, 7], "dg_subjects": [105, 106], "seed": 3,
     "start": {"position_cm": [90.0, -10.0, 10.0], "yaw_deg": -80.0},
+    "transition": {"rest_after_dynamic_s": [0.3, 0.5]},  # users pause after a dynamic gesture (docs/online.md)
     "sequence": [{"idle": 1.0}, {"static": "SG2", "hold_s": 1.5}, {"dynamic": "DG3"},
                  {"static": "SG7", "hold_s": 1.5}, {"dynamic": "DG4"},
                  {"static": "SG12", "hold_s": 1.5}, {"dynamic": "DG1"}, {"static": "SG24", "hold_s": 1.5},

@@ -160,9 +160,14 @@ def test_calibration_improves_frame_accuracy(tmp_path):
 
 
 @needs_data
-def test_shipped_parameters_segment_unseen_subjects_at_98_percent():
+@pytest.mark.parametrize("rest_s, floor", [(0.0, 0.98), ((0.3, 0.6), 0.965)])
+def test_shipped_parameters_segment_unseen_subjects(rest_s, floor):
+    """Without pauses after dynamic gestures (the paper's ~98 %); with them each adds two blurred boundaries."""
     params = SegmentationParams.from_dict(read_node_parameters(REPO / "params/segmentation.yaml", "segmentation"))
-    stream = compose(scenario_variant("default", subjects=[6, 7], dg_subjects=[105, 106], seed=21))
+    transition = {"duration_s": [0.4, 0.8], "move_cm": [1.0, 5.0], "turn_deg": [0.0, 10.0], "home_pull": 0.5,
+                  "rest_after_dynamic_s": rest_s}
+    stream = compose(scenario_variant("default", subjects=[6, 7], dg_subjects=[105, 106], seed=21,
+                                      transition=transition))
     fused = fuse_stream(stream)
     score = score_segmentation(segment_frames(fused.frames, params), stream.truth.phase)
-    assert score.accuracy >= 0.98, score
+    assert score.accuracy >= floor, score

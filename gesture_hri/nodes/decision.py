@@ -5,10 +5,15 @@ Subscribes ``/gesture/static_scores`` and ``/gesture/dynamic_scores``
 and aborts give the rule's motion check, `MotionGate`); publishes ``/gesture/decision`` (GestureDecision,
 reliable) stamped with the frame that triggered it. The rule is
 :class:`gesture_hri.online.decision.DecisionRule`; its thresholds (tau_static,
-tau_dynamic, tau_early, early_frames, min_early_frames, early_commit) can be
-changed at run time (`gesture-hri param set decision tau_static 0.9`); invalid
-values are refused with the reason.
+tau_dynamic, tau_early, early_frames, min_early_frames, early_commit,
+end_pose_dwell_s) can be changed at run time (`gesture-hri param set decision
+tau_static 0.9`); invalid values are refused with the reason. A static sample that
+ends a dynamic block waits (at most ``settle_timeout``) for that block's final
+scores; after an accepted dynamic gesture it is decided only if the hand stays
+still for ``end_pose_dwell_s`` (it may be just the gesture's end pose).
 """
+import time
+
 from gesture_hri_msgs.msg import GestureDecision, GestureScores, SegmentEvent
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -26,6 +31,8 @@ DESCRIPTIONS = {
     "early_frames": "consecutive frames the same class must hold tau_early for an early commit",
     "min_early_frames": "frames into the block before an early commit is allowed",
     "early_commit": "allow early commits of dynamic gestures",
+    "end_pose_dwell_s": "s the hand must stay still before the static sample after an accepted dynamic gesture "
+                        "is decided (0: at once)",
 }
 
 
@@ -44,6 +51,12 @@ class Decision(Node):
         self.create_subscription(GestureScores, "/gesture/static_scores", self.on_static, qos.RELIABLE)
         self.create_subscription(GestureScores, "/gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE)
         self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
+        self.settle_timeout = declare(self, "settle_timeout", 0.3,
+                                      "s a static sample waits for the outcome of the block it ends", read_only=True,
+                                      range_=(0.0, 5.0))
+        self._waiting: dict[int, tuple[GestureScores, float]] = {}  # segment -> (static scores, deadline)
+        self._dwelling: dict[int, tuple[GestureScores, float]] = {}  # segment -> (static scores, still since)
+        self.create_timer(0.02, self.on_timer)
         self.decisions = 0
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
@@ -67,21 +80,70 @@ class Decision(Node):
             if self.gate.event(True, msg.segment_id):
                 self.get_logger().warning(f"segment ids restarted at {msg.segment_id} (segmentation restarted?)")
                 self.rule.reset()
+                self._waiting.clear()
+                self._dwelling.clear()
         elif msg.event in (SegmentEvent.DYNAMIC_END, SegmentEvent.DYNAMIC_ABORT):
             self.gate.event(False, msg.segment_id)
             if msg.event == SegmentEvent.DYNAMIC_ABORT:
                 self.rule.abort(msg.segment_id)
+                self.settle(msg.segment_id)
 
     def on_static(self, msg: GestureScores):
+        k = int(msg.segment_id)
+        # the sample ends block k: wait for that block's outcome (its end pose is no new gesture)
+        if k >= 1 and self.gate.last_started == k and not self.rule.dynamic_settled(k):
+            self._waiting[k] = (msg, time.monotonic() + self.settle_timeout)
+            return
+        self.decide_static(msg)
+
+    def decide_static(self, msg: GestureScores):
+        if self.rule.needs_dwell(msg.segment_id):
+            self._dwelling[int(msg.segment_id)] = (msg, time.monotonic())
+            return
         d = self.rule.static_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
                                     self.gate.static_ok(msg.segment_id))
         self.publish(d)
 
     def on_dynamic(self, msg: GestureScores):
-        d = self.rule.dynamic_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
-                                     msg.elapsed_frames, msg.final,
-                                     msg.final or self.gate.dynamic_ok(msg.segment_id))
-        self.publish(d)
+        if msg.final and not len(msg.scores):
+            self.rule.block_unscored(msg.segment_id)
+        else:
+            d = self.rule.dynamic_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
+                                         msg.elapsed_frames, msg.final,
+                                         msg.final or self.gate.dynamic_ok(msg.segment_id))
+            self.publish(d)
+        if self.rule.dynamic_settled(msg.segment_id):
+            self.settle(msg.segment_id)
+
+    def settle(self, segment_id: int):
+        """The outcome of block ``segment_id`` is known: decide the static sample waiting on it."""
+        waiting = self._waiting.pop(int(segment_id), None)
+        if waiting is not None:
+            self.decide_static(waiting[0])
+
+    def on_timer(self):
+        self.expire_waiting()
+        self.check_dwelling()
+
+    def check_dwelling(self):
+        """Decide the static samples whose hand stayed still for the dwell; drop those that moved on."""
+        now = time.monotonic()
+        dwell = self.rule.params.end_pose_dwell_s
+        for k, (msg, since) in list(self._dwelling.items()):
+            if not self.gate.static_ok(k):
+                del self._dwelling[k]
+            elif now - since >= dwell:
+                del self._dwelling[k]
+                stamp_ns = to_ns(msg.header.stamp) + int(dwell * 1e9)  # the frame that completed the dwell
+                self.publish(self.rule.static_scores(k, msg.scores, list(msg.class_names), stamp_ns, True,
+                                                     now - since))
+
+    def expire_waiting(self):
+        now = time.monotonic()
+        for k in [k for k, (_, deadline) in self._waiting.items() if deadline <= now]:
+            self.get_logger().warning(f"no outcome of block {k} within {self.settle_timeout:g} s "
+                                      f"(dg_classifier down?): its static sample is decided alone")
+            self.settle(k)
 
     def publish(self, d):
         if d is None:

@@ -6,14 +6,16 @@ steps from the block's first frame (``start_stamp``), then one incremental step
 per new frame; each step publishes ``/gesture/dynamic_scores`` (GestureScores,
 reliable) stamped with that frame, with the elapsed frame count. On DYNAMIC_END
 the block's frames are classified by the full-gesture (CI) model (final=true,
-stamped like the event); on DYNAMIC_ABORT the block is dropped. Logic:
+stamped like the event; a block that moved less than ``min_excursion_cm`` gets
+a final with no scores and no model name, so the decision node knows its
+outcome at once); on DYNAMIC_ABORT the block is dropped. Logic:
 :class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`.
 """
 import numpy as np
 from gesture_hri_msgs.msg import GestureScores, HandFrame, SegmentEvent
 from rclpy.node import Node
 
-from gesture_hri.online.dynamic_block import DynamicBlockClassifier
+from gesture_hri.online.dynamic_block import BlockScores, DynamicBlockClassifier
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
@@ -57,8 +59,9 @@ class DGClassifier(Node):
                 self.publish(scores, scores.stamp_ns, self.online_name)
         elif msg.event == SegmentEvent.DYNAMIC_END:
             scores = self.core.end(msg.segment_id, msg.length)
-            if scores is not None:
-                self.publish(scores, to_ns(msg.header.stamp), self.full_name)
+            if scores is None:  # announce the block's end unscored, so the decision need not wait for it
+                scores = BlockScores(int(msg.segment_id), to_ns(msg.header.stamp), np.zeros(0), int(msg.length), True)
+            self.publish(scores, to_ns(msg.header.stamp), self.full_name)
         elif msg.event == SegmentEvent.DYNAMIC_ABORT:
             self.core.abort(msg.segment_id)
             self.get_logger().info(f"block {msg.segment_id} aborted: not classified")
@@ -73,7 +76,7 @@ class DGClassifier(Node):
         out.segment_id = int(scores.segment_id)
         out.elapsed_frames = int(scores.elapsed_frames)
         out.final = bool(scores.final)
-        out.model = model
+        out.model = model if len(scores.proba) else ""
         self.pub.publish(out)
 
     def report(self):

@@ -13,6 +13,12 @@
 - Otherwise the full-gesture (final) scores at the block's end decide with
   ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
 - At most one decision per segment and kind; an aborted block gives none.
+- The static sample right after a block with an accepted dynamic gesture may be
+  no more than the pose that gesture ended in: it is decided only once the hand
+  has stayed still for ``end_pose_dwell_s`` (`needs_dwell`; the caller waits and
+  passes ``held_s``). A user who pauses briefly after a dynamic gesture and moves
+  on gets no spurious static gesture; one who goes straight to a static gesture
+  and holds it gets it, ``end_pose_dwell_s`` later.
 
 The motion check comes from the segmentation's events (`MotionGate`): they are
 reliable and ordered, so a classifier output cannot be judged against a motion
@@ -37,12 +43,15 @@ class DecisionParams:
     early_frames: int = 5
     min_early_frames: int = 10
     early_commit: bool = True
+    end_pose_dwell_s: float = 1.5
 
     def __post_init__(self):
         for name in ("tau_static", "tau_dynamic", "tau_early"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        if not 0.0 <= self.end_pose_dwell_s <= 10.0:
+            raise ValueError(f"end_pose_dwell_s must be in [0, 10] s, got {self.end_pose_dwell_s!r}")
         if self.early_frames < 1 or self.min_early_frames < 1:
             raise ValueError("early_frames and min_early_frames must be >= 1")
 
@@ -119,13 +128,21 @@ class DecisionRule:
     def __init__(self, params: DecisionParams | None = None):
         self.params = params or DecisionParams()
         self._decided: set[tuple[int, int]] = set()
+        self._accepted_dynamic: set[int] = set()  # segments with an accepted dynamic gesture
         self._streak: dict[int, tuple[int, int]] = {}  # segment -> (class index, consecutive frames)
 
-    def static_scores(self, segment_id: int, proba, class_names, stamp_ns: int, motion_static: bool) -> Decision | None:
-        """Scores of a static sample; a decision or None."""
+    def needs_dwell(self, segment_id: int) -> bool:
+        """Whether the static sample of ``segment_id`` follows an accepted dynamic gesture (wait before deciding)."""
+        return int(segment_id) in self._accepted_dynamic and self.params.end_pose_dwell_s > 0
+
+    def static_scores(self, segment_id: int, proba, class_names, stamp_ns: int, motion_static: bool,
+                      held_s: float = float("inf")) -> Decision | None:
+        """Scores of a static sample, the hand still for ``held_s`` since; a decision or None."""
         key = (STATIC, int(segment_id))
         if key in self._decided or not motion_static:
             return None
+        if self.needs_dwell(segment_id) and held_s < self.params.end_pose_dwell_s:
+            return None  # perhaps only the pose the dynamic gesture ended in
         best, score = _top(proba)
         if score < self.params.tau_static:
             return None
@@ -145,6 +162,7 @@ class DecisionRule:
             self._decided.add(key)
             if score < p.tau_dynamic:
                 return None
+            self._accepted_dynamic.add(int(segment_id))
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), False,
                             int(elapsed_frames))
         if not (p.early_commit and motion_dynamic):
@@ -155,6 +173,7 @@ class DecisionRule:
         self._streak[int(segment_id)] = (best, count)
         if count >= p.early_frames and elapsed_frames >= p.min_early_frames:
             self._decided.add(key)
+            self._accepted_dynamic.add(int(segment_id))
             self._streak.pop(int(segment_id), None)
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), True,
                             int(elapsed_frames))
@@ -168,9 +187,19 @@ class DecisionRule:
         return self.dynamic_scores(score.segment_id, score.proba, score.class_names, score.stamp_ns,
                                    score.elapsed_frames, score.final, score.motion_ok)
 
+    def block_unscored(self, segment_id: int) -> None:
+        """Block ``segment_id`` ended without a full-gesture classification (too small a motion)."""
+        self._decided.add((DYNAMIC, int(segment_id)))
+        self._streak.pop(int(segment_id), None)
+
+    def dynamic_settled(self, segment_id: int) -> bool:
+        """Whether the dynamic outcome of block ``segment_id`` is known (decided, rejected or aborted)."""
+        return (DYNAMIC, int(segment_id)) in self._decided
+
     def reset(self) -> None:
         """Forget every segment (the segmentation restarted and reuses ids)."""
         self._decided.clear()
+        self._accepted_dynamic.clear()
         self._streak.clear()
 
     def abort(self, segment_id: int) -> None:

@@ -39,6 +39,7 @@ class OnlineRecognizer:
         self.dynamic = DynamicBlockClassifier(models, buffer_frames, min_excursion_cm)
         self.rule = DecisionRule(decision)
         self.gate = MotionGate()
+        self._dwelling: list[tuple[ScoreInput, int]] = []  # static samples after a dynamic gesture, waiting
 
     def run(self, stamps_ns, frames) -> PipelineRun:
         """Process every frame in order; see `PipelineRun`."""
@@ -67,7 +68,9 @@ class OnlineRecognizer:
                 scores = self.dynamic.start(event.segment_id, event.start_stamp_ns)
             elif event.event == DYNAMIC_END:
                 final = self.dynamic.end(event.segment_id, event.length)
-                if final is not None:
+                if final is None:
+                    self.rule.block_unscored(event.segment_id)
+                else:
                     inputs.append(ScoreInput(KIND_DYNAMIC, final.segment_id, final.proba, names_d, stamp_ns,
                                              final.elapsed_frames, True, True))
                 scores = None
@@ -83,4 +86,28 @@ class OnlineRecognizer:
             inputs.append(ScoreInput(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, stamp_ns,
                                      scores.elapsed_frames, False, self.gate.dynamic_ok(scores.segment_id)))
         out.scores.extend(inputs)
-        return [d for d in (self.rule.apply(i) for i in inputs) if d is not None]
+        decisions = self._dwelled(stamp_ns)
+        for score in inputs:
+            if score.kind == KIND_STATIC and self.rule.needs_dwell(score.segment_id):
+                self._dwelling.append((score, stamp_ns))
+                continue
+            d = self.rule.apply(score)
+            if d is not None:
+                decisions.append(d)
+        return decisions
+
+    def _dwelled(self, stamp_ns: int) -> list:
+        """Decide the waiting static samples whose hand stayed still for the dwell; drop those that moved."""
+        decisions, waiting = [], []
+        for score, since_ns in self._dwelling:
+            held_s = (stamp_ns - since_ns) * 1e-9
+            if not self.gate.static_ok(score.segment_id):
+                continue
+            if held_s < self.rule.params.end_pose_dwell_s:
+                waiting.append((score, since_ns))
+                continue
+            d = self.rule.static_scores(score.segment_id, score.proba, score.class_names, stamp_ns, True, held_s)
+            if d is not None:
+                decisions.append(d)
+        self._dwelling = waiting
+        return decisions

@@ -8,6 +8,9 @@ Used on training samples only (never on evaluation data). Every function takes a
 - `augment_dynamic_sample`: speed change and smooth time warp, amplitude scaling
   (global and per axis), a rotation of the motion about the vertical axis, small
   pitch / roll offsets and the glove changes above.
+- `add_epenthesis`: movement epenthesis around a gesture — a minimum-jerk transition
+  in from a nearby resting pose (and sometimes out to another), as the paper's DG
+  samples include it and as the segmentation's dynamic blocks begin.
 - `expand_static` / `expand_dynamic`: the training set plus ``copies`` augmented copies.
 """
 from dataclasses import dataclass
@@ -18,6 +21,7 @@ from scipy.interpolate import interp1d
 from gesture_hri import channels as ch
 
 MIN_FRAMES, MAX_FRAMES = 20, 224
+MAX_FRAMES_WITH_EPENTHESIS = 360
 
 
 @dataclass(frozen=True)
@@ -32,6 +36,11 @@ class AugmentationRanges:
     amplitude: float = 0.15       # log-std of the motion amplitude (global; half of it per axis)
     yaw_deg: float = 15.0         # rotation of the motion about the vertical axis
     tilt_deg: float = 5.0         # dynamic: pitch / roll offsets
+    lead_p: float = 0.7           # probability of a transition into the gesture (movement epenthesis)
+    trail_p: float = 0.3          # probability of a transition out of it
+    epenthesis_s: tuple = (0.3, 0.9)      # duration of each transition
+    epenthesis_cm: tuple = (0.5, 6.0)     # distance of the resting pose from the gesture's end
+    epenthesis_turn_deg: float = 12.0     # yaw change over a transition (uniform +-)
 
 
 DEFAULT_RANGES = AugmentationRanges()
@@ -79,6 +88,39 @@ def augment_dynamic_sample(sample, rng, ranges: AugmentationRanges = DEFAULT_RAN
     return out
 
 
+def add_epenthesis(sample, rng, poses, ranges: AugmentationRanges = DEFAULT_RANGES) -> np.ndarray:
+    """(n, 28) gesture -> the gesture with a transition in from a resting pose (probability
+    ``lead_p``) and out to another (``trail_p``); a pose takes its glove, pitch and roll from a
+    random row of ``poses`` (k, 28) and sits ``epenthesis_cm`` away, turned up to ``epenthesis_turn_deg``."""
+    from gesture_hri.stream.compose import transition_frames
+
+    rng = np.random.default_rng(rng)
+    sample = np.asarray(sample, dtype=np.float64)
+    poses = np.asarray(poses, dtype=np.float64)
+
+    def resting_pose(anchor):
+        pose = anchor.copy()
+        other = poses[rng.integers(len(poses))]
+        pose[ch.GLOVE], pose[ch.PITCH], pose[ch.ROLL] = other[ch.GLOVE], other[ch.PITCH], other[ch.ROLL]
+        direction = rng.normal(size=3)
+        pose[ch.POSITION] += direction / (np.linalg.norm(direction) + 1e-12) * rng.uniform(*ranges.epenthesis_cm)
+        pose[ch.YAW] += rng.uniform(-ranges.epenthesis_turn_deg, ranges.epenthesis_turn_deg)
+        return pose
+
+    def frames():
+        return max(2, int(round(rng.uniform(*ranges.epenthesis_s) * 100)))
+
+    parts = [sample]
+    if rng.random() < ranges.lead_p:
+        rest = resting_pose(sample[0])
+        parts.insert(0, np.vstack([rest, transition_frames(rest, sample[0], frames())]))
+    if rng.random() < ranges.trail_p:
+        rest = resting_pose(sample[-1])
+        parts.append(np.vstack([transition_frames(sample[-1], rest, frames()), rest]))
+    out = np.concatenate(parts)
+    return out[:MAX_FRAMES_WITH_EPENTHESIS]
+
+
 def expand_static(frames, y, copies: int, seed: int = 0, ranges: AugmentationRanges = DEFAULT_RANGES):
     """Training frames plus ``copies`` augmented copies -> (frames, labels)."""
     frames, y = np.asarray(frames, dtype=np.float64), np.asarray(y)
@@ -92,6 +134,7 @@ def expand_dynamic(samples, y, copies: int, seed: int = 0, ranges: AugmentationR
     samples, y = list(samples), np.asarray(y)
     rng = np.random.default_rng(seed)
     out = list(samples)
+    poses = np.concatenate([np.asarray(s)[[0, -1]] for s in samples]) if samples else np.zeros((0, ch.N_CHANNELS))
     for _ in range(copies):
-        out += [augment_dynamic_sample(s, rng, ranges) for s in samples]
+        out += [add_epenthesis(augment_dynamic_sample(s, rng, ranges), rng, poses, ranges) for s in samples]
     return out, np.tile(y, copies + 1)

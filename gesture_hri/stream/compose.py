@@ -359,6 +359,10 @@ class _Composer:
                 segments.append(_Segment(TRANSITION, transition_frames(current, first, n), subject=subject))
             segments.append(gesture)
             current = gesture.frames[-1]
+            if gesture.phase == DYNAMIC and self.sc.transition.rest_after_dynamic_s[1] > 0:
+                n = self._duration_frames(self.sc.transition.rest_after_dynamic_s)
+                segments.append(_Segment(IDLE, np.repeat(current[None, :], n, axis=0) + self._tremor(n),
+                                         subject=subject))
         return [s for s in segments if len(s.frames)]
 
     def _idle(self, item: Item, frame: np.ndarray, subject: int | None = None) -> _Segment:

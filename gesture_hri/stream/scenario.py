@@ -66,6 +66,7 @@ class TransitionSpec:
     move_cm: tuple[float, float] = (0.0, 0.0)
     turn_deg: tuple[float, float] = (0.0, 0.0)
     home_pull: float = 0.5  # fraction of the way back to the start pose before the random move
+    rest_after_dynamic_s: tuple[float, float] = (0.0, 0.0)  # the hand at rest after a dynamic gesture
 
 
 @dataclass(frozen=True)
@@ -234,12 +235,14 @@ class _Parser:
         seed = self.integer(data.get("seed", 0), "seed")
         glove = self.clock(data.get("glove", {}), "glove", channels.GLOVE_RATE_HZ)
         tracker = self.clock(data.get("tracker", {}), "tracker", channels.TRACKER_RATE_HZ)
-        tr = self.mapping(data.get("transition", {}), "transition", {"duration_s", "move_cm", "turn_deg", "home_pull"})
+        tr = self.mapping(data.get("transition", {}), "transition",
+                          {"duration_s", "move_cm", "turn_deg", "home_pull", "rest_after_dynamic_s"})
         transition = TransitionSpec(
             self.range_(tr.get("duration_s", (0.4, 0.8)), "transition.duration_s"),
             self.range_(tr.get("move_cm", 0.0), "transition.move_cm"),
             self.range_(tr.get("turn_deg", 0.0), "transition.turn_deg"),
             self.number(tr.get("home_pull", TransitionSpec.home_pull), "transition.home_pull"),
+            self.range_(tr.get("rest_after_dynamic_s", 0.0), "transition.rest_after_dynamic_s"),
         )
         if transition.home_pull > 1.0:
             self.fail("transition.home_pull", f"must be within [0, 1], got {transition.home_pull}")

@@ -8,7 +8,7 @@ synthetic_seed: 1             # seed of the synthetic DG set when no DG10 file e
 start: {position_cm: [90.0, -10.0, 10.0], yaw_deg: -80.0, time_s: 1700000000.0}
 glove: {rate_hz: 100, jitter_ms: 1.0}
 tracker: {rate_hz: 120, jitter_ms: 1.0, clock_offset_ms: 3.0}
-transition: {duration_s: [0.4, 0.8], move_cm: [1.0, 5.0], turn_deg: [0.0, 10.0], home_pull: 0.5}
+transition: {duration_s: [0.4, 0.8], move_cm: [1.0, 5.0], turn_deg: [0.0, 10.0], home_pull: 0.5, rest_after_dynamic_s: [0.3, 0.6]}
 noise: {glove_std: 1.0, position_std_cm: 0.05, angle_std_deg: 0.2}
 tremor: {glove_std: 0.5, position_std_cm: 0.05, angle_std_deg: 0.1, cutoff_hz: 2.0}
 hold_s: [1.0, 2.0]            # default static hold duration

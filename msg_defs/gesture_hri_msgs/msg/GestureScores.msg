@@ -6,7 +6,8 @@ std_msgs/Header header
 uint8 kind
 # Class names, in the order of scores.
 string[] class_names
-# Class probabilities, summing to 1.
+# Class probabilities, summing to 1; empty in a final of a block left unscored
+# (it moved too little to be a dynamic gesture).
 float32[] scores
 uint32 segment_id
 # Frames of the gesture seen so far (dynamic), 1 for static.
