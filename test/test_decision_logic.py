@@ -273,9 +273,7 @@ def test_offline_pipeline_waits_out_the_dwell_and_drops_a_sample_the_hand_moved_
     from gesture_hri.online.pipeline import OnlineRecognizer
 
     ms = 1_000_000
-    rec = OnlineRecognizer.__new__(OnlineRecognizer)  # only the decision stage
-    rec.rule = DecisionRule(DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.5))
-    rec.gate = MotionGate()
+    rec = OnlineRecognizer(None, decision=DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.5))
     rec.gate.event(True, 1)
     rec.gate.event(False, 1)
     rec.rule.dynamic_scores(1, [0.9, 0.1], DG, 0, 40, final=True)

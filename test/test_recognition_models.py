@@ -6,8 +6,8 @@ from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
 
 from gesture_hri import channels as ch
 from gesture_hri.data.synthetic import generate_dynamic
-from gesture_hri.recognition.augmentation import (augment_dynamic_sample, augment_static_frames, expand_dynamic,
-                                                  expand_static)
+from gesture_hri.recognition.augmentation import (AugmentationRanges, add_epenthesis, augment_dynamic_sample,
+                                                  augment_static_frames, expand_dynamic, expand_static)
 from gesture_hri.recognition.compiled_forest import CompiledForest
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
@@ -148,3 +148,20 @@ def test_models_pickled_before_the_new_options_still_load(static_set, small_dyna
         loaded = pickle.loads(pickle.dumps(model))
         assert all(name in loaded.get_params() for name in new)
         assert loaded.feature_config() == type(loaded)().feature_config()
+
+
+def test_epenthesis_leads_into_and_out_of_the_unchanged_gesture():
+    rng = np.random.default_rng(3)
+    sample = np.cumsum(rng.normal(size=(80, 28)), axis=0)
+    poses = rng.normal(size=(10, 28))
+    always = AugmentationRanges(lead_p=1.0, trail_p=1.0, epenthesis_s=(0.5, 0.5), epenthesis_cm=(4.0, 4.0))
+    out = add_epenthesis(sample, 0, poses, always)
+    assert len(out) == 80 + 2 * 51
+    np.testing.assert_array_equal(out[51:131], sample)  # the gesture itself is untouched
+    for rest, end in ((out[0], sample[0]), (out[-1], sample[-1])):
+        assert np.linalg.norm(rest[:3] - end[:3]) == pytest.approx(4.0)  # a resting pose 4 cm away
+        assert any(np.allclose(rest[6:], p[6:]) for p in poses)  # with another sample's hand shape
+    steps = np.linalg.norm(np.diff(out[:52, :3], axis=0), axis=1)
+    assert steps[0] < steps[25] and steps[-1] < steps[25]  # minimum jerk: slow at both ends
+    never = AugmentationRanges(lead_p=0.0, trail_p=0.0)
+    np.testing.assert_array_equal(add_epenthesis(sample, 0, poses, never), sample)

@@ -41,8 +41,7 @@ def register(subparsers):
 def run(args) -> int:
     stream = read_stream_bag(args.bag)
     seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
-    values = read_node_parameters(args.decision, "decision")
-    dec = DecisionParams(**{k: v for k, v in values.items() if k in DecisionParams.names()})
+    dec = DecisionParams(**read_node_parameters(args.decision, "decision"))
     fused = fuse_stream(stream)
     results = {"bag": str(args.bag), "duration_s": stream.duration_s, "mode": "offline" if args.offline else "live",
                "segmentation": score_segmentation(segment_frames(fused.frames, seg), stream.truth.phase).as_dict()}

@@ -14,7 +14,7 @@ import numpy as np
 from gesture_hri.online.decision import (DYNAMIC as KIND_DYNAMIC, STATIC as KIND_STATIC, DecisionParams, DecisionRule,
                                          MotionGate, ScoreInput)
 from gesture_hri.online.dynamic_block import DynamicBlockClassifier
-from gesture_hri.online.segmentation import (DYNAMIC, DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
                                              SegmentationParams, Segmenter)
 
 

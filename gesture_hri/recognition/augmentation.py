@@ -19,6 +19,7 @@ import numpy as np
 from scipy.interpolate import interp1d
 
 from gesture_hri import channels as ch
+from gesture_hri.stream.compose import HAND_RATE_HZ, transition_frames
 
 MIN_FRAMES, MAX_FRAMES = 20, 224
 MAX_FRAMES_WITH_EPENTHESIS = 360
@@ -92,8 +93,6 @@ def add_epenthesis(sample, rng, poses, ranges: AugmentationRanges = DEFAULT_RANG
     """(n, 28) gesture -> the gesture with a transition in from a resting pose (probability
     ``lead_p``) and out to another (``trail_p``); a pose takes its glove, pitch and roll from a
     random row of ``poses`` (k, 28) and sits ``epenthesis_cm`` away, turned up to ``epenthesis_turn_deg``."""
-    from gesture_hri.stream.compose import transition_frames
-
     rng = np.random.default_rng(rng)
     sample = np.asarray(sample, dtype=np.float64)
     poses = np.asarray(poses, dtype=np.float64)
@@ -108,7 +107,7 @@ def add_epenthesis(sample, rng, poses, ranges: AugmentationRanges = DEFAULT_RANG
         return pose
 
     def frames():
-        return max(2, int(round(rng.uniform(*ranges.epenthesis_s) * 100)))
+        return max(2, int(round(rng.uniform(*ranges.epenthesis_s) * HAND_RATE_HZ)))
 
     parts = [sample]
     if rng.random() < ranges.lead_p:

@@ -360,15 +360,16 @@ class _Composer:
             segments.append(gesture)
             current = gesture.frames[-1]
             if gesture.phase == DYNAMIC and self.sc.transition.rest_after_dynamic_s[1] > 0:
-                n = self._duration_frames(self.sc.transition.rest_after_dynamic_s)
-                segments.append(_Segment(IDLE, np.repeat(current[None, :], n, axis=0) + self._tremor(n),
-                                         subject=subject))
+                segments.append(self._hold(self.sc.transition.rest_after_dynamic_s, current, subject))
         return [s for s in segments if len(s.frames)]
 
     def _idle(self, item: Item, frame: np.ndarray, subject: int | None = None) -> _Segment:
-        n = self._duration_frames(item.duration_s)
-        frames = np.repeat(frame[None, :], n, axis=0) + self._tremor(n)
-        return _Segment(IDLE, frames, subject=subject, item=item)
+        return self._hold(item.duration_s, frame, subject, item)
+
+    def _hold(self, duration_s, frame: np.ndarray, subject: int | None, item: Item | None = None) -> _Segment:
+        """``frame`` held (with tremor) for a duration drawn from ``duration_s``: an IDLE segment."""
+        n = self._duration_frames(duration_s)
+        return _Segment(IDLE, np.repeat(frame[None, :], n, axis=0) + self._tremor(n), subject=subject, item=item)
 
     # -- sensors --------------------------------------------------------------------------
 
