@@ -93,7 +93,8 @@ def main() -> int:
     models = Path(args.models) if args.models else train_held_out(work / "models")
     bags = []
     for seed in args.seeds:
-        stream = compose(scenario_variant(args.scenario, subjects=TEST_SUBJECTS, dg_subjects=TEST_DG_SUBJECTS, seed=seed))
+        stream = compose(scenario_variant(args.scenario, subjects=TEST_SUBJECTS, dg_subjects=TEST_DG_SUBJECTS,
+                                          seed=seed))
         write_stream_bag(stream, work / f"stream_{seed}")
         bags.append(work / f"stream_{seed}")
     print(f"{len(bags)} streams of ~{stream.duration_s:.0f} s, static subjects {TEST_SUBJECTS}, DG subjects "

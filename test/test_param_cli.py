@@ -23,7 +23,8 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     decisions = probe.collect(GestureDecision, "/gesture/decision", qos.RELIABLE)
     nodes.start("decision", "decision", "--params-file", str(REPO / "params/decision.yaml"))
     scores_pub = probe.node.create_publisher(GestureScores, "/gesture/static_scores", qos.RELIABLE)
-    assert probe.wait_for(lambda: scores_pub.get_subscription_count() and probe.node.count_publishers("/gesture/decision"), timeout=20)
+    assert probe.wait_for(lambda: scores_pub.get_subscription_count()
+                          and probe.node.count_publishers("/gesture/decision"), timeout=20)
     time.sleep(0.5)
 
     def static_sample(segment_id, score=0.9):
