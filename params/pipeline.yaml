@@ -15,7 +15,7 @@ nodes:
   - name: decision
     params: params/decision.yaml
     publishes: [/gesture/decision]
-    subscribes: [/gesture/static_scores, /gesture/dynamic_scores, /segment/events]
+    subscribes: [/gesture/static_scores, /gesture/dynamic_scores, /segment/events, /motion/state]
   - name: sg_classifier
     params: params/sg_classifier.yaml
     models: true

@@ -1,8 +1,10 @@
 """Decision node: thresholded gesture decisions (the paper's rule, with early commit of dynamic gestures).
 
 Subscribes ``/gesture/static_scores`` and ``/gesture/dynamic_scores``
-(GestureScores, reliable) and ``/segment/events`` (reliable: block starts, ends
-and aborts give the rule's motion check, `MotionGate`); publishes ``/gesture/decision`` (GestureDecision,
+(GestureScores, reliable), ``/segment/events`` (reliable: block starts, ends and
+aborts give the rule's motion check, `MotionGate`) and ``/motion/state`` (sensor
+QoS: its stamps are the stream's clock for the end-pose dwell, so a bag replayed
+at any rate decides as at real time); publishes ``/gesture/decision`` (GestureDecision,
 reliable) stamped with the frame that triggered it. The rule is
 :class:`gesture_hri.online.decision.DecisionRule`; its thresholds (tau_static,
 tau_dynamic, tau_early, early_frames, min_early_frames, early_commit,
@@ -14,7 +16,7 @@ still for ``end_pose_dwell_s`` (it may be just the gesture's end pose).
 """
 import time
 
-from gesture_hri_msgs.msg import GestureDecision, GestureScores, SegmentEvent
+from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, SegmentEvent
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
@@ -51,12 +53,14 @@ class Decision(Node):
         self.create_subscription(GestureScores, "/gesture/static_scores", self.on_static, qos.RELIABLE)
         self.create_subscription(GestureScores, "/gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE)
         self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
+        self.create_subscription(MotionState, "/motion/state", self.on_motion, qos.SENSOR)
+        self.stream_ns = 0  # newest motion-state stamp: the stream's clock
         self.settle_timeout = declare(self, "settle_timeout", 0.3,
                                       "s a static sample waits for the outcome of the block it ends", read_only=True,
                                       range_=(0.0, 5.0))
         self._waiting: dict[int, tuple[GestureScores, float]] = {}  # segment -> (static scores, deadline)
-        self._dwelling: dict[int, tuple[GestureScores, float]] = {}  # segment -> (static scores, still since)
-        self.create_timer(0.02, self.on_timer)
+        self._dwelling: dict[int, GestureScores] = {}  # segment -> static scores waiting out the dwell
+        self.create_timer(0.05, self.expire_waiting)
         self.decisions = 0
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
@@ -98,7 +102,7 @@ class Decision(Node):
 
     def decide_static(self, msg: GestureScores):
         if self.rule.needs_dwell(msg.segment_id):
-            self._dwelling[int(msg.segment_id)] = (msg, time.monotonic())
+            self._dwelling[int(msg.segment_id)] = msg
             return
         d = self.rule.static_scores(msg.segment_id, msg.scores, list(msg.class_names), to_ns(msg.header.stamp),
                                     self.gate.static_ok(msg.segment_id))
@@ -121,22 +125,21 @@ class Decision(Node):
         if waiting is not None:
             self.decide_static(waiting[0])
 
-    def on_timer(self):
-        self.expire_waiting()
-        self.check_dwelling()
+    def on_motion(self, msg: MotionState):
+        self.stream_ns = max(self.stream_ns, to_ns(msg.header.stamp))
+        if self._dwelling:
+            self.check_dwelling()
 
     def check_dwelling(self):
-        """Decide the static samples whose hand stayed still for the dwell; drop those that moved on."""
-        now = time.monotonic()
-        dwell = self.rule.params.end_pose_dwell_s
-        for k, (msg, since) in list(self._dwelling.items()):
+        """Decide the static samples whose hand stayed still for the dwell (stream time); drop those that moved on."""
+        for k, msg in list(self._dwelling.items()):
+            held_s = (self.stream_ns - to_ns(msg.header.stamp)) * 1e-9
             if not self.gate.static_ok(k):
                 del self._dwelling[k]
-            elif now - since >= dwell:
+            elif held_s >= self.rule.params.end_pose_dwell_s:
                 del self._dwelling[k]
-                stamp_ns = to_ns(msg.header.stamp) + int(dwell * 1e9)  # the frame that completed the dwell
-                self.publish(self.rule.static_scores(k, msg.scores, list(msg.class_names), stamp_ns, True,
-                                                     now - since))
+                self.publish(self.rule.static_scores(k, msg.scores, list(msg.class_names), self.stream_ns, True,
+                                                     held_s))
 
     def expire_waiting(self):
         now = time.monotonic()

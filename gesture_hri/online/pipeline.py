@@ -40,6 +40,7 @@ class OnlineRecognizer:
         self.rule = DecisionRule(decision)
         self.gate = MotionGate()
         self._dwelling: list[tuple[ScoreInput, int]] = []  # static samples after a dynamic gesture, waiting
+        self._clock_ns = 0  # newest motion-state stamp (as the decision node's clock)
 
     def run(self, stamps_ns, frames) -> PipelineRun:
         """Process every frame in order; see `PipelineRun`."""
@@ -58,6 +59,7 @@ class OnlineRecognizer:
         result = self.segmenter.process(stamp_ns, frame)
         if result.measure is not None:
             out.states.append((result.stamp_ns, result.state))
+            self._clock_ns = max(self._clock_ns, result.stamp_ns)
         inputs = []
         scores = self.dynamic.add_frame(stamp_ns, frame)
         for event in result.events:
@@ -86,7 +88,7 @@ class OnlineRecognizer:
             inputs.append(ScoreInput(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, stamp_ns,
                                      scores.elapsed_frames, False, self.gate.dynamic_ok(scores.segment_id)))
         out.scores.extend(inputs)
-        decisions = self._dwelled(stamp_ns)
+        decisions = self._dwelled(self._clock_ns)
         for score in inputs:
             if score.kind == KIND_STATIC and self.rule.needs_dwell(score.segment_id):
                 self._dwelling.append((score, stamp_ns))
