@@ -19,6 +19,9 @@ from gesture_hri import channels
 
 SG_CLASS_NAMES = tuple(f"SG{k}" for k in range(1, 25))
 DG_CLASS_NAMES = tuple(f"DG{k}" for k in range(1, 11))
+# Label of the non-gesture class (transitions, return motions, small adjustments) that the
+# DG models learn from segmented streams; not a UC2017 class, never a command.
+NON_GESTURE = "NG"
 
 N_QUATERNION_CHANNELS = channels.N_CHANNELS + 1  # 3 position + 4 quaternion + 22 glove
 _INT8 = np.iinfo(np.int8)

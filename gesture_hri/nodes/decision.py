@@ -49,11 +49,11 @@ class Decision(Node):
         self.rule = DecisionRule(DecisionParams(**values))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.gate = MotionGate()
-        self.pub = self.create_publisher(GestureDecision, "/gesture/decision", qos.RELIABLE)
-        self.create_subscription(GestureScores, "/gesture/static_scores", self.on_static, qos.RELIABLE)
-        self.create_subscription(GestureScores, "/gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE)
-        self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
-        self.create_subscription(MotionState, "/motion/state", self.on_motion, qos.SENSOR)
+        self.pub = self.create_publisher(GestureDecision, "gesture/decision", qos.RELIABLE)
+        self.create_subscription(GestureScores, "gesture/static_scores", self.on_static, qos.RELIABLE)
+        self.create_subscription(GestureScores, "gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE)
+        self.create_subscription(SegmentEvent, "segment/events", self.on_event, qos.RELIABLE)
+        self.create_subscription(MotionState, "motion/state", self.on_motion, qos.SENSOR)
         self.stream_ns = 0  # newest motion-state stamp: the stream's clock
         self.settle_timeout = declare(self, "settle_timeout", 0.3,
                                       "s a static sample waits for the outcome of the block it ends", read_only=True,

@@ -37,9 +37,9 @@ class DGClassifier(Node):
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)
         self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion)
-        self.pub = self.create_publisher(GestureScores, "/gesture/dynamic_scores", qos.RELIABLE)
-        self.create_subscription(HandFrame, "/hand/frame", self.on_frame, qos.SENSOR)
-        self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
+        self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
+        self.create_subscription(HandFrame, "hand/frame", self.on_frame, qos.SENSOR)
+        self.create_subscription(SegmentEvent, "segment/events", self.on_event, qos.RELIABLE)
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
         self.get_logger().info(f"online model {self.online_name}, full model {self.full_name} from {models_dir}")

@@ -30,9 +30,9 @@ class Fusion(Node):
                            range_=(0.0, 10.0))
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
         self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait)
-        self.pub = self.create_publisher(HandFrame, "/hand/frame", qos.SENSOR)
-        self.create_subscription(GloveFrame, "/glove/raw", self.on_glove, qos.SENSOR)
-        self.create_subscription(PoseStamped, "/tracker/pose", self.on_tracker, qos.SENSOR)
+        self.pub = self.create_publisher(HandFrame, "hand/frame", qos.SENSOR)
+        self.create_subscription(GloveFrame, "glove/raw", self.on_glove, qos.SENSOR)
+        self.create_subscription(PoseStamped, "tracker/pose", self.on_tracker, qos.SENSOR)
         self.create_timer(max(max_wait / 4, 0.002), self.flush_waiting)
         self.create_timer(self.report_period, self.report)
         self._reported = {}

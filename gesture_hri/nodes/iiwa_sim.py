@@ -88,15 +88,15 @@ class IiwaSim(Node):
         if gui and not self.sim.gui:
             self.get_logger().warning("gui requested but no DISPLAY: running headless")
 
-        self.joint_pub = self.create_publisher(JointState, "/joint_states", qos.SENSOR)
-        self.pose_pub = self.create_publisher(PoseStamped, "/tool_pose", qos.SENSOR)
-        self.status_pub = self.create_publisher(ServoStatus, "/servo/status", qos.RELIABLE)
-        self.grasped_pub = self.create_publisher(String, "/gripper/grasped", qos.LATCHED)
-        self.object_pubs = {name: self.create_publisher(PoseStamped, f"/scene/{name}/pose", qos.SENSOR)
+        self.joint_pub = self.create_publisher(JointState, "joint_states", qos.SENSOR)
+        self.pose_pub = self.create_publisher(PoseStamped, "tool_pose", qos.SENSOR)
+        self.status_pub = self.create_publisher(ServoStatus, "servo/status", qos.RELIABLE)
+        self.grasped_pub = self.create_publisher(String, "gripper/grasped", qos.LATCHED)
+        self.object_pubs = {name: self.create_publisher(PoseStamped, f"scene/{name}/pose", qos.SENSOR)
                             for name in self.sim.bodies}
-        self.create_subscription(TwistStamped, "/servo/twist_cmd", self.on_twist, qos.RELIABLE)
-        self.create_subscription(Bool, "/gripper/command", self.on_gripper, qos.RELIABLE)
-        self.create_service(SaveImage, "/save_image", self.on_save_image)
+        self.create_subscription(TwistStamped, "servo/twist_cmd", self.on_twist, qos.RELIABLE)
+        self.create_subscription(Bool, "gripper/command", self.on_gripper, qos.RELIABLE)
+        self.create_service(SaveImage, "save_image", self.on_save_image)
         self.command = None
         self._last_status = (None, "")
         self._last_status_time = 0.0

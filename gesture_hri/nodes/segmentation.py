@@ -42,9 +42,9 @@ class Segmentation(Node):
                   for name, default in defaults.items()}
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
         self.core = Segmenter(SegmentationParams.from_dict(values, "segmentation node parameters"))
-        self.state_pub = self.create_publisher(MotionState, "/motion/state", qos.SENSOR)
-        self.event_pub = self.create_publisher(SegmentEvent, "/segment/events", qos.RELIABLE)
-        self.create_subscription(HandFrame, "/hand/frame", self.on_frame, qos.SENSOR)
+        self.state_pub = self.create_publisher(MotionState, "motion/state", qos.SENSOR)
+        self.event_pub = self.create_publisher(SegmentEvent, "segment/events", qos.RELIABLE)
+        self.create_subscription(HandFrame, "hand/frame", self.on_frame, qos.SENSOR)
         self.create_timer(self.report_period, self.report)
         self._last_seq = None
         self.missed_frames = 0

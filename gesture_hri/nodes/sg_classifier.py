@@ -22,8 +22,8 @@ class SGClassifier(Node):
         models_dir = declare(self, "models_dir", "models", "directory written by `gesture-hri train`", read_only=True)
         self.models = load_deployed(models_dir)
         self.model_name = type(self.models.sg).__name__
-        self.pub = self.create_publisher(GestureScores, "/gesture/static_scores", qos.RELIABLE)
-        self.create_subscription(SegmentEvent, "/segment/events", self.on_event, qos.RELIABLE)
+        self.pub = self.create_publisher(GestureScores, "gesture/static_scores", qos.RELIABLE)
+        self.create_subscription(SegmentEvent, "segment/events", self.on_event, qos.RELIABLE)
         self.classified = 0
         self.rejected = 0
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)

@@ -19,7 +19,7 @@ class TrackerDriver(ReplayDriver):
 
     def setup_stream(self, recording):
         self.frame_id = declare(self, "frame_id", "tracker_base", "frame_id of the tracker poses")
-        self.pub = self.create_publisher(PoseStamped, "/tracker/pose", qos.SENSOR)
+        self.pub = self.create_publisher(PoseStamped, "tracker/pose", qos.SENSOR)
         # Converted once for the whole stream (vectorised), not per message.
         positions, quaternions = tracker_to_pose(recording.tracker)
         self.poses = list(zip(positions.tolist(), quaternions.tolist()))
