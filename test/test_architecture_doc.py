@@ -14,11 +14,12 @@ def test_every_node_is_documented():
 
 
 def test_every_topic_in_the_nodes_is_documented():
-    pattern = re.compile(r'create_(?:publisher|subscription)\(\s*\w+,\s*f?"(/[^"]+)"')
+    pattern = re.compile(r'create_(?:publisher|subscription)\(\s*\w+,\s*f?"([^"]+)"')
     topics = set()
     for path in (REPO / "gesture_hri" / "nodes").glob("*.py"):
         topics |= set(pattern.findall(path.read_text()))
     assert topics, "no topics found: the pattern no longer matches the node code"
     for topic in topics:
-        documented = topic.replace("{name}", "<object>")
+        assert not topic.startswith("/"), f"topic {topic} is absolute: node topics are relative (namespacing)"
+        documented = "/" + topic.replace("{name}", "<object>")
         assert f"`{documented}`" in DOC, f"topic {topic} missing from docs/architecture.md"
