@@ -1,5 +1,8 @@
 # Simulated KUKA iiwa (gesture-hri run iiwa_sim --ros-args --params-file params/iiwa_sim.yaml).
-# Units: m, rad, s. Status codes: docs/robot.md.
+# Units: m, rad, s. Status codes: docs/robot.md. The frame names and max_*_speed here are the
+# one source: task_manager reads them from this node at start-up (docs/robot.md, "One source").
+# Read-only (start-up): robot, tool_offset, initial_positions, control_rate, gui, base_frame,
+# tool_frame, report_period; all others can be set at run time and apply at once.
 iiwa_sim:
   ros__parameters:
     robot: kuka_iiwa                 # or panda (example-robot-data)
@@ -7,8 +10,8 @@ iiwa_sim:
     control_rate: 250.0
     gui: false
     grasp_distance: 0.03
-    base_frame_id: lbr_iiwa_link_0
-    tool_frame_id: tool0
+    base_frame: lbr_iiwa_link_0
+    tool_frame: tool0
     max_linear_speed: 0.25
     max_angular_speed: 1.0
     reject_linear_speed: 2.0
@@ -30,3 +33,4 @@ iiwa_sim:
     object_pose_rate: 20.0
     image_width: 320
     image_height: 240
+    report_period: 10.0              # s between reports of the rejected-command counts

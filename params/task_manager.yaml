@@ -1,6 +1,9 @@
 # Task manager (gesture-hri run task_manager --ros-args --params-file params/task_manager.yaml).
 # gestures.<command>: the gesture labels that trigger the command (UC2017 SG1-SG24, DG1-DG10);
 # a label may trigger one command only. Units: m, rad, s; hand positions in cm.
+# The frame names and speed limits are iiwa_sim's (read from servo_node at start-up, not set
+# here); linear_speed, angular_speed and joystick_max_speed must not exceed them.
+# Read-only (start-up): servo_node, servo_timeout, command_rate; the others apply at once.
 task_manager:
   ros__parameters:
     gestures:
@@ -25,14 +28,12 @@ task_manager:
       confirm: [SG14]
     confirm_commands: [gripper_open, gripper_close, goto_target]
     confirm_timeout: 3.0
-    base_frame: lbr_iiwa_link_0      # must match iiwa_sim base_frame_id
-    tool_frame: tool0                # must match iiwa_sim tool_frame_id
+    servo_node: iiwa_sim             # frames and speed limits come from this node's parameters
+    servo_timeout: 60.0
     linear_frame: base
     angular_frame: tool
     linear_speed: 0.05
     angular_speed: 0.3
-    max_linear_speed: 0.25           # iiwa_sim max_linear_speed
-    max_angular_speed: 1.0           # iiwa_sim max_angular_speed
     jog_hold_time: 0.6
     stop_messages: 3
     command_rate: 50.0

@@ -1,4 +1,6 @@
 """Jog controller core (no ROS, no pybullet): directions, frames, tracking, limits, stale and bad commands."""
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -7,7 +9,8 @@ from hypothesis import strategies as st
 
 from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters, validate_command
 from gesture_hri.robot.model import load_robot
-from gesture_hri.robot.status import ServoCode
+from gesture_hri.robot.rejections import RejectionCounter
+from gesture_hri.robot.status import MOVEIT_SERVO_NEAREST, STATUS_TEXT, ServoCode
 
 DT = 0.004
 BASE, TOOL = "lbr_iiwa_link_0", "tool0"
@@ -33,6 +36,8 @@ def test_status_codes_match_the_message_constants():
     text = (Path(__file__).resolve().parents[1] / "msg_defs/gesture_hri_msgs/msg/ServoStatus.msg").read_text()
     for code in ServoCode:
         assert f"int8 {code.name} = {code.value}" in text
+        assert STATUS_TEXT[code] and code in MOVEIT_SERVO_NEAREST
+    assert "like MoveIt" not in text and "NOT MoveIt Servo's" in text
 
 
 @pytest.mark.parametrize("frame", [BASE, TOOL])
@@ -94,24 +99,58 @@ def test_old_stamp_is_stale_and_does_not_move(model):
     np.testing.assert_array_equal(controller.q, q0)
 
 
-@pytest.mark.parametrize("linear, angular, frame, stamp, fragment", [
-    ([np.nan, 0, 0], [0, 0, 0], BASE, 0.0, "NaN"),
-    ([0, 0, 0], [0, np.inf, 0], BASE, 0.0, "NaN"),
-    ([0.1, 0, 0], [0, 0, 0], "world", 0.0, "unknown frame_id"),
-    ([50.0, 0, 0], [0, 0, 0], BASE, 0.0, "reject_linear_speed"),
-    ([0, 0, 0], [0, 0, 100.0], TOOL, 0.0, "reject_angular_speed"),
-    ([0.1, 0, 0], [0, 0, 0], BASE, 5.0, "future"),
+@pytest.mark.parametrize("linear, angular, frame, stamp, fragment, cause", [
+    ([np.nan, 0, 0], [0, 0, 0], BASE, 0.0, "NaN", "not_finite"),
+    ([0, 0, 0], [0, np.inf, 0], BASE, 0.0, "NaN", "not_finite"),
+    ([0.1, 0, 0], [0, 0, 0], "world", 0.0, "unknown frame_id", "unknown_frame"),
+    ([50.0, 0, 0], [0, 0, 0], BASE, 0.0, "reject_linear_speed", "too_fast"),
+    ([0, 0, 0], [0, 0, 100.0], TOOL, 0.0, "reject_angular_speed", "too_fast"),
+    ([0.1, 0, 0], [0, 0, 0], BASE, 5.0, "future", "future_stamp"),
+    ([0.1, 0, 0], [0, 0, 0], BASE, 3600.0, "future", "future_stamp"),
 ])
-def test_bad_commands_are_rejected_and_the_robot_stays_still(model, linear, angular, frame, stamp, fragment):
+def test_bad_commands_are_rejected_and_the_robot_stays_still(model, linear, angular, frame, stamp, fragment, cause):
     controller = JogController(model)
     q0 = controller.q.copy()
     command = JogCommand(np.array(linear, float), np.array(angular, float), frame, stamp)
-    code, message = validate_command(command, controller.params, 0.0)
-    assert code == ServoCode.INVALID_COMMAND and fragment in message
+    check = validate_command(command, controller.params, 0.0)
+    assert check.code == ServoCode.INVALID_COMMAND and fragment in check.message and check.cause == cause
     for k in range(25):
         step = controller.step(command, k * DT, DT)
         assert step.code == ServoCode.INVALID_COMMAND
     np.testing.assert_array_equal(controller.q, q0)
+
+
+def test_ancient_stamp_is_stale_with_a_cause_that_holds_no_value():
+    checks = [validate_command(JogCommand(np.array([0.1, 0, 0]), np.zeros(3), BASE, stamp), JogParameters(), 1.7e9)
+              for stamp in (0.0, 1.0, 1.7e9 - 3600)]
+    assert {(c.code, c.cause) for c in checks} == {(ServoCode.STALE_COMMAND, "old_stamp")}
+
+
+def test_a_lowered_speed_limit_holds_from_the_next_control_period(model):
+    controller = JogController(model)
+    steps = run(controller, [0, 0.2, 0, 0, 0, 0.8], BASE, 100)
+    assert np.linalg.norm(steps[-1].twist[:3]) == pytest.approx(0.2, rel=0.02)
+    controller.params = dataclasses.replace(controller.params, max_linear_speed=0.02, max_angular_speed=0.1)
+    before = controller.tool_pose.copy()
+    steps = run(controller, [0, 0.2, 0, 0, 0, 0.8], BASE, 50, start=100 * DT)
+    after = model.tool_pose(steps[0].q)
+    # the very first period after the change: commanded and achieved (forward kinematics) speeds
+    assert np.linalg.norm(steps[0].twist[:3]) <= 0.02 + 1e-9 and np.linalg.norm(steps[0].twist[3:]) <= 0.1 + 1e-9
+    assert np.linalg.norm(after.translation - before.translation) / DT <= 0.02 * 1.01
+    assert np.linalg.norm(pin.log3(after.rotation @ before.rotation.T)) / DT <= 0.1 * 1.01
+    assert all(np.linalg.norm(s.twist[:3]) <= 0.02 + 1e-9 for s in steps)
+    assert np.linalg.norm(steps[-1].twist[:3]) == pytest.approx(0.02, rel=0.02)  # still moving, at the new limit
+
+
+def test_a_new_workspace_box_applies_at_once(model):
+    controller = JogController(model)
+    z = controller.tool_pose.translation[2]
+    low = list(controller.params.workspace_min)
+    low[2] = z - 0.01
+    controller.params = dataclasses.replace(controller.params, workspace_min=tuple(low))
+    steps = run(controller, [0, 0, -0.1, 0, 0, 0], BASE, 300)
+    assert steps[-1].code == ServoCode.HALT_FOR_WORKSPACE
+    assert controller.tool_pose.translation[2] >= z - 0.01 - 1e-9
 
 
 def test_speed_is_clamped_to_the_maximum(model):
@@ -173,6 +212,25 @@ def test_bad_parameters_are_refused():
         JogParameters(workspace_min=(1, 0, 0), workspace_max=(0, 1, 1))
     with pytest.raises(ValueError, match="singularity"):
         JogParameters(lower_singularity_threshold=40.0)
+    for kwargs, fragment in [({"reject_linear_speed": 0.1}, "at least max_linear_speed"),
+                             ({"max_linear_speed": 0.0}, "max_linear_speed"),
+                             ({"max_angular_speed": float("nan")}, "max_angular_speed"),
+                             ({"linear_acceleration": float("inf")}, "finite"),
+                             ({"joint_limit_margin": -0.1}, "joint_limit_margin"),
+                             ({"base_frame": "tool0"}, "different"),
+                             ({"tool_frame": ""}, "non-empty")]:
+        with pytest.raises(ValueError, match=fragment):
+            JogParameters(**kwargs)
+
+
+def test_rejections_are_counted_by_cause_and_logged_once_per_period():
+    counter = RejectionCounter(period=1.0)
+    lines = [(t, cause, counter.add(cause, t)) for t in (k / 100 for k in range(200)) for cause in ("future_stamp",)]
+    lines.append((0.5, "unknown_frame", counter.add("unknown_frame", 0.5)))
+    logged = [(t, cause, n) for t, cause, n in lines if n is not None]
+    assert [(cause, n) for _, cause, n in logged] == [("future_stamp", 1), ("future_stamp", 100), ("unknown_frame", 1)]
+    assert counter.totals == {"future_stamp": 200, "unknown_frame": 1}
+    assert counter.summary() == "future_stamp 200, unknown_frame 1"
 
 
 _component = st.one_of(st.floats(-3, 3), st.sampled_from([0.0, 0.25, -0.25, 1.0, -1.0, np.nan, np.inf, 1e6]))

@@ -109,10 +109,38 @@ def test_save_and_go_to_a_target():
     ({"linear_speed": 0.5}, "robot's limit"),
     ({"confirm_commands": ("stop",)}, "confirm_commands"),
     ({"angular_frame": "world"}, "angular_frame"),
+    ({"jog_hold_time": -1.0}, "jog_hold_time must be > 0"),
+    ({"goto_gain": float("nan")}, "goto_gain must be a finite number"),
+    ({"stop_messages": -1}, "stop_messages"),
+    ({"joystick_axes": (1.0,) * 8 + (float("inf"),)}, "joystick_axes"),
+    ({"max_linear_speed": 0.0, "linear_speed": 0.0}, "max_linear_speed"),
+    ({"tool_frame": "lbr_iiwa_link_0"}, "different"),
 ])
 def test_bad_configuration_is_refused(kwargs, fragment):
     with pytest.raises(ValueError, match=fragment):
         TaskConfig(**kwargs)
+
+
+def test_a_new_configuration_applies_to_the_next_twist_and_decision():
+    logic = TaskLogic(TaskConfig(confirm_commands=()))
+    logic.on_decision(LABEL["jog_y_pos"], 0.0)
+    assert logic.twist(0.01).linear[1] == pytest.approx(0.05)
+    gestures = dict(DEFAULT_GESTURES, jog_y_pos=("SG20",), jog_y_neg=("SG5",))
+    logic.configure(TaskConfig(confirm_commands=(), linear_speed=0.12, gestures=gestures))
+    assert logic.twist(0.02).linear[1] == pytest.approx(0.12)     # the running jog, at the new speed
+    logic.on_decision("SG20", 0.03)                                 # the new label of jog_y_pos
+    assert logic.mode == JOG and logic.last_command == "jog_y_pos"
+    logic.on_decision(LABEL["jog_y_pos"], 0.04)                     # the old label is unmapped now: pause
+    assert logic.mode == IDLE
+
+
+def test_defaults_of_frames_and_limits_are_the_servos():
+    from gesture_hri.robot.servo_interface import DEFAULT
+
+    assert JogParameters().interface() == DEFAULT
+    config = TaskConfig()
+    assert (config.base_frame, config.tool_frame, config.max_linear_speed, config.max_angular_speed) == (
+        DEFAULT.base_frame, DEFAULT.tool_frame, DEFAULT.max_linear_speed, DEFAULT.max_angular_speed)
 
 
 _labels = st.sampled_from(sorted(set(LABEL.values())) + ["SG20", ""])

@@ -1,18 +1,21 @@
 """Simulated KUKA iiwa: Cartesian jog controller (Pinocchio) driving a pybullet breakfast scene.
 
 Subscribes
-  ``/servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable): jog command of the tool frame
-  origin; ``header.frame_id`` = ``base_frame_id`` or ``tool_frame_id``; stamp checked against
-  ``incoming_command_timeout``.
-  ``/gripper/command`` (std_msgs/Bool, reliable): True closes, False opens.
+  ``servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable): jog command of the tool frame
+  origin; ``header.frame_id`` = ``base_frame`` or ``tool_frame``; stamp checked against
+  ``incoming_command_timeout``. A rejected command (invalid, or stale on arrival) halts the
+  robot, is counted by cause and logged at most once a second per cause.
+  ``gripper/command`` (std_msgs/Bool, reliable): True closes, False opens.
 Publishes
-  ``/joint_states`` (sensor_msgs/JointState, sensor QoS) and ``/tool_pose``
+  ``joint_states`` (sensor_msgs/JointState, sensor QoS) and ``tool_pose``
   (geometry_msgs/PoseStamped, sensor QoS) every control period;
-  ``/servo/status`` (gesture_hri_msgs/ServoStatus, reliable) on every change and at ``status_rate``;
-  ``/gripper/grasped`` (std_msgs/String, latched): the held object, "" when none;
-  ``/scene/<object>/pose`` (geometry_msgs/PoseStamped, sensor QoS) at ``object_pose_rate``.
+  ``servo/status`` (gesture_hri_msgs/ServoStatus, reliable) on every change and at ``status_rate``;
+  ``gripper/grasped`` (std_msgs/String, latched): the held object, "" when none;
+  ``scene/<object>/pose`` (geometry_msgs/PoseStamped, sensor QoS) at ``object_pose_rate``.
 Service
-  ``/save_image`` (gesture_hri_msgs/SaveImage): a PNG of the scene (TINY renderer).
+  ``save_image`` (gesture_hri_msgs/SaveImage): a PNG of the scene (TINY renderer).
+Parameters: :func:`schema` (one table). The writable ones are validated when set and apply
+from the next control period; what is read only at start-up is read-only.
 Status codes: see :mod:`gesture_hri.robot.status`.
 """
 import time
@@ -22,6 +25,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from gesture_hri_msgs.msg import ServoStatus
 from gesture_hri_msgs.srv import SaveImage
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
@@ -29,64 +33,93 @@ from std_msgs.msg import Bool, String
 
 from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters, validate_command
 from gesture_hri.robot.model import ROBOTS, load_robot
+from gesture_hri.robot.rejections import RejectionCounter
 from gesture_hri.robot.simulation import BreakfastSim
 from gesture_hri.robot.status import ServoCode
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
-from gesture_hri.ros.params import declare
+from gesture_hri.ros.params import Param, declare, declare_schema
 from gesture_hri.ros.time import from_ns, to_sec
 
-_JOG_DESCRIPTIONS = {
-    "max_linear_speed": "m/s; commands faster than this are scaled down to it",
-    "max_angular_speed": "rad/s; commands faster than this are scaled down to it",
-    "reject_linear_speed": "m/s; commands faster than this are rejected (INVALID_COMMAND)",
-    "reject_angular_speed": "rad/s; commands faster than this are rejected (INVALID_COMMAND)",
-    "linear_acceleration": "m/s^2; smoothing: largest change of the tool's linear velocity",
-    "angular_acceleration": "rad/s^2; smoothing: largest change of the tool's angular velocity",
-    "incoming_command_timeout": "s; a command whose stamp is older than this is stale: the robot halts",
-    "lower_singularity_threshold": "Jacobian condition number above which motion toward a singularity slows",
-    "hard_stop_singularity_threshold": "Jacobian condition number at which motion toward a singularity stops",
-    "singular_value_threshold": "smallest singular value below which the IK damping grows",
-    "max_damping": "largest damping factor of the damped least-squares IK",
-    "joint_limit_margin": "rad; a joint stops this far from its limit",
-    "joint_braking_distance": "rad; a joint slows down over this distance before the margin",
-    "workspace_braking_distance": "m; the tool slows down over this distance before a workspace wall",
-    "nullspace_gain": "gain of the joint-centring motion in the null space (while jogging)",
-}
+_JOG = JogParameters()
+_JOG_PARAMS = (  # name, description, range (all writable: validated by JogParameters, applied at once)
+    ("max_linear_speed", "m/s; commands faster than this are scaled down to it", (1e-3, 5.0)),
+    ("max_angular_speed", "rad/s; commands faster than this are scaled down to it", (1e-3, 10.0)),
+    ("reject_linear_speed", "m/s; commands faster than this are rejected (INVALID_COMMAND); >= max_linear_speed",
+     (1e-3, 50.0)),
+    ("reject_angular_speed", "rad/s; commands faster than this are rejected (INVALID_COMMAND); >= max_angular_speed",
+     (1e-3, 100.0)),
+    ("linear_acceleration", "m/s^2; smoothing: largest change of the tool's linear velocity", (1e-3, 100.0)),
+    ("angular_acceleration", "rad/s^2; smoothing: largest change of the tool's angular velocity", (1e-3, 500.0)),
+    ("incoming_command_timeout", "s; a command older than this is stale (the robot halts), one stamped further "
+                                 "ahead is invalid", (1e-3, 10.0)),
+    ("lower_singularity_threshold", "Jacobian condition number above which motion toward a singularity slows; "
+                                    "< hard_stop_singularity_threshold", (1.0, 1e4)),
+    ("hard_stop_singularity_threshold", "Jacobian condition number at which motion toward a singularity stops",
+     (1.0, 1e4)),
+    ("singular_value_threshold", "smallest singular value below which the IK damping grows", (1e-6, 1.0)),
+    ("max_damping", "largest damping factor of the damped least-squares IK", (0.0, 1.0)),
+    ("joint_limit_margin", "rad; a joint stops this far from its limit", (0.0, 0.5)),
+    ("joint_braking_distance", "rad; a joint slows down over this distance before the margin", (1e-3, 2.0)),
+    ("workspace_braking_distance", "m; the tool slows down over this distance before a workspace wall", (1e-3, 1.0)),
+    ("nullspace_gain", "gain of the joint-centring motion in the null space (while jogging)", (0.0, 10.0)),
+)
+JOG_NAMES = tuple(name for name, _, _ in _JOG_PARAMS) + ("workspace_min", "workspace_max")
+_REJECTION_LOG_PERIOD_S = 1.0
+
+
+def schema(model, base_frame_default: str, tool_frame_default: str) -> tuple:
+    """The parameters that depend on the robot model; ``robot``, ``tool_offset`` and the deprecated
+    ``base_frame_id`` / ``tool_frame_id`` (all read-only) are declared before it, as the model needs them."""
+    return (
+        Param("initial_positions", [float(v) for v in model.home], "rad; initial joint positions", read_only=True),
+        Param("control_rate", 250.0, "Hz; control loop and physics rate", (10.0, 2000.0), read_only=True),
+        Param("gui", False, "open the pybullet GUI (only when a display exists)", read_only=True),
+        Param("base_frame", base_frame_default, "frame_id of base-frame commands (the servo's; task_manager reads it)",
+              read_only=True),
+        Param("tool_frame", tool_frame_default, "frame_id of tool-frame commands (the servo's; task_manager reads it)",
+              read_only=True),
+        Param("report_period", 10.0, "s between reports of the rejected-command counts in the log", (0.1, 3600.0),
+              read_only=True),
+        Param("grasp_distance", 0.03, "m; closing grasps an object whose grasp point is this close to the tool",
+              (0.0, 0.2)),
+        Param("status_rate", 10.0, "Hz; status republished at least this often", (0.1, 1000.0)),
+        Param("object_pose_rate", 20.0, "Hz; rate of scene/<object>/pose", (0.1, 1000.0)),
+        Param("image_width", 320, "px; saved image width", (16, 4096)),
+        Param("image_height", 240, "px; saved image height", (16, 4096)),
+        *(Param(name, float(getattr(_JOG, name)), description, range_) for name, description, range_ in _JOG_PARAMS),
+        Param("workspace_min", list(_JOG.workspace_min),
+              "m; lower corner of the tool's workspace box (base frame); 3 values below workspace_max"),
+        Param("workspace_max", list(_JOG.workspace_max), "m; upper corner of the tool's workspace box (base frame)"),
+    )
 
 
 class IiwaSim(Node):
     def __init__(self):
         super().__init__("iiwa_sim")
-        robot = declare(self, "robot", "kuka_iiwa", f"robot model: one of {sorted(ROBOTS)}")
-        tool_offset = declare(self, "tool_offset", list(ROBOTS.get(robot, ROBOTS["kuka_iiwa"]).tool_offset),
-                              "m; tool frame origin in the flange frame")
+        robot = declare(self, "robot", "kuka_iiwa", f"robot model: one of {sorted(ROBOTS)}", read_only=True)
+        # deprecated names of base_frame / tool_frame (before 2026-12): still read, with a warning
+        aliases = {old: declare(self, old, "", f"deprecated: use {old[:-3]}", read_only=True)
+                   for old in ("base_frame_id", "tool_frame_id")}
+        for old, value in aliases.items():
+            if value:
+                self.get_logger().warning(f"parameter {old} is deprecated: use {old[:-3]}")
+        spec = ROBOTS.get(robot, ROBOTS["kuka_iiwa"])
+        tool_offset = declare(self, "tool_offset", list(spec.tool_offset), "m; tool frame origin in the flange frame",
+                              read_only=True)
         self.model = load_robot(robot, tool_offset=tuple(tool_offset))
-        initial = declare(self, "initial_positions", [float(v) for v in self.model.home],
-                          "rad; initial joint positions")
-        self.rate = declare(self, "control_rate", 250.0, "Hz; control loop and physics rate", range_=(10.0, 2000.0))
-        gui = declare(self, "gui", False, "open the pybullet GUI (only when a display exists)")
-        grasp_distance = declare(self, "grasp_distance", 0.03,
-                                 "m; closing grasps an object whose grasp point is this close to the tool")
-        self.status_period = 1.0 / declare(self, "status_rate", 10.0, "Hz; status republished at least this often")
-        self.object_period = 1.0 / declare(self, "object_pose_rate", 20.0, "Hz; rate of /scene/<object>/pose")
-        self.image_size = (declare(self, "image_width", 320, "px; saved image width"),
-                           declare(self, "image_height", 240, "px; saved image height"))
-        defaults = JogParameters(base_frame=self.model.base_link)
-        values = {"base_frame": declare(self, "base_frame_id", defaults.base_frame, "frame_id of base-frame commands"),
-                  "tool_frame": declare(self, "tool_frame_id", defaults.tool_frame, "frame_id of tool-frame commands")}
-        for name, description in _JOG_DESCRIPTIONS.items():
-            values[name] = declare(self, name, float(getattr(defaults, name)), description)
-        values["workspace_min"] = tuple(declare(self, "workspace_min", list(defaults.workspace_min),
-                                                "m; lower corner of the tool's workspace box (base frame)"))
-        values["workspace_max"] = tuple(declare(self, "workspace_max", list(defaults.workspace_max),
-                                                "m; upper corner of the tool's workspace box (base frame)"))
-        self.params = JogParameters(**values)
-        self.controller = JogController(self.model, self.params, q0=np.asarray(initial, float))
-        self.sim = BreakfastSim(self.model, gui=gui, time_step=1.0 / self.rate, grasp_distance=grasp_distance,
-                                q0=self.controller.q)
-        if gui and not self.sim.gui:
+        values = declare_schema(self, schema(self.model, aliases["base_frame_id"] or self.model.base_link,
+                                             aliases["tool_frame_id"] or _JOG.tool_frame))
+        self.rate = values["control_rate"]
+        self.controller = JogController(self.model, self.jog_parameters(values),
+                                        q0=np.asarray(values["initial_positions"], float))
+        self.sim = BreakfastSim(self.model, gui=values["gui"], time_step=1.0 / self.rate,
+                                grasp_distance=values["grasp_distance"], q0=self.controller.q)
+        if values["gui"] and not self.sim.gui:
             self.get_logger().warning("gui requested but no DISPLAY: running headless")
+        self.apply_node_settings(values)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.add_post_set_parameters_callback(self.on_parameters_set)
 
         self.joint_pub = self.create_publisher(JointState, "joint_states", qos.SENSOR)
         self.pose_pub = self.create_publisher(PoseStamped, "tool_pose", qos.SENSOR)
@@ -98,18 +131,60 @@ class IiwaSim(Node):
         self.create_subscription(Bool, "gripper/command", self.on_gripper, qos.RELIABLE)
         self.create_service(SaveImage, "save_image", self.on_save_image)
         self.command = None
+        self.rejections = RejectionCounter(_REJECTION_LOG_PERIOD_S)
+        self._reported = "none"
         self._last_status = (None, "")
         self._last_status_time = 0.0
         self._last_object_time = -np.inf
         self._ticks = 0
         self._last_tick = None
-        self._last_rejection = (None, 0.0)
         self._started = time.monotonic()
         self.publish_grasped()
         self.create_timer(1.0 / self.rate, self.on_tick)
+        self.create_timer(values["report_period"], self.report)
         self.get_logger().info(
             f"{robot} ready: {self.model.nq} joints, base {self.params.base_frame!r}, tool {self.params.tool_frame!r}, "
             f"{self.rate:.0f} Hz, {'GUI' if self.sim.gui else 'headless'}")
+
+    @property
+    def params(self) -> JogParameters:
+        return self.controller.params
+
+    @staticmethod
+    def jog_parameters(values: dict) -> JogParameters:
+        """JogParameters from parameter values (raises ValueError with the reason when inconsistent)."""
+        jog = {name: values[name] for name in JOG_NAMES if name in values}
+        for name in ("workspace_min", "workspace_max"):
+            jog[name] = tuple(float(v) for v in jog[name])
+        return JogParameters(base_frame=values["base_frame"], tool_frame=values["tool_frame"], **jog)
+
+    def apply_node_settings(self, values: dict) -> None:
+        self.sim.grasp_distance = float(values["grasp_distance"])
+        self.status_period = 1.0 / values["status_rate"]
+        self.object_period = 1.0 / values["object_pose_rate"]
+        self.image_size = (values["image_width"], values["image_height"])
+
+    def current_values(self, changes=()) -> dict:
+        """``{name: value}`` of every parameter, with ``changes`` (rclpy Parameters) applied."""
+        values = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        values.update({p.name: p.value for p in changes})
+        return values
+
+    def on_set_parameters(self, params):
+        """Validate a change (ranges, types and read-only are checked by the descriptors first)."""
+        values = self.current_values(params)
+        try:
+            self.jog_parameters(values)
+        except (TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def on_parameters_set(self, params):
+        """Apply an accepted change at once: the next control period uses it."""
+        values = self.current_values()
+        self.controller.params = self.jog_parameters(values)
+        self.apply_node_settings(values)
+        self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in params))
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -118,19 +193,20 @@ class IiwaSim(Node):
         t, w = msg.twist.linear, msg.twist.angular
         command = JogCommand(np.array([t.x, t.y, t.z]), np.array([w.x, w.y, w.z]), msg.header.frame_id,
                              to_sec(msg.header.stamp))
-        code, message = validate_command(command, self.params, self.now())
-        if code == ServoCode.INVALID_COMMAND:
-            self.log_rejection(message)
-            self.publish_status(code, message, force=True)
-        self.command = command
+        check = validate_command(command, self.params, self.now())
+        if check.code != ServoCode.NO_WARNING:
+            since_line = self.rejections.add(check.cause, time.monotonic())
+            if since_line is not None:
+                self.get_logger().warning(f"rejected jog command [{check.cause}] x{since_line}: {check.message} "
+                                          f"(rejected so far: {self.rejections.summary()})")
+                self.publish_status(check.code, check.message, force=True)
+        self.command = command  # a rejected command replaces the last one: the robot halts
 
-    def log_rejection(self, message: str):
-        """One log line per distinct reason, repeated at most once a second."""
-        now = time.monotonic()
-        reason = message.split(" ")[0:3]
-        if reason != self._last_rejection[0] or now - self._last_rejection[1] >= 1.0:
-            self.get_logger().warning(f"rejected jog command: {message}")
-            self._last_rejection = (reason, now)
+    def report(self):
+        summary = self.rejections.summary()
+        if summary != self._reported:
+            self.get_logger().info(f"rejected commands so far: {summary}")
+            self._reported = summary
 
     def on_gripper(self, msg: Bool):
         if msg.data:
@@ -159,7 +235,8 @@ class IiwaSim(Node):
         tick = time.monotonic()
         # integrate over the measured period (timer jitter must not slow the tool down), bounded
         nominal = 1.0 / self.rate
-        dt = nominal if self._last_tick is None else min(max(tick - self._last_tick, 0.5 * nominal), 2.5 * nominal)
+        # (the floor only keeps dt > 0: the tool never covers more than the time that passed)
+        dt = nominal if self._last_tick is None else min(max(tick - self._last_tick, 1e-3 * nominal), 2.5 * nominal)
         self._last_tick = tick
         step = self.controller.step(self.command, now, dt)
         self.sim.step(step.q, step.qdot)
@@ -193,6 +270,8 @@ class IiwaSim(Node):
         now = time.monotonic()
         if not force and int(code) == self._last_status[0] and now - self._last_status_time < self.status_period:
             return
+        if code in (ServoCode.STALE_COMMAND, ServoCode.INVALID_COMMAND) and self.rejections.totals:
+            message = f"{message} (rejected so far: {self.rejections.summary()})"
         msg = ServoStatus(code=int(code), message=message)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)
@@ -201,7 +280,8 @@ class IiwaSim(Node):
     def close(self):
         elapsed = time.monotonic() - self._started
         self.get_logger().info(f"{self._ticks} control periods in {elapsed:.1f} s "
-                               f"({self._ticks / max(elapsed, 1e-9):.1f} Hz)")
+                               f"({self._ticks / max(elapsed, 1e-9):.1f} Hz); "
+                               f"rejected commands: {self.rejections.summary()}")
         self.sim.close()
 
 

@@ -1,88 +1,157 @@
 """Task manager: gesture decisions -> jog twists, gripper commands and saved targets.
 
 Subscribes
-  ``/gesture/decision`` (gesture_hri_msgs/GestureDecision, reliable);
-  ``/hand/frame`` (gesture_hri_msgs/HandFrame, sensor QoS): channels 0-2 = hand position (cm),
-  for joystick mode; ``/tool_pose`` (geometry_msgs/PoseStamped, sensor QoS): for saving and
+  ``gesture/decision`` (gesture_hri_msgs/GestureDecision, reliable);
+  ``hand/frame`` (gesture_hri_msgs/HandFrame, sensor QoS): channels 0-2 = hand position (cm),
+  for joystick mode; ``tool_pose`` (geometry_msgs/PoseStamped, sensor QoS): for saving and
   going to targets.
 Publishes
-  ``/servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable) at ``command_rate`` while a motion
-  gesture is active (and at once on each decision); ``/gripper/command`` (std_msgs/Bool,
-  reliable); ``/task/state`` (gesture_hri_msgs/TaskState, latched) on every change and at 1 Hz.
+  ``servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable) at ``command_rate`` while a motion
+  gesture is active (and at once on each decision); ``gripper/command`` (std_msgs/Bool,
+  reliable); ``task/state`` (gesture_hri_msgs/TaskState, latched) on every change and at 1 Hz.
 The mapping is the ``gestures.<command>`` parameters (lists of labels); see
 :mod:`gesture_hri.robot.task_logic` for the commands and the state machine.
+Parameters: :func:`schema` (one table); the writable ones are validated when set and apply at
+once. The frame names and speed limits are the servo's: read at start-up from ``servo_node``'s
+parameters (:mod:`gesture_hri.robot.servo_interface`); the node refuses to start when its
+speeds exceed them.
 """
 import numpy as np
+import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from gesture_hri_msgs.msg import GestureDecision, HandFrame, TaskState
+from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
 from std_msgs.msg import Bool
 
 from gesture_hri.channels import POSITION
+from gesture_hri.robot.servo_interface import SHARED_NAMES, ServoInterface, from_parameters
 from gesture_hri.robot.task_logic import COMMANDS, DEFAULT_GESTURES, TaskConfig, TaskLogic
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
-from gesture_hri.ros.params import declare
+from gesture_hri.ros.params import Param, declare_schema
 from gesture_hri.ros.time import from_ns, to_sec
 
-_DESCRIPTIONS = {
-    "base_frame": "frame_id the robot accepts for base-frame commands",
-    "tool_frame": "frame_id the robot accepts for tool-frame commands",
-    "linear_frame": "'base' or 'tool': frame of the jog_* translations",
-    "angular_frame": "'base' or 'tool': frame of the rotate_* rotations",
-    "linear_speed": "m/s; speed of a translation jog (and top speed of go-to)",
-    "angular_speed": "rad/s; speed of a rotation jog (and top speed of go-to)",
-    "max_linear_speed": "m/s; the robot's max_linear_speed: no twist sent is faster",
-    "max_angular_speed": "rad/s; the robot's max_angular_speed: no twist sent is faster",
-    "jog_hold_time": "s; a jog decision stays active this long (renewed by the same decision)",
-    "stop_messages": "zero twists sent when a motion ends (immediate halt)",
-    "confirm_commands": "commands that wait for the confirm gesture",
-    "confirm_timeout": "s; a pending command is dropped after this long without confirmation",
-    "joystick_gain": "m/s per cm of hand displacement in joystick mode",
-    "joystick_deadband": "cm; hand displacements below this give no motion",
-    "joystick_max_speed": "m/s; joystick speed limit",
-    "joystick_axes": "row-major 3x3 matrix from hand (tracker) axes to robot base axes",
-    "hand_timeout": "s; an older hand frame pauses joystick motion",
-    "goto_gain": "1/s; proportional gain of go-to on the position error",
-    "goto_angular_gain": "1/s; proportional gain of go-to on the orientation error",
-    "goto_tolerance": "m; go-to ends within this distance",
-    "goto_angular_tolerance": "rad; go-to ends within this angle",
-    "goto_timeout": "s; go-to gives up after this long",
-}
+_TASK = TaskConfig()
+# Writable parameters: each a TaskConfig field, validated by TaskConfig when set and applied at once.
+_CONFIG_PARAMS = (
+    ("linear_frame", "'base' or 'tool': frame of the jog_* translations", None),
+    ("angular_frame", "'base' or 'tool': frame of the rotate_* rotations", None),
+    ("linear_speed", "m/s; speed of a translation jog (and top speed of go-to); <= the servo's max_linear_speed",
+     (1e-4, 5.0)),
+    ("angular_speed", "rad/s; speed of a rotation jog (and top speed of go-to); <= the servo's max_angular_speed",
+     (1e-4, 10.0)),
+    ("jog_hold_time", "s; a jog decision stays active this long (renewed by the same decision)", (0.01, 60.0)),
+    ("stop_messages", "zero twists sent when a motion ends (immediate halt)", (0, 100)),
+    ("confirm_commands", "commands that wait for the confirm gesture", None),
+    ("confirm_timeout", "s; a pending command is dropped after this long without confirmation", (0.1, 600.0)),
+    ("joystick_gain", "m/s per cm of hand displacement in joystick mode", (1e-6, 10.0)),
+    ("joystick_deadband", "cm; hand displacements below this give no motion", (0.0, 100.0)),
+    ("joystick_max_speed", "m/s; joystick speed limit; <= the servo's max_linear_speed", (1e-4, 5.0)),
+    ("joystick_axes", "row-major 3x3 matrix from hand (tracker) axes to robot base axes", None),
+    ("hand_timeout", "s; an older hand frame pauses joystick motion", (1e-3, 10.0)),
+    ("goto_gain", "1/s; proportional gain of go-to on the position error", (1e-3, 100.0)),
+    ("goto_angular_gain", "1/s; proportional gain of go-to on the orientation error", (1e-3, 100.0)),
+    ("goto_tolerance", "m; go-to ends within this distance", (1e-5, 1.0)),
+    ("goto_angular_tolerance", "rad; go-to ends within this angle", (1e-5, 3.2)),
+    ("goto_timeout", "s; go-to gives up after this long", (0.1, 3600.0)),
+)
+_GESTURE_PREFIX = "gestures."
+
+
+def schema() -> tuple:
+    """Every parameter of task_manager, in one table."""
+    def default(name):
+        value = getattr(_TASK, name)
+        return list(value) if isinstance(value, tuple) else value
+
+    return (
+        Param("servo_node", "iiwa_sim", "the servo node whose frames and speed limits this node reads at start-up",
+              read_only=True),
+        Param("servo_timeout", 60.0, "s to wait at start-up for the servo node's parameters", (0.1, 3600.0),
+              read_only=True),
+        Param("command_rate", 50.0, "Hz; rate of jog twists while a gesture is active", (1.0, 1000.0), read_only=True),
+        *(Param(name, default(name), description, range_) for name, description, range_ in _CONFIG_PARAMS),
+        *(Param(f"{_GESTURE_PREFIX}{command}", list(DEFAULT_GESTURES[command]), f"gesture labels that trigger {command}")
+          for command in COMMANDS),
+    )
+
+
+def task_config(values: dict, servo: ServoInterface) -> TaskConfig:
+    """TaskConfig from parameter values and the servo's interface (raises ValueError with the reason)."""
+    config = {name: values[name] for name, _, _ in _CONFIG_PARAMS}
+    config["confirm_commands"] = tuple(c for c in config["confirm_commands"] if c)
+    config["joystick_axes"] = tuple(config["joystick_axes"])
+    config["gestures"] = {command: tuple(label for label in values[f"{_GESTURE_PREFIX}{command}"] if label)
+                          for command in COMMANDS}
+    return TaskConfig(**config, base_frame=servo.base_frame, tool_frame=servo.tool_frame,
+                      max_linear_speed=servo.max_linear_speed, max_angular_speed=servo.max_angular_speed)
 
 
 class TaskManager(Node):
     def __init__(self):
         super().__init__("task_manager")
-        defaults = TaskConfig()
-        values = {}
-        for name, description in _DESCRIPTIONS.items():
-            default = getattr(defaults, name)
-            if isinstance(default, tuple):
-                default = list(default)
-            values[name] = declare(self, name, default, description)
-        values["confirm_commands"] = tuple(c for c in values["confirm_commands"] if c)
-        values["joystick_axes"] = tuple(values["joystick_axes"])
-        values["gestures"] = {
-            command: tuple(label for label in declare(self, f"gestures.{command}", list(DEFAULT_GESTURES[command]),
-                                                      f"gesture labels that trigger {command}") if label)
-            for command in COMMANDS
-        }
-        self.config = TaskConfig(**values)
+        values = declare_schema(self, schema())
+        self.servo = self.read_servo_interface(values["servo_node"], values["servo_timeout"])
+        try:
+            self.config = task_config(values, self.servo)
+        except ValueError as exc:
+            raise ValueError(f"task_manager refuses to start: {exc} (servo {values['servo_node']!r}: "
+                             f"{self.servo})") from None
         self.logic = TaskLogic(self.config)
-        rate = declare(self, "command_rate", 50.0, "Hz; rate of jog twists while a gesture is active", range_=(1.0, 1000.0))
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.add_post_set_parameters_callback(self.on_parameters_set)
         self.twist_pub = self.create_publisher(TwistStamped, "servo/twist_cmd", qos.RELIABLE)
         self.gripper_pub = self.create_publisher(Bool, "gripper/command", qos.RELIABLE)
         self.state_pub = self.create_publisher(TaskState, "task/state", qos.LATCHED)
         self.create_subscription(GestureDecision, "gesture/decision", self.on_decision, qos.RELIABLE)
         self.create_subscription(HandFrame, "hand/frame", self.on_hand_frame, qos.SENSOR)
         self.create_subscription(PoseStamped, "tool_pose", self.on_tool_pose, qos.SENSOR)
-        self.create_timer(1.0 / rate, self.on_tick)
+        self.create_timer(1.0 / values["command_rate"], self.on_tick)
         self.create_timer(1.0, self.publish_state)
         self._published_state = None
         self.publish_state()
         mapped = {label: command for label, command in self.logic.labels.items()}
-        self.get_logger().info(f"gesture mapping: {mapped}; confirmation for {list(self.config.confirm_commands)}")
+        self.get_logger().info(f"servo {values['servo_node']!r}: {self.servo}; gesture mapping: {mapped}; "
+                               f"confirmation for {list(self.config.confirm_commands)}")
+
+    def read_servo_interface(self, servo_node: str, timeout: float) -> ServoInterface:
+        """The servo's frame names and speed limits, from its parameter service (the one source)."""
+        client = self.create_client(GetParameters, f"{servo_node}/get_parameters")
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise RuntimeError(f"task_manager: no servo node {servo_node!r} (service {client.srv_name}) within "
+                                   f"servo_timeout {timeout:g} s: start iiwa_sim first or set servo_node")
+            future = client.call_async(GetParameters.Request(names=list(SHARED_NAMES)))
+            rclpy.spin_until_future_complete(self, future, timeout_sec=timeout)
+            if not future.done() or future.result() is None:
+                raise RuntimeError(f"task_manager: servo node {servo_node!r} did not answer within {timeout:g} s")
+            values = [parameter_value_to_python(v) for v in future.result().values]
+        finally:
+            self.destroy_client(client)
+        return from_parameters(dict(zip(SHARED_NAMES, values)), f"servo node {servo_node!r}")
+
+    def current_values(self, changes=()) -> dict:
+        """``{name: value}`` of every parameter, with ``changes`` (rclpy Parameters) applied."""
+        values = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        values.update({p.name: p.value for p in changes})
+        return values
+
+    def on_set_parameters(self, params):
+        """Validate a change (ranges, types and read-only are checked by the descriptors first)."""
+        try:
+            task_config(self.current_values(params), self.servo)
+        except (TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def on_parameters_set(self, params):
+        """Apply an accepted change at once (the next decision and the next twist)."""
+        self.config = task_config(self.current_values(), self.servo)
+        self.logic.configure(self.config)
+        self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in params))
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

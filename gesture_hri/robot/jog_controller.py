@@ -22,7 +22,8 @@ with its parameter names where there is one):
    7-joint arm), else the motion halts; joint speeds never exceed the rated limits (the whole
    joint velocity is scaled, so the Cartesian direction is kept);
 7. smoothing: the achieved twist moves toward the target with at most ``linear_acceleration``
-   / ``angular_acceleration``;
+   / ``angular_acceleration``, and never exceeds ``max_linear_speed`` / ``max_angular_speed``
+   (a limit lowered at run time holds from the next period on, by an abrupt slow-down);
 8. a final check on the integrated step (joint bounds, workspace box and the hard singularity
    threshold on the forward kinematics of the next configuration) rejects any step that would
    still violate one.
@@ -30,11 +31,14 @@ with its parameter names where there is one):
 Everything is deterministic: the same states and commands give the same joint positions.
 """
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
 import numpy as np
 
 from gesture_hri.robot.model import RobotModel
+from gesture_hri.robot.servo_interface import DEFAULT as SHARED
+from gesture_hri.robot.servo_interface import ServoInterface
 from gesture_hri.robot.status import ServoCode
 
 
@@ -42,10 +46,10 @@ from gesture_hri.robot.status import ServoCode
 class JogParameters:
     """Limits and gains of the jog controller (all SI units: m, rad, s)."""
 
-    base_frame: str = "lbr_iiwa_link_0"
-    tool_frame: str = "tool0"
-    max_linear_speed: float = 0.25
-    max_angular_speed: float = 1.0
+    base_frame: str = SHARED.base_frame
+    tool_frame: str = SHARED.tool_frame
+    max_linear_speed: float = SHARED.max_linear_speed
+    max_angular_speed: float = SHARED.max_angular_speed
     reject_linear_speed: float = 2.0
     reject_angular_speed: float = 6.0
     linear_acceleration: float = 5.0
@@ -63,17 +67,34 @@ class JogParameters:
     nullspace_gain: float = 0.3
 
     def __post_init__(self):
+        self.interface()  # frame names and the speed limits (> 0, finite)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type is float and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                    or not math.isfinite(value)):
+                raise ValueError(f"jog parameter {f.name} must be a finite number, got {value!r}")
         lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
         if lo.shape != (3,) or hi.shape != (3,) or not np.all(lo < hi):
             raise ValueError(f"workspace_min {self.workspace_min} must be 3 values below workspace_max {self.workspace_max}")
         if not 0 < self.lower_singularity_threshold < self.hard_stop_singularity_threshold:
             raise ValueError("need 0 < lower_singularity_threshold < hard_stop_singularity_threshold")
-        for name in ("max_linear_speed", "max_angular_speed", "linear_acceleration", "angular_acceleration",
-                     "incoming_command_timeout", "joint_braking_distance", "workspace_braking_distance"):
+        for name in ("linear_acceleration", "angular_acceleration", "incoming_command_timeout",
+                     "singular_value_threshold", "joint_braking_distance", "workspace_braking_distance"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"jog parameter {name} must be > 0, got {getattr(self, name)}")
-        if self.reject_linear_speed < self.max_linear_speed or self.reject_angular_speed < self.max_angular_speed:
-            raise ValueError("reject_*_speed must be at least max_*_speed")
+        for name in ("max_damping", "joint_limit_margin", "nullspace_gain"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"jog parameter {name} must be >= 0, got {getattr(self, name)}")
+        if self.reject_linear_speed < self.max_linear_speed:
+            raise ValueError(f"reject_linear_speed {self.reject_linear_speed} must be at least "
+                             f"max_linear_speed {self.max_linear_speed}")
+        if self.reject_angular_speed < self.max_angular_speed:
+            raise ValueError(f"reject_angular_speed {self.reject_angular_speed} must be at least "
+                             f"max_angular_speed {self.max_angular_speed}")
+
+    def interface(self) -> ServoInterface:
+        """The frame names and speed limits a command sender must respect."""
+        return ServoInterface(self.base_frame, self.tool_frame, self.max_linear_speed, self.max_angular_speed)
 
 
 @dataclass
@@ -105,31 +126,46 @@ _HALT_ORDER = (ServoCode.HALT_FOR_SINGULARITY, ServoCode.HALT_FOR_JOINT_LIMIT, S
                ServoCode.DECELERATE_FOR_SINGULARITY, ServoCode.DECELERATE_FOR_JOINT_LIMIT)
 
 
-def validate_command(command: JogCommand | None, params: JogParameters, now: float):
-    """``(code, message)`` for a command: NO_WARNING when usable, else STALE_COMMAND or INVALID_COMMAND."""
+class CommandCheck(NamedTuple):
+    """Verdict on a command: status code, message, and a fixed cause key ("" when usable)."""
+
+    code: ServoCode
+    message: str
+    cause: str
+
+
+def validate_command(command: JogCommand | None, params: JogParameters, now: float) -> CommandCheck:
+    """NO_WARNING when usable, else STALE_COMMAND or INVALID_COMMAND, with the cause.
+
+    Causes: ``no_command``, ``bad_shape``, ``not_finite``, ``unknown_frame``, ``too_fast``,
+    ``future_stamp`` (more than ``incoming_command_timeout`` ahead of ``now``: invalid) and
+    ``old_stamp`` (older than ``incoming_command_timeout``: stale).
+    """
     if command is None:
-        return ServoCode.STALE_COMMAND, "no command received"
+        return CommandCheck(ServoCode.STALE_COMMAND, "no command received", "no_command")
     linear = np.asarray(command.linear, float)
     angular = np.asarray(command.angular, float)
+    invalid = ServoCode.INVALID_COMMAND
     if linear.shape != (3,) or angular.shape != (3,):
-        return ServoCode.INVALID_COMMAND, "twist must have 3 linear and 3 angular components"
+        return CommandCheck(invalid, "twist must have 3 linear and 3 angular components", "bad_shape")
     if not (np.all(np.isfinite(linear)) and np.all(np.isfinite(angular)) and np.isfinite(command.stamp)):
-        return ServoCode.INVALID_COMMAND, "twist or stamp is not finite (NaN/inf)"
+        return CommandCheck(invalid, "twist or stamp is not finite (NaN/inf)", "not_finite")
     if command.frame not in (params.base_frame, params.tool_frame):
-        return ServoCode.INVALID_COMMAND, (
-            f"unknown frame_id {command.frame!r} (expected {params.base_frame!r} or {params.tool_frame!r})")
+        return CommandCheck(invalid, f"unknown frame_id {command.frame!r} (expected {params.base_frame!r} "
+                                     f"or {params.tool_frame!r})", "unknown_frame")
     if _norm(linear) > params.reject_linear_speed:
-        return ServoCode.INVALID_COMMAND, (
-            f"linear speed {_norm(linear):.3g} m/s above reject_linear_speed {params.reject_linear_speed}")
+        return CommandCheck(invalid, f"linear speed {_norm(linear):.3g} m/s above reject_linear_speed "
+                                     f"{params.reject_linear_speed}", "too_fast")
     if _norm(angular) > params.reject_angular_speed:
-        return ServoCode.INVALID_COMMAND, (
-            f"angular speed {_norm(angular):.3g} rad/s above reject_angular_speed {params.reject_angular_speed}")
+        return CommandCheck(invalid, f"angular speed {_norm(angular):.3g} rad/s above reject_angular_speed "
+                                     f"{params.reject_angular_speed}", "too_fast")
     age = now - command.stamp
     if age < -params.incoming_command_timeout:
-        return ServoCode.INVALID_COMMAND, f"stamp {-age:.3f} s in the future"
+        return CommandCheck(invalid, f"stamp {-age:.3f} s in the future", "future_stamp")
     if age > params.incoming_command_timeout:
-        return ServoCode.STALE_COMMAND, f"command {age:.3f} s old (incoming_command_timeout {params.incoming_command_timeout})"
-    return ServoCode.NO_WARNING, ""
+        return CommandCheck(ServoCode.STALE_COMMAND, f"command {age:.3f} s old "
+                            f"(incoming_command_timeout {params.incoming_command_timeout})", "old_stamp")
+    return CommandCheck(ServoCode.NO_WARNING, "", "")
 
 
 def _norm(vector: np.ndarray) -> float:
@@ -146,7 +182,7 @@ class JogController:
 
     def __init__(self, model: RobotModel, params: JogParameters | None = None, q0=None):
         self.model = model
-        self.params = params or JogParameters()
+        self.params = params or JogParameters()  # the setter also sets the workspace box
         q0 = model.home if q0 is None else np.asarray(q0, float)
         if q0.shape != (model.nq,):
             raise ValueError(f"initial q has {q0.size} values, the model has {model.nq} joints")
@@ -158,11 +194,20 @@ class JogController:
         self.vmax = model.max_velocity
         self.mid = 0.5 * (self.lower + self.upper)
         self.half_range = 0.5 * (self.upper - self.lower)
-        self.ws_lo = np.asarray(self.params.workspace_min, float)
-        self.ws_hi = np.asarray(self.params.workspace_max, float)
         self._singularity_halted = False
         self._pose, self._jac = model.tool_jacobian(self.q)
         self._dt = 1.0
+
+    @property
+    def params(self) -> JogParameters:
+        """Limits and gains; a new value (validated by JogParameters) applies from the next :meth:`step`."""
+        return self._params
+
+    @params.setter
+    def params(self, params: JogParameters) -> None:
+        self._params = params
+        self.ws_lo = np.asarray(params.workspace_min, float)
+        self.ws_hi = np.asarray(params.workspace_max, float)
 
     @property
     def tool_pose(self):
@@ -178,7 +223,7 @@ class JogController:
 
     # -- pipeline stages -------------------------------------------------------------
     def _target_twist(self, command, now):
-        code, message = validate_command(command, self.params, now)
+        code, message, _ = validate_command(command, self.params, now)
         if code != ServoCode.NO_WARNING:
             return np.zeros(6), code, message
         linear = _clamp_norm(np.asarray(command.linear, float), self.params.max_linear_speed)
@@ -294,11 +339,12 @@ class JogController:
         return max(_MIN_SINGULARITY_SCALE, (p.hard_stop_singularity_threshold - condition) / span)
 
     def _smooth(self, target, dt):
+        """Toward ``target`` at the acceleration limits, within the speed limits (which may just have dropped)."""
         p = self.params
         delta = target - self.twist
-        return self.twist + np.concatenate([
-            _clamp_norm(delta[:3], p.linear_acceleration * dt),
-            _clamp_norm(delta[3:], p.angular_acceleration * dt),
+        return np.concatenate([
+            _clamp_norm(self.twist[:3] + _clamp_norm(delta[:3], p.linear_acceleration * dt), p.max_linear_speed),
+            _clamp_norm(self.twist[3:] + _clamp_norm(delta[3:], p.angular_acceleration * dt), p.max_angular_speed),
         ])
 
     def _hard_limits(self, qdot, dt, flags):

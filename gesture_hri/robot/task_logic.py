@@ -14,12 +14,17 @@ Commands:
 The robot is paused whenever no gesture is active: a jog decision lasts ``jog_hold_time``
 (renewed by the same decision) or until another decision; at its end a few zero twists are
 sent (an immediate smooth halt), then nothing (the robot side also halts on stale commands).
-Every twist sent is finite, in a frame the robot knows, and within the robot's speed limits.
+Every twist sent is finite, in a frame the robot knows, and within the robot's speed limits
+(``base_frame``, ``tool_frame``, ``max_*_speed``: the servo's, :mod:`gesture_hri.robot.servo_interface`).
 """
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+
+from gesture_hri.robot.servo_interface import DEFAULT as SHARED
+from gesture_hri.robot.servo_interface import ServoInterface
 
 JOG_AXES = {
     f"{kind}_{axis}_{sign}": (0 if kind == "jog" else 3) + i
@@ -40,17 +45,20 @@ IDLE, JOG, JOYSTICK, AWAIT_CONFIRM, GOTO = "IDLE", "JOG", "JOYSTICK", "AWAIT_CON
 
 @dataclass
 class TaskConfig:
-    """Gesture mapping and motion settings of the task manager (m, rad, s; hand positions in cm)."""
+    """Gesture mapping and motion settings of the task manager (m, rad, s; hand positions in cm).
+
+    ``base_frame``, ``tool_frame`` and ``max_*_speed`` are the servo's (the node reads them from it).
+    """
 
     gestures: dict = field(default_factory=lambda: dict(DEFAULT_GESTURES))
-    base_frame: str = "lbr_iiwa_link_0"
-    tool_frame: str = "tool0"
+    base_frame: str = SHARED.base_frame
+    tool_frame: str = SHARED.tool_frame
     linear_frame: str = "base"
     angular_frame: str = "tool"
     linear_speed: float = 0.05
     angular_speed: float = 0.3
-    max_linear_speed: float = 0.25
-    max_angular_speed: float = 1.0
+    max_linear_speed: float = SHARED.max_linear_speed
+    max_angular_speed: float = SHARED.max_angular_speed
     jog_hold_time: float = 0.6
     stop_messages: int = 3
     confirm_commands: tuple = ("gripper_open", "gripper_close", "goto_target")
@@ -67,6 +75,15 @@ class TaskConfig:
     goto_timeout: float = 30.0
 
     def __post_init__(self):
+        ServoInterface(self.base_frame, self.tool_frame, self.max_linear_speed, self.max_angular_speed)
+        for name in _POSITIVE + _NON_NEGATIVE:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+            if not (value >= 0 if name in _NON_NEGATIVE else value > 0):
+                raise ValueError(f"{name} must be {'>= 0' if name in _NON_NEGATIVE else '> 0'}, got {value}")
+        if isinstance(self.stop_messages, bool) or not isinstance(self.stop_messages, int) or self.stop_messages < 0:
+            raise ValueError(f"stop_messages must be an integer >= 0, got {self.stop_messages!r}")
         unknown = set(self.gestures) - set(COMMANDS)
         if unknown:
             raise ValueError(f"gestures: unknown commands {sorted(unknown)}; known: {list(COMMANDS)}")
@@ -80,8 +97,8 @@ class TaskConfig:
                             ("angular_speed", self.max_angular_speed)):
             if not 0 < getattr(self, name) <= limit:
                 raise ValueError(f"{name} = {getattr(self, name)} must be in (0, {limit}] (the robot's limit)")
-        if len(self.joystick_axes) != 9:
-            raise ValueError(f"joystick_axes must hold 9 values (row-major 3x3), got {len(self.joystick_axes)}")
+        if len(self.joystick_axes) != 9 or not np.all(np.isfinite(np.asarray(self.joystick_axes, float))):
+            raise ValueError(f"joystick_axes must hold 9 finite values (row-major 3x3), got {list(self.joystick_axes)}")
         self.label_map()
 
     def label_map(self) -> dict:
@@ -96,6 +113,12 @@ class TaskConfig:
 
     def frame_id(self, which: str) -> str:
         return self.base_frame if which == "base" else self.tool_frame
+
+
+_POSITIVE = ("linear_speed", "angular_speed", "jog_hold_time", "confirm_timeout", "joystick_gain",
+             "joystick_max_speed", "hand_timeout", "goto_gain", "goto_angular_gain", "goto_tolerance",
+             "goto_angular_tolerance", "goto_timeout")
+_NON_NEGATIVE = ("joystick_deadband",)
 
 
 @dataclass
@@ -120,9 +143,7 @@ class TaskLogic:
     """Gesture decisions in, twists / gripper actions out. Times are seconds on one clock."""
 
     def __init__(self, config: TaskConfig | None = None):
-        self.config = config or TaskConfig()
-        self.labels = self.config.label_map()
-        self.axes = np.asarray(self.config.joystick_axes, float).reshape(3, 3)
+        self.configure(config or TaskConfig())
         self.mode = IDLE
         self.last_gesture = ""
         self.last_command = ""
@@ -136,6 +157,12 @@ class TaskLogic:
         self._hand_origin = None
         self._tool = None
         self._goto = None
+
+    def configure(self, config: TaskConfig) -> None:
+        """Use ``config`` from now on (the next decision and the next twist); the state is kept."""
+        self.config = config
+        self.labels = config.label_map()
+        self.axes = np.asarray(config.joystick_axes, float).reshape(3, 3)
 
     # -- inputs ------------------------------------------------------------------------
     def on_hand_frame(self, position_cm, stamp: float) -> None:

@@ -1,15 +1,42 @@
-"""Parameter declaration helper: every parameter gets a default and a description."""
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+"""Parameter declaration helpers: every parameter gets a default and a description.
+
+:func:`declare` declares one; a node with many keeps one schema (a tuple of :class:`Param`:
+name, default - whose type is the parameter's type -, description, range, read-only) and
+declares it with :func:`declare_schema`.
+"""
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 
 def declare(node, name, default, description, *, read_only=False, range_=None):
     """Declare ``name`` on ``node`` with a descriptor and return its current value.
 
-    ``range_`` is an optional ``(low, high)`` for floating-point parameters.
+    ``range_`` is an optional ``(low, high)``, inclusive: an integer range for an int default,
+    else a floating-point range.
     """
     descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if range_ is not None:
+    if range_ is not None and isinstance(default, int) and not isinstance(default, bool):
+        descriptor.integer_range = [IntegerRange(from_value=int(range_[0]), to_value=int(range_[1]), step=1)]
+    elif range_ is not None:
         descriptor.floating_point_range = [
             FloatingPointRange(from_value=float(range_[0]), to_value=float(range_[1]), step=0.0)
         ]
     return node.declare_parameter(name, default, descriptor).value
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of a node's schema; ``read_only`` for what is only read at start-up."""
+
+    name: str
+    default: object
+    description: str
+    range_: tuple | None = None
+    read_only: bool = False
+
+
+def declare_schema(node, schema) -> dict:
+    """Declare every :class:`Param` of ``schema`` on ``node``; return ``{name: value}``."""
+    return {p.name: declare(node, p.name, p.default, p.description, read_only=p.read_only, range_=p.range_)
+            for p in schema}
