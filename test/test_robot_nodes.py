@@ -1,4 +1,7 @@
 """iiwa_sim and task_manager as separate processes (DDS on loopback, one domain per test)."""
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -17,7 +20,7 @@ from gesture_hri.robot.scene import BREAKFAST
 from gesture_hri.robot.status import ServoCode
 from gesture_hri.robot.task_logic import DEFAULT_GESTURES, TaskConfig
 from gesture_hri.ros import qos
-from gesture_hri.ros.time import from_ns
+from gesture_hri.ros.time import from_ns, to_ns
 
 pytestmark = pytest.mark.ros
 
@@ -54,15 +57,18 @@ class Robot:
     def codes_since(self, t_ns):
         return [m.code for t, m in list(self.status) if t >= t_ns]
 
+    def send(self, linear, angular, frame, stamp_ns):
+        msg = TwistStamped()
+        msg.header.stamp = from_ns(stamp_ns)
+        msg.header.frame_id = frame
+        msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z = (float(v) for v in linear)
+        msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z = (float(v) for v in angular)
+        self.twist_pub.publish(msg)
+
     def stream(self, linear, angular, frame, duration, stamp_age=0.0, rate=50.0):
         end = time.monotonic() + duration
         while time.monotonic() < end:
-            msg = TwistStamped()
-            msg.header.stamp = from_ns(time.time_ns() - int(stamp_age * 1e9))
-            msg.header.frame_id = frame
-            msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z = (float(v) for v in linear)
-            msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z = (float(v) for v in angular)
-            self.twist_pub.publish(msg)
+            self.send(linear, angular, frame, time.time_ns() - int(stamp_age * 1e9))
             time.sleep(1.0 / rate)
 
     def decide(self, label):
@@ -158,6 +164,119 @@ def test_sim_reports_joint_limit_singularity_and_workspace_halts(nodes, probe):
     assert ServoCode.DECELERATE_FOR_JOINT_LIMIT in codes and ServoCode.HALT_FOR_JOINT_LIMIT in codes
     assert robot.joints[-1][1].position[6] <= 3.05432619099 - 0.05 + 1e-6
     nodes.assert_alive()
+
+
+def param_cli(nodes, *args):
+    """``gesture-hri param ARGS`` in its own process on the test's domain: (exit code, output)."""
+    done = subprocess.run([sys.executable, "-m", "gesture_hri.cli.main", "param", *args], env=nodes.env,
+                          capture_output=True, text=True, timeout=60)
+    return done.returncode, done.stdout + done.stderr
+
+
+def tool_speeds(model, joint_states, after_ns=0):
+    """``(stamp_ns, linear m/s, angular rad/s)`` of the tool from each JointState stamped after ``after_ns``."""
+    out = []
+    for _, m in list(joint_states):
+        if to_ns(m.header.stamp) > after_ns:
+            twist = model.tool_jacobian(np.asarray(m.position))[1] @ np.asarray(m.velocity)
+            out.append((to_ns(m.header.stamp), np.linalg.norm(twist[:3]), np.linalg.norm(twist[3:])))
+    return out
+
+
+def test_sim_obeys_a_lowered_speed_limit_within_one_control_period_and_refuses_bad_values(nodes, probe):
+    model = load_robot()
+    nodes.start("iiwa_sim", "iiwa_sim")
+    robot = Robot(probe)
+    robot.wait_ready()
+    stop = threading.Event()
+
+    def back_and_forth():  # 0.2 m/s along +-y, reversing every 0.4 s (the tool stays within 8 cm)
+        k = 0
+        while not stop.is_set():
+            robot.send([0, 0.2 if (k // 20) % 2 == 0 else -0.2, 0], [0, 0, 0], BASE, time.time_ns())
+            k += 1
+            time.sleep(0.02)
+
+    streamer = threading.Thread(target=back_and_forth, daemon=True)
+    t0 = time.time_ns()
+    streamer.start()
+    try:
+        assert probe.wait_for(lambda: any(v > 0.15 for _, v, _ in tool_speeds(model, robot.joints, t0)), 10.0)
+        rc, out = param_cli(nodes, "set", "iiwa_sim", "max_linear_speed", "0.02")
+        t_set = time.time_ns()  # the node has applied it: every control period stamped later obeys it
+        assert rc == 0, out
+        assert probe.wait_for(lambda: len(tool_speeds(model, robot.joints, t_set)) >= 100, 20.0)
+    finally:
+        stop.set()
+        streamer.join(timeout=5.0)
+    after = tool_speeds(model, robot.joints, t_set)
+    # commanded tool speed of each period (J(q) qdot at the published q: within 1 % of the step's own)
+    assert max(v for _, v, _ in after) <= 0.02 * 1.01, max(v for _, v, _ in after)
+    assert max(v for _, v, _ in after) > 0.015  # still moving, at the new limit
+    # achieved: path length of the published tool positions over their stamps
+    poses = [(to_ns(m.header.stamp), np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z]))
+             for _, m in list(robot.poses) if to_ns(m.header.stamp) > t_set]
+    path = sum(np.linalg.norm(b[1] - a[1]) for a, b in zip(poses[:-1], poses[1:]))
+    assert path / ((poses[-1][0] - poses[0][0]) * 1e-9) <= 0.02 * 1.01
+    # refused with the reason; read-only refused; the value stays
+    for args, reason in [(("max_linear_speed", "-1.0"), "out of range"),
+                         (("reject_linear_speed", "0.01"), "must be at least max_linear_speed"),
+                         (("max_linear_speed", "fast"), "Wrong parameter type"),
+                         (("control_rate", "100.0"), "read-only"),
+                         (("base_frame", "world"), "read-only")]:
+        rc, out = param_cli(nodes, "set", "iiwa_sim", *args)
+        assert rc == 1 and "refused" in out and reason in out, (args, out)
+    assert param_cli(nodes, "get", "iiwa_sim", "max_linear_speed") == (0, "0.02\n")
+    nodes.assert_alive()
+
+
+def test_task_manager_takes_frames_and_limits_from_the_servo_and_refuses_faster_speeds(nodes, probe):
+    nodes.start("iiwa_sim", "iiwa_sim", params={"tool_frame": "gripper_tip", "max_angular_speed": 0.4})
+    too_fast = nodes.start("tm_too_fast", "task_manager", params={"angular_speed": 0.5})
+    nobody = nodes.start("tm_no_servo", "task_manager", params={"servo_node": "nobody", "servo_timeout": 1.0})
+    robot = Robot(probe)
+    twists = probe.collect(TwistStamped, "/servo/twist_cmd", qos.RELIABLE)
+    assert probe.wait_for(lambda: too_fast.poll() is not None and nobody.poll() is not None, 60.0)
+    assert too_fast.returncode != 0 and nobody.returncode != 0
+    assert "refuses to start: angular_speed = 0.5 must be in (0, 0.4] (the robot's limit)" in nodes.log("tm_too_fast")
+    assert "no servo node 'nobody'" in nodes.log("tm_no_servo")
+    nodes.start("task_manager", "task_manager", params={"angular_speed": 0.3})
+    robot.wait_ready(("/servo/twist_cmd", "/gesture/decision"))
+    assert probe.wait_for(lambda: probe.node.count_publishers("/servo/twist_cmd") > 1, 10.0)
+    t0 = time.time_ns()
+    robot.decide(LABEL["rotate_z_pos"])
+    assert probe.wait_for(lambda: [m for t, m in list(twists) if t > t0 and m.twist.angular.z > 0], 5.0)
+    assert {m.header.frame_id for t, m in list(twists) if t > t0 and m.twist.angular.z > 0} == {"gripper_tip"}
+    assert probe.wait_for(lambda: robot.last_motion_ns() and robot.last_motion_ns() > t0, 5.0)
+    assert ServoCode.INVALID_COMMAND not in robot.codes_since(t0)
+    rc, out = param_cli(nodes, "set", "task_manager", "angular_speed", "0.45")
+    assert rc == 1 and "(0, 0.4] (the robot's limit)" in out, out
+    rc, out = param_cli(nodes, "set", "task_manager", "command_rate", "10.0")
+    assert rc == 1 and "read-only" in out, out
+    for name in ("iiwa_sim", "task_manager"):
+        assert nodes.procs[name][0].poll() is None, nodes.log(name)
+
+
+def test_commands_stamped_an_hour_ahead_or_long_ago_are_rejected_counted_and_logged_per_cause(nodes, probe):
+    nodes.start("iiwa_sim", "iiwa_sim")
+    robot = Robot(probe)
+    robot.wait_ready()
+    t0 = time.time_ns()
+    for stamp in [lambda: time.time_ns() + 3600 * 10**9] * 200 + [lambda: 10**9] * 200:
+        robot.send([0.1, 0, 0], [0, 0, 0], BASE, stamp())
+        time.sleep(0.01)
+
+    def counted():
+        return [m.message for _, m in list(robot.status) if "future_stamp 200, old_stamp 200" in m.message]
+
+    assert probe.wait_for(counted, 10.0), [m.message for _, m in list(robot.status)[-3:]]
+    assert robot.still_since(t0)
+    assert nodes.stop("iiwa_sim") == 0
+    log = nodes.log("iiwa_sim")
+    lines = [line for line in log.splitlines() if "rejected jog command" in line]
+    for cause in ("future_stamp", "old_stamp"):  # 200 commands over 2 s: one line per cause and second
+        assert 1 <= sum(f"[{cause}]" in line for line in lines) <= 3, lines
+    assert "rejected commands: future_stamp 200, old_stamp 200" in log
 
 
 def reach(model, target):
