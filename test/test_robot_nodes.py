@@ -261,10 +261,13 @@ def test_commands_stamped_an_hour_ahead_or_long_ago_are_rejected_counted_and_log
     nodes.start("iiwa_sim", "iiwa_sim")
     robot = Robot(probe)
     robot.wait_ready()
-    t0 = time.time_ns()
-    for stamp in [lambda: time.time_ns() + 3600 * 10**9] * 200 + [lambda: 10**9] * 200:
-        robot.send([0.1, 0, 0], [0, 0, 0], BASE, stamp())
-        time.sleep(0.01)
+    t0, burst_s = time.time_ns(), {}
+    for cause, stamp in [("future_stamp", lambda: time.time_ns() + 3600 * 10**9), ("old_stamp", lambda: 10**9)]:
+        start = time.monotonic()
+        for _ in range(200):
+            robot.send([0.1, 0, 0], [0, 0, 0], BASE, stamp())
+            time.sleep(0.01)
+        burst_s[cause] = time.monotonic() - start
 
     def counted():
         return [m.message for _, m in list(robot.status) if "future_stamp 200, old_stamp 200" in m.message]
@@ -274,8 +277,8 @@ def test_commands_stamped_an_hour_ahead_or_long_ago_are_rejected_counted_and_log
     assert nodes.stop("iiwa_sim") == 0
     log = nodes.log("iiwa_sim")
     lines = [line for line in log.splitlines() if "rejected jog command" in line]
-    for cause in ("future_stamp", "old_stamp"):  # 200 commands over 2 s: one line per cause and second
-        assert 1 <= sum(f"[{cause}]" in line for line in lines) <= 3, lines
+    for cause, seconds in burst_s.items():  # 200 commands in about 2 s: one line per cause and second, not 200
+        assert 1 <= sum(f"[{cause}]" in line for line in lines) <= 2 + int(seconds), lines
     assert "rejected commands: future_stamp 200, old_stamp 200" in log
 
 
