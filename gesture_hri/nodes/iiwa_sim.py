@@ -38,7 +38,7 @@ from gesture_hri.robot.simulation import BreakfastSim
 from gesture_hri.robot.status import ServoCode
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
-from gesture_hri.ros.params import Param, declare, declare_schema
+from gesture_hri.ros.params import Param, declare, declare_schema, parameter_values
 from gesture_hri.ros.time import from_ns, to_sec
 
 _JOG = JogParameters()
@@ -164,15 +164,9 @@ class IiwaSim(Node):
         self.object_period = 1.0 / values["object_pose_rate"]
         self.image_size = (values["image_width"], values["image_height"])
 
-    def current_values(self, changes=()) -> dict:
-        """``{name: value}`` of every parameter, with ``changes`` (rclpy Parameters) applied."""
-        values = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
-        values.update({p.name: p.value for p in changes})
-        return values
-
     def on_set_parameters(self, params):
         """Validate a change (ranges, types and read-only are checked by the descriptors first)."""
-        values = self.current_values(params)
+        values = parameter_values(self, params)
         try:
             self.jog_parameters(values)
         except (TypeError, ValueError) as exc:
@@ -181,7 +175,7 @@ class IiwaSim(Node):
 
     def on_parameters_set(self, params):
         """Apply an accepted change at once: the next control period uses it."""
-        values = self.current_values()
+        values = parameter_values(self)
         self.controller.params = self.jog_parameters(values)
         self.apply_node_settings(values)
         self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in params))

@@ -31,7 +31,7 @@ from gesture_hri.robot.servo_interface import SHARED_NAMES, ServoInterface, from
 from gesture_hri.robot.task_logic import COMMANDS, DEFAULT_GESTURES, TaskConfig, TaskLogic
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
-from gesture_hri.ros.params import Param, declare_schema
+from gesture_hri.ros.params import Param, declare_schema, parameter_values
 from gesture_hri.ros.time import from_ns, to_sec
 
 _TASK = TaskConfig()
@@ -133,23 +133,17 @@ class TaskManager(Node):
             self.destroy_client(client)
         return from_parameters(dict(zip(SHARED_NAMES, values)), f"servo node {servo_node!r}")
 
-    def current_values(self, changes=()) -> dict:
-        """``{name: value}`` of every parameter, with ``changes`` (rclpy Parameters) applied."""
-        values = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
-        values.update({p.name: p.value for p in changes})
-        return values
-
     def on_set_parameters(self, params):
         """Validate a change (ranges, types and read-only are checked by the descriptors first)."""
         try:
-            task_config(self.current_values(params), self.servo)
+            task_config(parameter_values(self, params), self.servo)
         except (TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def on_parameters_set(self, params):
         """Apply an accepted change at once (the next decision and the next twist)."""
-        self.config = task_config(self.current_values(), self.servo)
+        self.config = task_config(parameter_values(self), self.servo)
         self.logic.configure(self.config)
         self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in params))
 

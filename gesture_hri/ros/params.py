@@ -40,3 +40,11 @@ def declare_schema(node, schema) -> dict:
     """Declare every :class:`Param` of ``schema`` on ``node``; return ``{name: value}``."""
     return {p.name: declare(node, p.name, p.default, p.description, read_only=p.read_only, range_=p.range_)
             for p in schema}
+
+
+def parameter_values(node, changes=()) -> dict:
+    """``{name: value}`` of every parameter of ``node``, with ``changes`` (rclpy Parameters being set) applied:
+    what an on-set callback validates as a whole."""
+    values = {name: p.value for name, p in node.get_parameters_by_prefix("").items()}
+    values.update({p.name: p.value for p in changes})
+    return values
