@@ -53,6 +53,9 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     refused = param(domain_id, "set", "decision", "tau_static", "1.5")
     assert refused.returncode == 1 and "refused" in refused.stdout, refused.stdout
     assert float(param(domain_id, "get", "decision", "tau_static").stdout.strip()) == pytest.approx(0.95)
+    as_double = param(domain_id, "set", "decision", "tau_static", "1")  # YAML int for a double parameter
+    assert as_double.returncode == 0, as_double.stdout
+    assert float(param(domain_id, "get", "decision", "tau_static").stdout.strip()) == pytest.approx(1.0)
     missing = param(domain_id, "get", "no_such_node", "tau_static")
     assert missing.returncode == 1 and "not available" in missing.stdout
     nodes.assert_alive()

@@ -2,8 +2,9 @@
 
 The counterpart of `ros2 param get/set` (ros2cli is not installed): calls
 ``/NODE/get_parameters`` and ``/NODE/set_parameters`` (rcl_interfaces). VALUE is
-parsed as YAML (``0.9``, ``5``, ``true``, ``text``); a refused value prints the
-node's reason and exits 1.
+parsed as YAML (``0.9``, ``5``, ``true``, ``text``); an integer given for a
+double parameter is taken as that double (``-1`` sets -1.0); a refused value
+prints the node's reason and exits 1.
 """
 import rclpy
 import yaml
@@ -71,6 +72,18 @@ def from_parameter_value(v: ParameterValue):
     return list(value) if v.type >= ParameterType.PARAMETER_BYTE_ARRAY else value
 
 
+def _as_declared_type(value, current: ParameterValue | None):
+    """``5`` for a double parameter means 5.0 (YAML reads it as an integer); other types are left to the node."""
+    if current is None or isinstance(value, bool):
+        return value
+    if current.type == ParameterType.PARAMETER_DOUBLE and isinstance(value, int):
+        return float(value)
+    if (current.type == ParameterType.PARAMETER_DOUBLE_ARRAY and isinstance(value, list)
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
+        return [float(x) for x in value]
+    return value
+
+
 def _call(node, srv_type, service: str, request, timeout: float):
     client = node.create_client(srv_type, service)
     if not client.wait_for_service(timeout_sec=timeout):
@@ -95,7 +108,10 @@ def run(args) -> int:
                     return 1
                 print(value)
                 return 0
-            value = to_parameter_value(yaml.safe_load(args.value))
+            value = yaml.safe_load(args.value)
+            response = _call(node, GetParameters, f"{node_name}/get_parameters",
+                             GetParameters.Request(names=[args.name]), args.timeout)
+            value = to_parameter_value(_as_declared_type(value, response.values[0] if response.values else None))
             request = SetParameters.Request(parameters=[Parameter(name=args.name, value=value)])
             result = _call(node, SetParameters, f"{node_name}/set_parameters", request, args.timeout).results[0]
             if not result.successful:
