@@ -151,7 +151,8 @@ def test_metadata_and_bag_info(tmp_path):
     assert info["start_ns"] == 10**18
     assert info["end_ns"] == 10**18 + 11 * 8_333_333
     assert info["duration_s"] == pytest.approx(11 * 8_333_333 / 1e9)
-    assert info["custom_data"] == {"scenario": "short"}
+    assert info["custom_data"] == {"scenario": "short", "gesture_hri.writer": "gesture_hri"}
+    assert info["recovered"] is None
     assert len(list(read_messages(bag_path, topics=["/tracker/pose"]))) == 12
 
 
@@ -184,7 +185,8 @@ def test_writer_rejects_misuse(tmp_path):
     assert bag_info(tmp_path / "bag")["message_count"] == 0
     (tmp_path / "notabag").mkdir()
     (tmp_path / "notabag" / "precious.txt").write_text("keep")
-    with pytest.raises(BagError, match="not a rosbag2 bag"):
+    with pytest.raises(BagError, match=r"notabag: exists and is not a rosbag2 bag written by gesture_hri "
+                                        r"\(holds precious.txt\)"):
         BagWriter(tmp_path / "notabag", overwrite=True)
     assert (tmp_path / "notabag" / "precious.txt").exists()
     with pytest.raises(BagError, match="no topic /nope"):
@@ -204,13 +206,35 @@ def mcap_file(bag: Path) -> Path:
     return next(bag.glob("*.mcap"))
 
 
-def test_truncated_bag_gives_clear_error(good_bag):
-    path = mcap_file(good_bag)
-    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    with pytest.raises(BagError, match=r"good: corrupt or truncated bag"):
-        list(read_messages(good_bag))
-    with pytest.raises(BagError, match="corrupt or truncated"):
+def test_truncated_bag_is_recovered_up_to_the_last_complete_chunk(tmp_path):
+    msg = sample_messages(0)["gesture_hri_msgs/msg/GloveFrame"]
+    bag_path = tmp_path / "good"
+    bag = BagWriter(bag_path, atomic=False, flush_interval_s=3600).open()
+    bag.add_topic("/glove/raw", "gesture_hri_msgs/msg/GloveFrame")
+    sizes = []
+    for k in range(50):
+        bag.write("/glove/raw", 10**9 + k * 10_000_000, msg)
+        if k % 10 == 9:
+            bag.flush()  # one chunk per 10 messages
+            sizes.append(mcap_file(bag_path).stat().st_size)
+    bag.close()
+    path = mcap_file(bag_path)
+    path.write_bytes(path.read_bytes()[: (sizes[3] + sizes[4]) // 2])  # cut inside the fifth chunk
+    info = bag_info(bag_path)
+    assert info["message_count"] == 40 and info["recovered"]["messages"] == 40
+    assert "ends inside a record" in info["recovered"]["stopped"]
+    assert info["topics"] == {"/glove/raw": {"type": "gesture_hri_msgs/msg/GloveFrame", "count": 40}}
+    read = list(read_messages(bag_path))
+    assert [m.timestamp for m in read] == [10**9 + k * 10_000_000 for k in range(40)]
+    assert read[-1].message.sensors.tolist() == msg.sensors.tolist()
+    assert info["start_ns"] == 10**9 and info["end_ns"] == read[-1].timestamp
+    good_bag = bag_path
+    path.write_bytes(b"")
+    with pytest.raises(BagError, match="good: corrupt or truncated bag .*is empty"):
         bag_info(good_bag)
+    path.write_bytes(b"not an mcap file at all" * 10)
+    with pytest.raises(BagError, match="corrupt or truncated bag .*not an MCAP file"):
+        list(read_messages(good_bag))
 
 
 def test_corrupt_chunk_gives_clear_error(good_bag):

@@ -340,6 +340,7 @@ class _Composer:
         pending_idle: list[Item] = []
         current = None
         gesture_index = 0
+        n_checked = n_frames = 0
         for item in self.sc.items:
             if item.kind == "idle":
                 if current is None:
@@ -361,7 +362,19 @@ class _Composer:
             current = gesture.frames[-1]
             if gesture.phase == DYNAMIC and self.sc.transition.rest_after_dynamic_s[1] > 0:
                 segments.append(self._hold(self.sc.transition.rest_after_dynamic_s, current, subject))
+            n_frames = self._check_duration(segments, n_checked, n_frames, item)
+            n_checked = len(segments)
         return [s for s in segments if len(s.frames)]
+
+    def _check_duration(self, segments: list[_Segment], n_checked: int, n_frames: int, item: Item) -> int:
+        """Hand frames so far (``n_frames`` + those of the segments after ``n_checked``); ScenarioError as
+        soon as the hand signal is longer than the scenario's max_duration_s."""
+        n_frames += sum(len(s.frames) for s in segments[n_checked:])
+        seconds = n_frames / HAND_RATE_HZ
+        if seconds > self.sc.max_duration_s:
+            raise ScenarioError(f"{self.sc.source}: {item.where}: the stream reaches {seconds:.0f} s here, above the "
+                                f"limit of {self.sc.max_duration_s:.0f} s (max_duration_s)")
+        return n_frames
 
     def _idle(self, item: Item, frame: np.ndarray, subject: int | None = None) -> _Segment:
         return self._hold(item.duration_s, frame, subject, item)

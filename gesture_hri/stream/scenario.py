@@ -18,6 +18,11 @@ from gesture_hri import channels
 N_STATIC_CLASSES = 24
 N_DYNAMIC_CLASSES = 10
 
+MAX_ITEMS = 20_000
+"""Most entries a scenario's sequence may hold once its ``repeat:`` blocks are expanded."""
+MAX_DURATION_S = 2 * 3600.0
+"""Default limit of a composed stream's duration (a scenario may set another with ``max_duration_s``)."""
+
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "params" / "scenarios"
 _LABEL = re.compile(r"^(SG|DG)(\d+)$")
 
@@ -100,6 +105,7 @@ class Scenario:
     quantize_glove: bool = True
     synthetic_seed: int = 1
     source: str = "<dict>"
+    max_duration_s: float = MAX_DURATION_S
     gesture_labels: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -158,11 +164,19 @@ def _scenario_dirs() -> list[Path]:
     return [d for d in dirs if d.is_dir()]
 
 
+def longest_duration_s(items, transition: TransitionSpec) -> float:
+    """Upper bound of a sequence's holds, idle pauses, transitions and rests (dynamic gestures not counted)."""
+    gestures = [i for i in items if i.kind != "idle"]
+    n_dynamic = sum(i.kind == "dynamic" for i in gestures)
+    return (sum(i.duration_s[1] for i in items) + max(len(gestures) - 1, 0) * transition.duration_s[1]
+            + n_dynamic * transition.rest_after_dynamic_s[1])
+
+
 class _Parser:
     """Turns a scenario mapping into a :class:`Scenario`, naming the field of any error."""
 
     TOP_KEYS = {"name", "subjects", "dg_subjects", "seed", "glove", "tracker", "transition", "noise",
-                "tremor", "start", "sequence", "hold_s", "quantize_glove", "synthetic_seed"}
+                "tremor", "start", "sequence", "hold_s", "quantize_glove", "synthetic_seed", "max_duration_s"}
 
     def __init__(self, source: str):
         self.source = source
@@ -274,8 +288,13 @@ class _Parser:
         items = tuple(self.sequence(data["sequence"], "sequence", default_hold, set(subjects), rng))
         if not any(i.kind != "idle" for i in items):
             self.fail("sequence", "holds no static or dynamic gesture")
+        max_duration = self.number(data.get("max_duration_s", MAX_DURATION_S), "max_duration_s", 0.0, strict=True)
+        longest = longest_duration_s(items, transition)
+        if longest > max_duration:
+            self.fail("sequence", f"its holds, idle pauses and transitions alone can last {longest:.0f} s, above "
+                                  f"the limit of {max_duration:.0f} s (max_duration_s)")
         return Scenario(name, subjects, items, seed, dg_subjects, glove, tracker, transition, noise, tremor,
-                        position, yaw, start_time_ns, quantize, synthetic_seed, self.source)
+                        position, yaw, start_time_ns, quantize, synthetic_seed, self.source, max_duration)
 
     def sequence(self, value, where: str, default_hold, subjects: set[int], rng) -> list[Item]:
         if not isinstance(value, list) or not value:
@@ -283,6 +302,8 @@ class _Parser:
         items = []
         for k, entry in enumerate(value):
             items.extend(self.item(entry, f"{where}[{k}]", default_hold, subjects, rng))
+            if len(items) > MAX_ITEMS:
+                self.fail(where, f"more than {MAX_ITEMS} items once repeats are expanded (at {where}[{k}])")
         return items
 
     def item(self, entry, where: str, default_hold, subjects: set[int], rng) -> list[Item]:
@@ -301,6 +322,8 @@ class _Parser:
             if not isinstance(shuffle, bool):
                 self.fail(f"{where}.shuffle", f"expected true or false, got {shuffle!r}")
             block = self.sequence(entry["items"], f"{where}.items", default_hold, subjects, rng)
+            if count * len(block) > MAX_ITEMS:
+                self.fail(f"{where}.repeat", f"{count} x {len(block)} items is more than the limit of {MAX_ITEMS}")
             out = []
             for _ in range(count):
                 out.extend(block[i] for i in (rng.permutation(len(block)) if shuffle else range(len(block))))
