@@ -193,6 +193,42 @@ def test_writer_rejects_misuse(tmp_path):
         list(read_messages(tmp_path / "bag", topics=["/nope"]))
 
 
+def test_two_writers_of_one_bag_never_mix_the_last_to_finish_wins_whole(tmp_path):
+    path = tmp_path / "bag"
+    msg = sample_messages(0)["gesture_hri_msgs/msg/GloveFrame"]
+    with open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}) as old:
+        old.write("/glove/raw", 1, msg)
+    a = open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}, overwrite=True)
+    b = open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}, overwrite=True)
+    for k in range(30):
+        a.write("/glove/raw", 10**9 + k, msg)
+        if k < 10:
+            b.write("/glove/raw", 2 * 10**9 + k, msg)
+    a.set_custom_data("writer", "a")
+    b.set_custom_data("writer", "b")
+    assert bag_info(path)["message_count"] == 1  # the old bag stays until a writer finishes
+    b.close()
+    assert bag_info(path)["message_count"] == 10
+    a.close()
+    info = bag_info(path)
+    assert (info["message_count"], info["start_ns"], info["custom_data"]["writer"]) == (30, 10**9, "a")
+    assert [m.timestamp for m in read_messages(path)] == [10**9 + k for k in range(30)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+
+
+def test_a_failed_write_keeps_the_old_bag_and_leaves_nothing_behind(tmp_path):
+    path = tmp_path / "bag"
+    msg = sample_messages(0)["gesture_hri_msgs/msg/GloveFrame"]
+    with open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}) as old:
+        old.write("/glove/raw", 1, msg)
+    with pytest.raises(KeyboardInterrupt):
+        with open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}, overwrite=True) as bag:
+            bag.write("/glove/raw", 5, msg)
+            raise KeyboardInterrupt
+    assert [m.timestamp for m in read_messages(path)] == [1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+
+
 @pytest.fixture
 def good_bag(tmp_path):
     msg = sample_messages(0)["gesture_hri_msgs/msg/GloveFrame"]
@@ -277,3 +313,48 @@ def test_rclpy_deserialises_rosbags_cdr():
     assert ros.pose.position.z == pytest.approx(0.2) and ros.header.frame_id == "tracker_base"
     back = TS.deserialize_cdr(bytes(serialization.serialize_message(ros)), pose.__msgtype__)
     assert back.pose.orientation.w == pytest.approx(np.cos(0.2))
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+def test_bag_record_killed_with_sigkill_keeps_every_flushed_message(probe, domain_id, tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    from gesture_hri_msgs.msg import GloveFrame
+
+    from gesture_hri.ros import qos
+    from gesture_hri.ros.graph import ros_env
+
+    out = tmp_path / "recorded"
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "gesture_hri.cli.main", "bag", "record", "/glove/raw", "-o", str(out),
+         "--flush-interval", "0.2"], env=ros_env(domain_id), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        publisher = probe.node.create_publisher(GloveFrame, "/glove/raw", qos.RELIABLE)
+        assert probe.wait_for(lambda: publisher.get_subscription_count() >= 1, timeout=60), "recorder never subscribed"
+        n = 50
+        for k in range(n):
+            publisher.publish(GloveFrame(sensors=np.full(22, float(k))))
+            time.sleep(0.01)
+
+        def flushed():
+            try:
+                return bag_info(out)["message_count"] >= n
+            except BagError:  # metadata.yaml being replaced, or nothing flushed yet
+                return False
+
+        assert probe.wait_for(flushed, timeout=30), "the recorder did not flush the messages"
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=10)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.wait()
+    info = bag_info(out)
+    assert info["recovered"]["messages"] == info["message_count"] == n
+    assert info["topics"]["/glove/raw"] == {"type": "gesture_hri_msgs/msg/GloveFrame", "count": n}
+    assert info["custom_data"]["gesture_hri.writer"] == "gesture-hri bag record"
+    values = [m.message.sensors[0] for m in read_messages(out)]
+    assert values == [float(k) for k in range(n)]

@@ -243,6 +243,32 @@ def test_cli_compose_writes_a_bag(tmp_path, capsys):
     assert main(["compose", "--scenario", "no_such_scenario"]) == 2
 
 
+def test_cli_compose_overwrite_replaces_only_a_bag_it_wrote(tmp_path, capsys):
+    from gesture_hri.cli.main import main
+    from gesture_hri.stream.bag import bag_info
+
+    out = tmp_path / "bag"
+    assert main(["compose", "--scenario", "short", "--out", str(out)]) == 0
+    assert main(["compose", "--scenario", "short", "--out", str(out)]) == 1
+    assert "exists already" in capsys.readouterr().err
+    first = bag_info(out)
+    assert main(["compose", "--scenario", "short", "--out", str(out), "--overwrite"]) == 0
+    assert bag_info(out)["topics"] == first["topics"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]  # no temporary sibling left
+    # a directory holding a bag-like metadata.yaml and .mcap among other files is not ours: refused, untouched
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    for name, text in {"metadata.yaml": "rosbag2_bagfile_information: {version: 9}\n", "data.mcap": "x",
+                       "notes.txt": "precious"}.items():
+        (foreign / name).write_text(text)
+    capsys.readouterr()
+    assert main(["compose", "--scenario", "short", "--out", str(foreign), "--overwrite"]) == 1
+    err = capsys.readouterr().err
+    assert "is not a rosbag2 bag written by gesture_hri (holds data.mcap, metadata.yaml, notes.txt)" in err
+    assert sorted(p.name for p in foreign.iterdir()) == ["data.mcap", "metadata.yaml", "notes.txt"]
+    assert (foreign / "notes.txt").read_text() == "precious"
+
+
 @pytest.mark.parametrize("change, message", [
     (lambda s: s["sequence"].append({"static": "SG25", "hold_s": 1}),
      r"sequence\[1\]\.static: unknown gesture label 'SG25'"),
@@ -263,12 +289,32 @@ def test_cli_compose_writes_a_bag(tmp_path, capsys):
     (lambda s: s.update(glove={"rate_hz": 100, "jitter_ms": 6}), r"glove.jitter_ms: 6.0 ms must be below half"),
     (lambda s: s.update(tracker={"rate_hz": 0}), r"tracker.rate_hz: must be > 0"),
     (lambda s: s.update(sequence=[{"idle": 1}]), r"sequence: holds no static or dynamic gesture"),
+    (lambda s: s["sequence"].append({"repeat": 10**6, "items": [{"dynamic": "DG1"}]}),
+     r"sequence\[1\]\.repeat: 1000000 x 1 items is more than the limit of 20000"),
+    (lambda s: s["sequence"].append({"repeat": 300, "items": [{"repeat": 300, "items": [{"dynamic": "DG1"}]}]}),
+     r"sequence\[1\]\.repeat: 300 x 300 items is more than the limit"),
+    (lambda s: s["sequence"].append({"static": "SG2", "hold_s": 10**6}),
+     r"sequence: its holds, idle pauses and transitions alone can last 100000\d s, above the limit of 7200 s"),
+    (lambda s: s["sequence"].append({"repeat": 5000, "items": [{"static": "SG2", "hold_s": [0.5, 2.0]}]}),
+     r"can last 14001 s, above the limit of 7200 s \(max_duration_s\)"),
+    (lambda s: s.update(max_duration_s=0), r"max_duration_s: must be > 0"),
 ])
 def test_scenario_validation_errors(change, message):
     scenario = base_scenario()
     change(scenario)
     with pytest.raises(ScenarioError, match=message):
         load_scenario(scenario)
+
+
+def test_composed_stream_longer_than_max_duration_stops_with_a_clear_error(data):
+    # the holds and transitions allow 0.9 + 0.1 s; the dynamic gestures make the stream longer than 3 s
+    scenario = base_scenario(max_duration_s=3.0, transition={"duration_s": 0.1},
+                             sequence=[{"static": "SG1", "hold_s": 0.9}, {"repeat": 5, "items": [{"dynamic": "DG1"}]}])
+    assert load_scenario(scenario).max_duration_s == 3.0
+    with pytest.raises(ScenarioError, match=r"sequence\[1\]\.items\[0\]: the stream reaches \d+ s here, above the "
+                                            r"limit of 3 s \(max_duration_s\)"):
+        compose_dict(scenario, data)
+    assert compose_dict(base_scenario(max_duration_s=3.0), data).duration_s < 3.0
 
 
 def test_scenario_errors_that_need_the_data(data):

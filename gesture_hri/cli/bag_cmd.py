@@ -3,6 +3,8 @@ import json
 import sys
 import time
 
+FLUSH_INTERVAL_S = 1.0
+
 
 def register(subparsers):
     parser = subparsers.add_parser("bag", help="record, play or inspect rosbag2 MCAP bags")
@@ -12,7 +14,11 @@ def register(subparsers):
     p.add_argument("-a", "--all", action="store_true", help="record every topic (rediscovered each second)")
     p.add_argument("-o", "--output", required=True, help="bag directory to create")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = Ctrl-C)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing bag written by gesture_hri (anything else is refused)")
+    p.add_argument("--flush-interval", type=float, default=FLUSH_INTERVAL_S, metavar="S",
+                   help=f"put the data and metadata.yaml on disk at least every S seconds (default "
+                        f"{FLUSH_INTERVAL_S:g}): a killed recorder loses at most the last S seconds")
     p.set_defaults(func=bag_record)
     p = sub.add_parser("play", help="publish the messages of a bag with their recorded timing")
     p.add_argument("bag")
@@ -39,7 +45,11 @@ def bag_info_cmd(args) -> int:
         print(json.dumps(info, indent=2))
         return 0
     print(f"Files:        {info['path']}\nStorage id:   {info['storage']}\n"
-          f"Duration:     {info['duration_s']:.3f}s\nMessages:     {info['message_count']}\nTopic information:")
+          f"Duration:     {info['duration_s']:.3f}s\nMessages:     {info['message_count']}")
+    if info["recovered"]:
+        print(f"Recovered:    {info['recovered']['messages']} messages from an unfinished MCAP file (no footer: "
+              f"its writer did not close it); scan stopped at {info['recovered']['stopped']}")
+    print("Topic information:")
     for topic, entry in sorted(info["topics"].items()):
         print(f"  Topic: {topic} | Type: {entry['type']} | Count: {entry['count']}")
     return 0
@@ -55,7 +65,18 @@ def bag_record(args) -> int:
     if not args.topics and not args.all:
         print("error: name topics to record, or --all", file=sys.stderr)
         return 2
-    with tool_node("gesture_hri_bag_record") as node, BagWriter(args.output, overwrite=args.overwrite) as bag:
+    if not 0 < args.flush_interval < float("inf"):
+        print(f"error: --flush-interval {args.flush_interval}: expected a positive number of seconds",
+              file=sys.stderr)
+        return 2
+    try:
+        # Written in place (not renamed at the end), flushed chunk by chunk: survives a kill.
+        writer = BagWriter(args.output, overwrite=args.overwrite, atomic=False,
+                           flush_interval_s=args.flush_interval, tool="gesture-hri bag record")
+    except BagError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    with tool_node("gesture_hri_bag_record") as node, writer as bag:
         subscriptions = {}
         counts = {}
         skipped = set()
@@ -95,6 +116,7 @@ def bag_record(args) -> int:
                     subscribe_new()
                     next_discovery += 1.0
                 rclpy.spin_once(node, timeout_sec=0.05)
+                bag.flush_if_due()
         except KeyboardInterrupt:
             pass
         missing = [t for t in args.topics if t not in subscriptions]
