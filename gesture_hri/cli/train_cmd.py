@@ -2,6 +2,7 @@
 import json
 import sys
 
+from gesture_hri.atomic_io import OutputInTheWay
 from gesture_hri.data.locate import DataNotFoundError
 from gesture_hri.data.sources import REAL_MODELS_DIR, SYNTHETIC_MODELS_DIR, default_models_dir
 from gesture_hri.recognition.training import ONLINE_CHOICES, train_deployable
@@ -25,7 +26,7 @@ def run(args) -> int:
         out = args.out if args.out is not None else default_models_dir(args.data)
         summary = train_deployable(args.data, out, seed=args.seed, online=args.online_model,
                                    progress=not args.no_progress)
-    except DataNotFoundError as exc:
+    except (DataNotFoundError, OutputInTheWay) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for role, info in summary.items():

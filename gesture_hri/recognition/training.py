@@ -8,6 +8,7 @@ import torch
 from sklearn.model_selection import train_test_split
 from tqdm import tqdm
 
+from gesture_hri.atomic_io import atomic_output_dir, check_replaceable
 from gesture_hri.data.locate import dynamic_file, static_file
 from gesture_hri.data.sources import locate_data_dir, static_data
 from gesture_hri.data.synthetic import generate_dynamic
@@ -82,12 +83,13 @@ def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str
     its metadata records ``synthetic: true``); an explicit ``data_dir`` must hold them.
     """
     torch.set_num_threads(2)
+    out_dir = Path(out_dir)
+    check_replaceable(out_dir, is_models_dir, True, "models directory")  # before hours of training
     static = static_data(data_dir, seed=seed, log=log)
     data_dir = locate_data_dir(data_dir)
-    out_dir = Path(out_dir)
     dynamic = dynamic_training_set(data_dir, seed=seed, log=log, static_set=static)
     sources = {"sg": static, "dg_online": dynamic, "dg_full": dynamic}
-    summary = {}
+    summary, trained = {}, {}
     bar = tqdm(ROLES, desc="training", unit="model", disable=not progress)
     for role in bar:
         data = sources[role]
@@ -103,16 +105,36 @@ def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str
         train_s = time.perf_counter() - t0
         metrics = {"train_s": round(train_s, 3), **_holdout_metrics(model, X_ho, data.labels[ho])}
         synthetic = bool(getattr(data, "synthetic", False))
-        model.save(out_dir / role, class_names=data.class_names, role=role,
-                   data_source=str(data.source) if data.source else "generated",
-                   data_hash=data_hash(X_all if role != "sg" else data.frames, data.labels, data.subjects),
-                   synthetic=synthetic, description=getattr(data, "description", ""), seed=seed,
-                   metrics=metrics)
+        trained[role] = (model, dict(
+            class_names=data.class_names, role=role, data_source=str(data.source) if data.source else "generated",
+            data_hash=data_hash(X_all if role != "sg" else data.frames, data.labels, data.subjects),
+            synthetic=synthetic, description=getattr(data, "description", ""), seed=seed, metrics=metrics))
         summary[role] = {"model": type(model).__name__, "params": model.get_params(), "synthetic": synthetic,
                          **metrics}
     bar.close()
-    write_index(out_dir)
+    save_deployable(trained, out_dir)
     return summary
+
+
+def is_models_dir(path) -> bool:
+    """True for a models directory that ``train`` wrote (an index and role sub-directories only), or an empty one."""
+    entries = {p.name for p in Path(path).iterdir()}
+    return not entries or (INDEX_FILE in entries and entries <= {INDEX_FILE, *ROLES})
+
+
+def save_deployable(trained: dict, out_dir) -> Path:
+    """Save the models ({role: (model, save metadata)}) and the index as ``out_dir``, all at once.
+
+    They are written into a temporary sibling renamed into place at the end: the
+    old models stay until the new set is complete, a crash or Ctrl-C leaves them
+    as they were. An existing ``out_dir`` that is not a models directory is refused.
+    """
+    with atomic_output_dir(out_dir, is_ours=is_models_dir, overwrite=True, what="models directory") as staged:
+        staged.mkdir()
+        for role, (model, meta) in trained.items():
+            model.save(staged / role, **meta)
+        write_index(staged)
+    return Path(out_dir)
 
 
 def write_index(out_dir) -> Path:
