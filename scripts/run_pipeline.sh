@@ -54,8 +54,15 @@ while [ $# -gt 0 ]; do
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
+# number OPTION VALUE OP BOUND: VALUE is a plain decimal number (no sign, exponent, inf or nan) with VALUE OP BOUND.
+number() {
+  [[ "$2" =~ ^[0-9]*\.?[0-9]+$ ]] || die "$1 $2: expected a number $3 $4"
+  awk -v v="$2" -v b="$4" "BEGIN { exit !(v $3 b) }" || die "$1 $2: must be $3 $4"
+}
 [ "$MODE" != bag ] || [ -e "$BAG" ] || die "--bag $BAG: no such bag"
-[[ "$RATE" =~ ^[0-9]*\.?[0-9]+$ ]] || die "--rate $RATE: expected a positive number"
+number --rate "$RATE" ">" 0
+number --start-delay "$START_DELAY" ">=" 0
+number --ready-timeout "$READY_TIMEOUT" ">" 0
 [[ "$RATE" == *.* ]] || RATE="$RATE.0"   # the drivers' rate parameter is a double
 
 if [ ! -x "$VENV/bin/python" ]; then
@@ -137,12 +144,14 @@ trap 'on_signal TERM' TERM
 
 # setsid: the children are not in the terminal's process group, so Ctrl-C reaches
 # only this script, which then stops them in order (monitor first: final image).
+# GESTURE_HRI_PARENT_PID: each child watches this script and shuts down when it is
+# gone, however it died (gesture_hri/ros/parent_watch.py), so no node is orphaned.
 SETSID=""
 command -v setsid >/dev/null 2>&1 && SETSID=setsid
 
 start() {  # start NAME LOG CMD...
   local name="$1" log="$2"; shift 2
-  $SETSID "$@" > "$log" 2>&1 < /dev/null &
+  GESTURE_HRI_PARENT_PID=$$ $SETSID "$@" > "$log" 2>&1 < /dev/null &
   PID[$name]=$!
 }
 

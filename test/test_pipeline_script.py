@@ -6,6 +6,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import psutil
 import pytest
 import yaml
@@ -110,6 +111,29 @@ def test_summary_scores_gestures_against_truth_and_measures_latency(tmp_path):
     assert "decided      (3): SG3 SG6 DG1" in text and "10 dropped" in text
 
 
+def test_summary_of_a_run_interrupted_before_the_replay_reports_no_drops(tmp_path):
+    record = RunRecord(rate=1.0, source="bag b", expected_frames=500, interrupted="before_replay")
+    summary = summarize(record)
+    assert summary["interrupted"] == "before_replay" and "dropped_frames" not in summary["frames"]
+    text = format_summary(summary)
+    assert "INTERRUPTED before the replay started: no frame was replayed" in text and "dropped" not in text
+    record.save(tmp_path / "record.json")
+    assert RunRecord.load(tmp_path / "record.json").interrupted == "before_replay"
+    record = _record()
+    record.interrupted = "during_replay"
+    summary = summarize(record)
+    assert "dropped_frames" not in summary["frames"]
+    assert "INTERRUPTED during the replay" in format_summary(summary)
+
+
+def test_monitor_rejects_bad_numbers():
+    for option, value in [("--rate", "0"), ("--rate", "inf"), ("--start-delay", "abc"), ("--start-delay", "-1"),
+                          ("--ready-timeout", "nan"), ("--settle", "-0.5")]:
+        with pytest.raises(SystemExit) as info:
+            cli_main(["pipeline", "monitor", "--run-dir", "/nonexistent/run", "--live", option, value])
+        assert info.value.code == 2, (option, value)
+
+
 def test_summary_replayed_at_a_rate_maps_stamps_to_publish_times():
     record = _record()
     record.rate = 2.0
@@ -117,11 +141,21 @@ def test_summary_replayed_at_a_rate_maps_stamps_to_publish_times():
     assert record.publish_time_ns(record.start_wall_ns + 500_000_000) == record.start_wall_ns + 250_000_000
 
 
-def test_script_rejects_bad_arguments():
+def test_script_rejects_bad_arguments(tmp_path):
     for args, message in [(["--rate", "fast"], "--rate fast"), (["--colour"], "unknown argument"),
-                          (["--bag", "/nonexistent/bag"], "no such bag")]:
-        result = subprocess.run([str(SCRIPT), *args], capture_output=True, text=True, timeout=30)
+                          (["--bag", "/nonexistent/bag"], "no such bag"),
+                          (["--rate", "0"], "--rate 0: must be > 0"), (["--rate", "0.0"], "--rate 0.0: must be > 0"),
+                          (["--rate", "-2"], "--rate -2: expected a number > 0"),
+                          (["--rate", "nan"], "--rate nan: expected a number"),
+                          (["--start-delay", "abc"], "--start-delay abc: expected a number >= 0"),
+                          (["--start-delay", "-1"], "--start-delay -1: expected a number >= 0"),
+                          (["--ready-timeout", "0"], "--ready-timeout 0: must be > 0")]:
+        # nothing starts: the run directory is not even created
+        run_dir = tmp_path / "run"
+        result = subprocess.run([str(SCRIPT), "--live", "--run-dir", str(run_dir), *args], capture_output=True,
+                                text=True, timeout=30)
         assert result.returncode == 2 and message in result.stderr, (args, result.stderr)
+        assert not run_dir.exists(), args
     result = subprocess.run([str(SCRIPT), "--help"], capture_output=True, text=True, timeout=30)
     assert result.returncode == 0 and "--scenario" in result.stdout and "Exit status" in result.stdout
 
@@ -166,3 +200,68 @@ def test_term_shuts_every_process_of_the_run_down(tmp_path, domain_id):
     assert (run_dir / "summary.json").is_file() and "run summary (live input" in out
     for node in ("iiwa_sim", "task_manager", "fusion", "monitor"):
         assert (run_dir / "logs" / f"{node}.log").is_file()
+
+
+def _start_robot_only(tmp_path, domain_id, *args):
+    pipeline = tmp_path / "robot_only.yaml"
+    pipeline.write_text(ROBOT_ONLY)
+    run_dir = tmp_path / "run"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen([str(SCRIPT), "--pipeline", str(pipeline), "--run-dir", str(run_dir), "--no-image",
+                             *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 80
+    while not (run_dir / "ready.json").exists():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"graph did not come up: {proc.communicate()[0]}")
+        time.sleep(0.2)
+    return proc, run_dir
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(150)
+def test_sigkill_of_the_script_leaves_no_node_running(tmp_path, domain_id):
+    proc, run_dir = _start_robot_only(tmp_path, domain_id, "--live")
+    children = psutil.Process(proc.pid).children(recursive=True)
+    try:
+        names = " ".join(" ".join(c.cmdline()) for c in children)
+        for node in ("iiwa_sim", "task_manager", "fusion", "pipeline monitor"):
+            assert node in names
+        assert all(c.environ().get("ROS_DOMAIN_ID") == str(domain_id) for c in children)
+        proc.send_signal(signal.SIGKILL)  # the script cannot stop its children: they must notice by themselves
+        proc.wait(timeout=10)
+        gone, alive = psutil.wait_procs(children, timeout=60)
+        assert not alive, [p.cmdline() for p in alive]
+    finally:
+        for child in children:
+            if child.is_running():
+                child.kill()
+    # they shut down cleanly (SIGINT), not killed: the monitor still wrote the summary
+    assert (run_dir / "summary.json").is_file()
+    assert "is gone: shutting down" in (run_dir / "logs" / "monitor.log").read_text()
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(150)
+def test_term_before_the_replay_starts_is_reported_as_such(tmp_path, domain_id):
+    from gesture_hri.stream.bag import open_writer
+    from gesture_hri.stream.typestore import make_typestore
+
+    bag = tmp_path / "bag"
+    types = make_typestore().types
+    header = types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id="g")
+    frame = types["gesture_hri_msgs/msg/GloveFrame"](header=header, sensors=np.zeros(22))
+    with open_writer(bag, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}) as writer:
+        for k in range(100):
+            writer.write("/glove/raw", 10**18 + k * 10_000_000, frame)
+    proc, run_dir = _start_robot_only(tmp_path, domain_id, "--bag", str(bag), "--start-delay", "600")
+    try:
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, out
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["interrupted"] == "before_replay" and "dropped_frames" not in summary["frames"], out
+    assert "INTERRUPTED before the replay started" in out and "dropped" not in out

@@ -3,6 +3,8 @@ import json
 import sys
 import time
 
+from gesture_hri.cli.arg_types import non_negative_float, positive_float
+
 FLUSH_INTERVAL_S = 1.0
 
 
@@ -13,18 +15,19 @@ def register(subparsers):
     p.add_argument("topics", nargs="*", help="topics to record")
     p.add_argument("-a", "--all", action="store_true", help="record every topic (rediscovered each second)")
     p.add_argument("-o", "--output", required=True, help="bag directory to create")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = Ctrl-C)")
+    p.add_argument("--duration", type=non_negative_float, default=0.0,
+                   help="stop after this many seconds (0 = Ctrl-C)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing bag written by gesture_hri (anything else is refused)")
-    p.add_argument("--flush-interval", type=float, default=FLUSH_INTERVAL_S, metavar="S",
+    p.add_argument("--flush-interval", type=positive_float, default=FLUSH_INTERVAL_S, metavar="S",
                    help=f"put the data and metadata.yaml on disk at least every S seconds (default "
                         f"{FLUSH_INTERVAL_S:g}): a killed recorder loses at most the last S seconds")
     p.set_defaults(func=bag_record)
     p = sub.add_parser("play", help="publish the messages of a bag with their recorded timing")
     p.add_argument("bag")
-    p.add_argument("-r", "--rate", type=float, default=1.0, help="speed factor")
+    p.add_argument("-r", "--rate", type=positive_float, default=1.0, help="speed factor")
     p.add_argument("--topics", nargs="*", help="play only these topics")
-    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+    p.add_argument("--wait-for-subscribers", type=non_negative_float, default=0.0, metavar="S",
                    help="wait up to S seconds until every played topic has a subscriber")
     p.set_defaults(func=bag_play)
     p = sub.add_parser("info", help="print what a bag holds")
@@ -59,15 +62,12 @@ def bag_record(args) -> int:
     import rclpy
 
     from gesture_hri.ros.introspection import subscription_qos
+    from gesture_hri.ros.parent_watch import start_parent_watch
     from gesture_hri.ros.tool_node import tool_node, wait_for_topics
     from gesture_hri.stream.bag import BagError, BagWriter
 
     if not args.topics and not args.all:
         print("error: name topics to record, or --all", file=sys.stderr)
-        return 2
-    if not 0 < args.flush_interval < float("inf"):
-        print(f"error: --flush-interval {args.flush_interval}: expected a positive number of seconds",
-              file=sys.stderr)
         return 2
     try:
         # Written in place (not renamed at the end), flushed chunk by chunk: survives a kill.
@@ -76,6 +76,7 @@ def bag_record(args) -> int:
     except BagError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    start_parent_watch(log=lambda text: print(text, file=sys.stderr, flush=True))  # run_pipeline.sh --record
     with tool_node("gesture_hri_bag_record") as node, writer as bag:
         subscriptions = {}
         counts = {}

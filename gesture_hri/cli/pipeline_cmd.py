@@ -14,6 +14,9 @@ import sys
 import time
 from pathlib import Path
 
+from gesture_hri.atomic_io import write_text_atomic
+from gesture_hri.cli.arg_types import non_negative_float, positive_float
+
 READY_FILE = "ready.json"
 FAILURE_FILE = "failure.txt"
 
@@ -32,12 +35,12 @@ def register(subparsers):
     p.add_argument("--pipeline", default=None, help="pipeline file (default params/pipeline.yaml)")
     p.add_argument("--run-dir", required=True)
     p.add_argument("--bag", default=None, help="the bag the drivers replay (duration, frame count)")
-    p.add_argument("--rate", type=float, default=1.0)
+    p.add_argument("--rate", type=positive_float, default=1.0)
     p.add_argument("--live", action="store_true", help="no replay: record until TERM / Ctrl-C")
-    p.add_argument("--start-delay", type=float, default=5.0,
+    p.add_argument("--start-delay", type=non_negative_float, default=5.0,
                    help="s from the graph being up to the replay's first frame (driver start-up)")
-    p.add_argument("--ready-timeout", type=float, default=90.0, help="s to wait for the graph to come up")
-    p.add_argument("--settle", type=float, default=2.0, help="s recorded after the replay's last frame")
+    p.add_argument("--ready-timeout", type=positive_float, default=90.0, help="s to wait for the graph to come up")
+    p.add_argument("--settle", type=non_negative_float, default=2.0, help="s recorded after the replay's last frame")
     p.add_argument("--no-image", action="store_true", help="do not save the final scene image")
     p.add_argument("--no-plot", action="store_true", help="do not plot the trajectory")
     p.set_defaults(func=monitor_cmd)
@@ -116,6 +119,7 @@ def monitor_cmd(args) -> int:
     from gesture_hri.pipeline.summary import DecisionRecord, RunRecord
     from gesture_hri.ros import qos
     from gesture_hri.ros.node_main import loopback_default
+    from gesture_hri.ros.parent_watch import start_parent_watch
     from gesture_hri.ros.time import to_ns
 
     run_dir = Path(args.run_dir)
@@ -149,6 +153,7 @@ def monitor_cmd(args) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    start_parent_watch(log=lambda text: print(f"[monitor] {text}", flush=True))  # SIGINT when the script dies
     node = rclpy.create_node("pipeline_monitor", start_parameter_services=False)
     record = RunRecord(rate=args.rate, source=f"bag {args.bag}" if args.bag else "live input",
                        expected_frames=expected_frames)
@@ -214,8 +219,8 @@ def monitor_cmd(args) -> int:
         if rc == 0 and not stop["flag"]:
             start_at = 0.0 if args.live else time.time() + args.start_delay
             record.start_wall_ns = int(start_at * 1e9)
-            (run_dir / READY_FILE).write_text(json.dumps({"start_at": start_at, "duration_s": duration_s,
-                                                          "rate": args.rate}))
+            write_text_atomic(run_dir / READY_FILE, json.dumps({"start_at": start_at, "duration_s": duration_s,
+                                                                "rate": args.rate}))
             log(f"graph up ({len(expected)} endpoints matched)" +
                 ("" if args.live else f"; replay starts at {start_at:.3f} ({duration_s:.1f} s of data at rate "
                                       f"{args.rate:g})"))
@@ -230,6 +235,9 @@ def monitor_cmd(args) -> int:
                                                ": the first frames may be lost (raise --start-delay)")
                         log(f"warning: {record.warnings[-1]}")
                     drivers = []
+        if stop["flag"] and not args.live:  # TERM / Ctrl-C (for a live run: its normal end)
+            started = record.start_wall_ns and time.time_ns() >= record.start_wall_ns
+            record.interrupted = "during_replay" if started else "before_replay"
         drain(node, record)
         record.end_ns = time.time_ns()
         failure = run_dir / FAILURE_FILE
@@ -281,9 +289,9 @@ def write_outputs(record, run_dir: Path, plot: bool = True) -> dict:
 
     record.save(run_dir / "record.json")
     summary = summarize(record)
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text_atomic(run_dir / "summary.json", json.dumps(summary, indent=2))
     text = format_summary(summary)
-    (run_dir / "summary.txt").write_text(text + "\n")
+    write_text_atomic(run_dir / "summary.txt", text + "\n")
     if plot:
         from gesture_hri.pipeline.plots import plot_run
 

@@ -1,9 +1,12 @@
 """Plot of a pipeline run: the tool trajectory over time above the gesture timeline (truth and decisions)."""
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
+
+from gesture_hri.atomic_io import write_bytes_atomic
 
 from gesture_hri.pipeline.summary import RunRecord, truth_events
 
@@ -49,7 +52,7 @@ def plot_run(record: RunRecord, path, title: str = "") -> Path:
     ax_time.grid(alpha=0.3, axis="x")
     fig.suptitle(title or f"gesture_hri run: {record.source}")
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
     plt.close(fig)
-    return path
+    return write_bytes_atomic(path, buffer.getvalue())

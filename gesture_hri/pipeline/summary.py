@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.robot.status import ServoCode
 from gesture_hri.stream.compose import DYNAMIC, STATIC, GestureEvent
@@ -61,6 +62,7 @@ class RunRecord:
     end_ns: int = 0
     failure: str = ""
     warnings: list = field(default_factory=list)
+    interrupted: str = ""  # TERM / Ctrl-C of a replay: "before_replay" (no frame was due yet) or "during_replay"
 
     def publish_time_ns(self, stamp_ns: int) -> int:
         """Wall time at which the replayed frame stamped ``stamp_ns`` was published (the stamp itself when live)."""
@@ -70,10 +72,7 @@ class RunRecord:
 
     def save(self, path) -> Path:
         """Write the record as JSON (for re-plotting and offline checks)."""
-        path = Path(path)
-        data = asdict(self)
-        path.write_text(json.dumps(data))
-        return path
+        return write_text_atomic(path, json.dumps(asdict(self)))
 
     @classmethod
     def load(cls, path) -> "RunRecord":
@@ -201,11 +200,11 @@ def summarize(record: RunRecord, tolerance_s: float = 0.6) -> dict:
     seqs = np.asarray(record.hand_seq, dtype=np.int64)
     frames = {"expected_glove_frames": record.expected_frames, "fused_frames_received": int(len(seqs)),
               "fused_frames_produced": int(seqs.max() + 1) if len(seqs) else 0}
-    if record.expected_frames and not record.failure:
+    if record.expected_frames and not record.failure and not record.interrupted:
         frames["dropped_frames"] = max(record.expected_frames - frames["fused_frames_produced"], 0)
     return {
         "source": record.source, "rate": record.rate, "failure": record.failure or None,
-        "warnings": list(record.warnings),
+        "interrupted": record.interrupted or None, "warnings": list(record.warnings),
         "duration_s": (record.end_ns - origin) * 1e-9 if record.end_ns and origin else None,
         "gestures": gestures, "commands": commands, "robot": robot_motion(record), "frames": frames,
         "latency": {
@@ -231,6 +230,10 @@ def format_summary(summary: dict) -> str:
     lines = [f"run summary ({summary['source']}, rate {summary['rate']:g})"]
     if summary.get("failure"):
         lines.append(f"  FAILURE: {summary['failure']}")
+    interrupted = summary.get("interrupted")
+    if interrupted:
+        lines.append("  INTERRUPTED " + ("before the replay started: no frame was replayed"
+                                         if interrupted == "before_replay" else "during the replay"))
     lines += [f"  warning: {w}" for w in summary.get("warnings", [])]
     lines.append(f"  ground truth ({len(g['ground_truth'])}): {' '.join(g['ground_truth']) or '-'}")
     lines.append(f"  decided      ({len(g['decided'])}): {' '.join(g['decided']) or '-'}")
@@ -250,7 +253,9 @@ def format_summary(summary: dict) -> str:
         if entry["n"]:
             lines.append(f"  latency {name.replace('_', ' ')}: p50 {entry['p50_ms']:.1f} ms, "
                          f"p99 {entry['p99_ms']:.1f} ms (n={entry['n']})")
-    if f.get("expected_glove_frames"):
+    if f.get("expected_glove_frames") and interrupted == "before_replay":
+        lines.append(f"  frames: none replayed of {f['expected_glove_frames']} glove frames (interrupted first)")
+    elif f.get("expected_glove_frames"):
         lines.append(f"  frames: {f['fused_frames_produced']} fused of {f['expected_glove_frames']} glove frames "
                      + (f"({f['dropped_frames']} dropped)" if "dropped_frames" in f else "(run stopped early)"))
     return "\n".join(lines)

@@ -7,6 +7,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from gesture_hri.ros.parent_watch import start_parent_watch
+
 
 def loopback_default() -> None:
     """Keep DDS discovery on this machine unless the user chose otherwise."""
@@ -25,6 +27,7 @@ def spin_node(node_class, args=None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    start_parent_watch(log=lambda text: print(text, file=sys.stderr, flush=True))  # SIGINT if the launcher dies
     node = None
     try:
         node = node_class()
