@@ -10,9 +10,7 @@ from gesture_hri.cli.main import main
 from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.recognition import training
 from gesture_hri.recognition.deployed import load_deployed
-from gesture_hri.recognition.full_models import FullGestureClassifier
-from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
-from gesture_hri.recognition.static_models import StaticGestureClassifier
+from test_train_evaluate import _tiny  # the small models of the training tests
 
 
 def ours(path):
@@ -83,14 +81,6 @@ def test_write_text_atomic_replaces_the_file_whole(tmp_path):
     path.write_text("old")
     write_text_atomic(path, "new")
     assert path.read_text() == "new" and [p.name for p in tmp_path.iterdir()] == ["summary.txt"]
-
-
-def _tiny(role, seed=0, online="rocket"):
-    if role == "sg":
-        return StaticGestureClassifier("rf", seed)
-    if role == "dg_full":
-        return FullGestureClassifier("ci", "lda", seed=seed)
-    return RocketOnlineClassifier(kernels_per_dilation=4, n_biases=2, prefix_stride=10, seed=seed)
 
 
 @pytest.fixture

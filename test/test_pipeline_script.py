@@ -168,40 +168,6 @@ nodes:
 """
 
 
-@pytest.mark.ros
-@pytest.mark.timeout(120)
-def test_term_shuts_every_process_of_the_run_down(tmp_path, domain_id):
-    pipeline = tmp_path / "robot_only.yaml"
-    pipeline.write_text(ROBOT_ONLY)
-    run_dir = tmp_path / "run"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen([str(SCRIPT), "--live", "--pipeline", str(pipeline), "--run-dir", str(run_dir),
-                             "--no-image"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        deadline = time.monotonic() + 80
-        while not (run_dir / "ready.json").exists():
-            assert proc.poll() is None, proc.stdout.read()
-            assert time.monotonic() < deadline, "graph did not come up"
-            time.sleep(0.2)
-        children = psutil.Process(proc.pid).children(recursive=True)
-        names = " ".join(" ".join(c.cmdline()) for c in children)
-        for node in ("iiwa_sim", "task_manager", "fusion", "pipeline monitor"):
-            assert node in names
-        assert json.loads((run_dir / "ready.json").read_text())["start_at"] == 0.0
-        proc.send_signal(signal.SIGTERM)
-        out, _ = proc.communicate(timeout=40)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 143, out
-    assert "interrupted (TERM)" in out
-    gone, alive = psutil.wait_procs(children, timeout=5)
-    assert not alive, [p.cmdline() for p in alive]
-    assert (run_dir / "summary.json").is_file() and "run summary (live input" in out
-    for node in ("iiwa_sim", "task_manager", "fusion", "monitor"):
-        assert (run_dir / "logs" / f"{node}.log").is_file()
-
-
 def _start_robot_only(tmp_path, domain_id, *args):
     pipeline = tmp_path / "robot_only.yaml"
     pipeline.write_text(ROBOT_ONLY)
@@ -218,15 +184,50 @@ def _start_robot_only(tmp_path, domain_id, *args):
     return proc, run_dir
 
 
+def _run_processes(proc) -> list:
+    """The processes the script started (every node of ROBOT_ONLY and the monitor among them)."""
+    children = psutil.Process(proc.pid).children(recursive=True)
+    names = " ".join(" ".join(c.cmdline()) for c in children)
+    for node in ("iiwa_sim", "task_manager", "fusion", "pipeline monitor"):
+        assert node in names
+    return children
+
+
+def _stop(proc, sig=signal.SIGTERM, timeout=60) -> str:
+    """Send ``sig`` to the script and return its output once it has exited."""
+    try:
+        proc.send_signal(sig)
+        return proc.communicate(timeout=timeout)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+def test_term_shuts_every_process_of_the_run_down(tmp_path, domain_id):
+    proc, run_dir = _start_robot_only(tmp_path, domain_id, "--live")
+    try:
+        children = _run_processes(proc)
+        assert json.loads((run_dir / "ready.json").read_text())["start_at"] == 0.0
+    finally:
+        out = _stop(proc, timeout=40)
+    assert proc.returncode == 143, out
+    assert "interrupted (TERM)" in out
+    gone, alive = psutil.wait_procs(children, timeout=5)
+    assert not alive, [p.cmdline() for p in alive]
+    assert (run_dir / "summary.json").is_file() and "run summary (live input" in out
+    for node in ("iiwa_sim", "task_manager", "fusion", "monitor"):
+        assert (run_dir / "logs" / f"{node}.log").is_file()
+
+
 @pytest.mark.ros
 @pytest.mark.timeout(150)
 def test_sigkill_of_the_script_leaves_no_node_running(tmp_path, domain_id):
     proc, run_dir = _start_robot_only(tmp_path, domain_id, "--live")
     children = psutil.Process(proc.pid).children(recursive=True)
     try:
-        names = " ".join(" ".join(c.cmdline()) for c in children)
-        for node in ("iiwa_sim", "task_manager", "fusion", "pipeline monitor"):
-            assert node in names
+        assert _run_processes(proc) == children
         assert all(c.environ().get("ROS_DOMAIN_ID") == str(domain_id) for c in children)
         proc.send_signal(signal.SIGKILL)  # the script cannot stop its children: they must notice by themselves
         proc.wait(timeout=10)
@@ -255,12 +256,7 @@ def test_term_before_the_replay_starts_is_reported_as_such(tmp_path, domain_id):
         for k in range(100):
             writer.write("/glove/raw", 10**18 + k * 10_000_000, frame)
     proc, run_dir = _start_robot_only(tmp_path, domain_id, "--bag", str(bag), "--start-delay", "600")
-    try:
-        proc.send_signal(signal.SIGTERM)
-        out, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    out = _stop(proc)
     assert proc.returncode == 143, out
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["interrupted"] == "before_replay" and "dropped_frames" not in summary["frames"], out
