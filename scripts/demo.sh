@@ -10,6 +10,10 @@ set -euo pipefail
 source "$(dirname "$0")/env.sh"
 cd "$GESTURE_HRI_ROOT"
 
+# Bad arguments fail at once (exit 2), not after the set-up and the data fetch.
+case " $* " in *" -h "*|*" --help "*) exec scripts/run_pipeline.sh --help ;; esac
+scripts/run_pipeline.sh --scenario breakfast "$@" --check-args || exit 2
+
 echo "[demo] set-up"
 scripts/setup.sh
 source scripts/env.sh

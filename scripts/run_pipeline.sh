@@ -22,6 +22,7 @@
 #   --start-delay S  seconds between the graph being up and the first frame (default 5)
 #   --ready-timeout S  give up if the graph is not up after S seconds (default 90)
 #   --no-image       do not save the final scene image
+#   --check-args     only check the arguments (exit 0, or 2 with the error), start nothing
 #
 # Exit status: 0 done, 1 a node died (its name and log tail are printed), 2 bad
 # arguments, 3 the graph did not come up, 130 / 143 interrupted (Ctrl-C / TERM).
@@ -33,7 +34,7 @@ usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
 die() { echo "run_pipeline: $*" >&2; exit 2; }
 
 MODE=scenario SCENARIO=default BAG="" DATA="" RATE=1 MODELS="" RUN_DIR="" PIPELINE="" RECORD=0
-START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 STOP_TIMEOUT=5
+START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 STOP_TIMEOUT=5 CHECK_ARGS=0
 SETS=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -50,6 +51,7 @@ while [ $# -gt 0 ]; do
     --start-delay) START_DELAY="${2:?}"; shift 2 ;;
     --ready-timeout) READY_TIMEOUT="${2:?}"; shift 2 ;;
     --no-image) NO_IMAGE=1; shift ;;
+    --check-args) CHECK_ARGS=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -64,6 +66,7 @@ number --rate "$RATE" ">" 0
 number --start-delay "$START_DELAY" ">=" 0
 number --ready-timeout "$READY_TIMEOUT" ">" 0
 [[ "$RATE" == *.* ]] || RATE="$RATE.0"   # the drivers' rate parameter is a double
+[ "$CHECK_ARGS" = 0 ] || exit 0
 
 if [ ! -x "$VENV/bin/python" ]; then
   echo "[pipeline] no .venv: running scripts/setup.sh"

@@ -160,6 +160,14 @@ def test_script_rejects_bad_arguments(tmp_path):
     assert result.returncode == 0 and "--scenario" in result.stdout and "Exit status" in result.stdout
 
 
+def test_demo_rejects_bad_arguments_before_the_set_up():
+    for args, message in [(["--rate", "fast"], "--rate fast"), (["--start-delay", "soon"], "--start-delay soon")]:
+        result = subprocess.run([str(REPO / "scripts" / "demo.sh"), *args], capture_output=True, text=True,
+                                timeout=60)
+        assert result.returncode == 2 and message in result.stderr, (args, result.stderr)
+        assert "[demo] set-up" not in result.stdout, args
+
+
 ROBOT_ONLY = """
 nodes:
   - {name: iiwa_sim, params: params/iiwa_sim.yaml, publishes: [/tool_pose], subscribes: [/servo/twist_cmd]}

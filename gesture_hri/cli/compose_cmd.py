@@ -8,7 +8,9 @@ def register(subparsers):
                         help="scenario YAML file, or a name in params/scenarios/ (default: default)")
     parser.add_argument("--data", default=None, help="UC2017 data directory (default: discovered)")
     parser.add_argument("--out", help="bag directory to create (omit to only print the summary)")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an existing bag written by gesture_hri (anything else is refused); the new "
+                             "bag is written to a temporary sibling and renamed into place when complete")
     parser.add_argument("--events", action="store_true", help="also list the gesture events")
     parser.set_defaults(func=compose_cmd)
 
