@@ -92,8 +92,8 @@ class BagWriter:
             if self.path.exists():
                 shutil.rmtree(self.path)  # a bag of ours (checked), replaced as asked
             target = self.path
-        self._writer = Writer(target, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
         try:
+            self._writer = Writer(target, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
             self._writer.open()
         except WriterError as exc:
             self._discard()
