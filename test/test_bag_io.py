@@ -151,7 +151,8 @@ def test_metadata_and_bag_info(tmp_path):
     assert info["start_ns"] == 10**18
     assert info["end_ns"] == 10**18 + 11 * 8_333_333
     assert info["duration_s"] == pytest.approx(11 * 8_333_333 / 1e9)
-    assert info["custom_data"] == {"scenario": "short"}
+    assert info["custom_data"] == {"scenario": "short", "gesture_hri.writer": "gesture_hri"}
+    assert info["recovered"] is None
     assert len(list(read_messages(bag_path, topics=["/tracker/pose"]))) == 12
 
 
@@ -184,11 +185,48 @@ def test_writer_rejects_misuse(tmp_path):
     assert bag_info(tmp_path / "bag")["message_count"] == 0
     (tmp_path / "notabag").mkdir()
     (tmp_path / "notabag" / "precious.txt").write_text("keep")
-    with pytest.raises(BagError, match="not a rosbag2 bag"):
+    with pytest.raises(BagError, match=r"notabag: exists and is not a rosbag2 bag written by gesture_hri "
+                                        r"\(holds precious.txt\)"):
         BagWriter(tmp_path / "notabag", overwrite=True)
     assert (tmp_path / "notabag" / "precious.txt").exists()
     with pytest.raises(BagError, match="no topic /nope"):
         list(read_messages(tmp_path / "bag", topics=["/nope"]))
+
+
+def test_two_writers_of_one_bag_never_mix_the_last_to_finish_wins_whole(tmp_path):
+    path = tmp_path / "bag"
+    msg = sample_messages(0)["gesture_hri_msgs/msg/GloveFrame"]
+    with open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}) as old:
+        old.write("/glove/raw", 1, msg)
+    a = open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}, overwrite=True)
+    b = open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}, overwrite=True)
+    for k in range(30):
+        a.write("/glove/raw", 10**9 + k, msg)
+        if k < 10:
+            b.write("/glove/raw", 2 * 10**9 + k, msg)
+    a.set_custom_data("writer", "a")
+    b.set_custom_data("writer", "b")
+    assert bag_info(path)["message_count"] == 1  # the old bag stays until a writer finishes
+    b.close()
+    assert bag_info(path)["message_count"] == 10
+    a.close()
+    info = bag_info(path)
+    assert (info["message_count"], info["start_ns"], info["custom_data"]["writer"]) == (30, 10**9, "a")
+    assert [m.timestamp for m in read_messages(path)] == [10**9 + k for k in range(30)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+
+
+def test_a_failed_write_keeps_the_old_bag_and_leaves_nothing_behind(tmp_path):
+    path = tmp_path / "bag"
+    msg = sample_messages(0)["gesture_hri_msgs/msg/GloveFrame"]
+    with open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}) as old:
+        old.write("/glove/raw", 1, msg)
+    with pytest.raises(KeyboardInterrupt):
+        with open_writer(path, {"/glove/raw": "gesture_hri_msgs/msg/GloveFrame"}, overwrite=True) as bag:
+            bag.write("/glove/raw", 5, msg)
+            raise KeyboardInterrupt
+    assert [m.timestamp for m in read_messages(path)] == [1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
 
 
 @pytest.fixture
@@ -204,13 +242,35 @@ def mcap_file(bag: Path) -> Path:
     return next(bag.glob("*.mcap"))
 
 
-def test_truncated_bag_gives_clear_error(good_bag):
-    path = mcap_file(good_bag)
-    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    with pytest.raises(BagError, match=r"good: corrupt or truncated bag"):
-        list(read_messages(good_bag))
-    with pytest.raises(BagError, match="corrupt or truncated"):
+def test_truncated_bag_is_recovered_up_to_the_last_complete_chunk(tmp_path):
+    msg = sample_messages(0)["gesture_hri_msgs/msg/GloveFrame"]
+    bag_path = tmp_path / "good"
+    bag = BagWriter(bag_path, atomic=False, flush_interval_s=3600).open()
+    bag.add_topic("/glove/raw", "gesture_hri_msgs/msg/GloveFrame")
+    sizes = []
+    for k in range(50):
+        bag.write("/glove/raw", 10**9 + k * 10_000_000, msg)
+        if k % 10 == 9:
+            bag.flush()  # one chunk per 10 messages
+            sizes.append(mcap_file(bag_path).stat().st_size)
+    bag.close()
+    path = mcap_file(bag_path)
+    path.write_bytes(path.read_bytes()[: (sizes[3] + sizes[4]) // 2])  # cut inside the fifth chunk
+    info = bag_info(bag_path)
+    assert info["message_count"] == 40 and info["recovered"]["messages"] == 40
+    assert "ends inside a record" in info["recovered"]["stopped"]
+    assert info["topics"] == {"/glove/raw": {"type": "gesture_hri_msgs/msg/GloveFrame", "count": 40}}
+    read = list(read_messages(bag_path))
+    assert [m.timestamp for m in read] == [10**9 + k * 10_000_000 for k in range(40)]
+    assert read[-1].message.sensors.tolist() == msg.sensors.tolist()
+    assert info["start_ns"] == 10**9 and info["end_ns"] == read[-1].timestamp
+    good_bag = bag_path
+    path.write_bytes(b"")
+    with pytest.raises(BagError, match="good: corrupt or truncated bag .*is empty"):
         bag_info(good_bag)
+    path.write_bytes(b"not an mcap file at all" * 10)
+    with pytest.raises(BagError, match="corrupt or truncated bag .*not an MCAP file"):
+        list(read_messages(good_bag))
 
 
 def test_corrupt_chunk_gives_clear_error(good_bag):
@@ -253,3 +313,48 @@ def test_rclpy_deserialises_rosbags_cdr():
     assert ros.pose.position.z == pytest.approx(0.2) and ros.header.frame_id == "tracker_base"
     back = TS.deserialize_cdr(bytes(serialization.serialize_message(ros)), pose.__msgtype__)
     assert back.pose.orientation.w == pytest.approx(np.cos(0.2))
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+def test_bag_record_killed_with_sigkill_keeps_every_flushed_message(probe, domain_id, tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    from gesture_hri_msgs.msg import GloveFrame
+
+    from gesture_hri.ros import qos
+    from gesture_hri.ros.graph import ros_env
+
+    out = tmp_path / "recorded"
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "gesture_hri.cli.main", "bag", "record", "/glove/raw", "-o", str(out),
+         "--flush-interval", "0.2"], env=ros_env(domain_id), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        publisher = probe.node.create_publisher(GloveFrame, "/glove/raw", qos.RELIABLE)
+        assert probe.wait_for(lambda: publisher.get_subscription_count() >= 1, timeout=60), "recorder never subscribed"
+        n = 50
+        for k in range(n):
+            publisher.publish(GloveFrame(sensors=np.full(22, float(k))))
+            time.sleep(0.01)
+
+        def flushed():
+            try:
+                return bag_info(out)["message_count"] >= n
+            except BagError:  # metadata.yaml being replaced, or nothing flushed yet
+                return False
+
+        assert probe.wait_for(flushed, timeout=30), "the recorder did not flush the messages"
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=10)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.wait()
+    info = bag_info(out)
+    assert info["recovered"]["messages"] == info["message_count"] == n
+    assert info["topics"]["/glove/raw"] == {"type": "gesture_hri_msgs/msg/GloveFrame", "count": n}
+    assert info["custom_data"]["gesture_hri.writer"] == "gesture-hri bag record"
+    values = [m.message.sensors[0] for m in read_messages(out)]
+    assert values == [float(k) for k in range(n)]

@@ -3,6 +3,10 @@ import json
 import sys
 import time
 
+from gesture_hri.cli.arg_types import non_negative_float, positive_float
+
+FLUSH_INTERVAL_S = 1.0
+
 
 def register(subparsers):
     parser = subparsers.add_parser("bag", help="record, play or inspect rosbag2 MCAP bags")
@@ -11,14 +15,19 @@ def register(subparsers):
     p.add_argument("topics", nargs="*", help="topics to record")
     p.add_argument("-a", "--all", action="store_true", help="record every topic (rediscovered each second)")
     p.add_argument("-o", "--output", required=True, help="bag directory to create")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = Ctrl-C)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    p.add_argument("--duration", type=non_negative_float, default=0.0,
+                   help="stop after this many seconds (0 = Ctrl-C)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing bag written by gesture_hri (anything else is refused)")
+    p.add_argument("--flush-interval", type=positive_float, default=FLUSH_INTERVAL_S, metavar="S",
+                   help=f"put the data and metadata.yaml on disk at least every S seconds (default "
+                        f"{FLUSH_INTERVAL_S:g}): a killed recorder loses at most the last S seconds")
     p.set_defaults(func=bag_record)
     p = sub.add_parser("play", help="publish the messages of a bag with their recorded timing")
     p.add_argument("bag")
-    p.add_argument("-r", "--rate", type=float, default=1.0, help="speed factor")
+    p.add_argument("-r", "--rate", type=positive_float, default=1.0, help="speed factor")
     p.add_argument("--topics", nargs="*", help="play only these topics")
-    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+    p.add_argument("--wait-for-subscribers", type=non_negative_float, default=0.0, metavar="S",
                    help="wait up to S seconds until every played topic has a subscriber")
     p.set_defaults(func=bag_play)
     p = sub.add_parser("info", help="print what a bag holds")
@@ -39,7 +48,11 @@ def bag_info_cmd(args) -> int:
         print(json.dumps(info, indent=2))
         return 0
     print(f"Files:        {info['path']}\nStorage id:   {info['storage']}\n"
-          f"Duration:     {info['duration_s']:.3f}s\nMessages:     {info['message_count']}\nTopic information:")
+          f"Duration:     {info['duration_s']:.3f}s\nMessages:     {info['message_count']}")
+    if info["recovered"]:
+        print(f"Recovered:    {info['recovered']['messages']} messages from an unfinished MCAP file (no footer: "
+              f"its writer did not close it); scan stopped at {info['recovered']['stopped']}")
+    print("Topic information:")
     for topic, entry in sorted(info["topics"].items()):
         print(f"  Topic: {topic} | Type: {entry['type']} | Count: {entry['count']}")
     return 0
@@ -49,13 +62,22 @@ def bag_record(args) -> int:
     import rclpy
 
     from gesture_hri.ros.introspection import subscription_qos
+    from gesture_hri.ros.parent_watch import start_parent_watch
     from gesture_hri.ros.tool_node import tool_node, wait_for_topics
     from gesture_hri.stream.bag import BagError, BagWriter
 
     if not args.topics and not args.all:
         print("error: name topics to record, or --all", file=sys.stderr)
         return 2
-    with tool_node("gesture_hri_bag_record") as node, BagWriter(args.output, overwrite=args.overwrite) as bag:
+    try:
+        # Written in place (not renamed at the end), flushed chunk by chunk: survives a kill.
+        writer = BagWriter(args.output, overwrite=args.overwrite, atomic=False,
+                           flush_interval_s=args.flush_interval, tool="gesture-hri bag record")
+    except BagError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    start_parent_watch(log=lambda text: print(text, file=sys.stderr, flush=True))  # run_pipeline.sh --record
+    with tool_node("gesture_hri_bag_record") as node, writer as bag:
         subscriptions = {}
         counts = {}
         skipped = set()
@@ -95,6 +117,7 @@ def bag_record(args) -> int:
                     subscribe_new()
                     next_discovery += 1.0
                 rclpy.spin_once(node, timeout_sec=0.05)
+                bag.flush_if_due()
         except KeyboardInterrupt:
             pass
         missing = [t for t in args.topics if t not in subscriptions]
