@@ -1,7 +1,8 @@
 """CI features: a sample resampled to a fixed number of frames by cubic interpolation."""
 import numpy as np
 from scipy.interpolate import CubicSpline
-from sklearn.base import BaseEstimator, TransformerMixin
+
+from gesture_hri.recognition.stateless import StatelessTransformer
 
 
 def cubic_resample(sample, n_knots: int = 20) -> np.ndarray:
@@ -15,14 +16,11 @@ def cubic_resample(sample, n_knots: int = 20) -> np.ndarray:
     return CubicSpline(t, sample, axis=0)(np.linspace(0.0, 1.0, n_knots))
 
 
-class CubicResample(BaseEstimator, TransformerMixin):
+class CubicResample(StatelessTransformer):
     """List of (n_i, d) samples -> (N, n_knots * d): resampled frames concatenated in time order."""
 
     def __init__(self, n_knots: int = 20):
         self.n_knots = n_knots
-
-    def fit(self, samples, y=None):
-        return self
 
     def transform(self, samples):
         return np.stack([cubic_resample(s, self.n_knots).ravel() for s in samples])

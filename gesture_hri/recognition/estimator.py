@@ -8,6 +8,7 @@ models take a list of samples (n_i, 28). Online models also classify prefixes:
 """
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.validation import check_is_fitted
 
 from gesture_hri.recognition import persistence
 
@@ -28,6 +29,7 @@ class GestureModel(ClassifierMixin, BaseEstimator):
         return {"input": self.input_kind, "feature_version": FEATURE_VERSION, **self._feature_params()}
 
     def predict(self, X):
+        check_is_fitted(self)
         return self.classes_[np.argmax(self.predict_proba(X), axis=1)]
 
     def save(self, directory, class_names=None, **metadata):
@@ -58,6 +60,7 @@ class OnlineGestureModel(GestureModel):
         return self.predict_proba_prefixes(sample, [n])[0]
 
     def predict_proba(self, samples):
+        check_is_fitted(self)
         return np.stack([self.predict_proba_prefixes(s, [len(s)])[0] for s in samples])
 
     def start(self):

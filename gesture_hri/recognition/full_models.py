@@ -10,6 +10,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import KNeighborsClassifier
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
+from sklearn.utils.validation import check_is_fitted
 
 from gesture_hri.recognition.augmentation import expand_dynamic
 from gesture_hri.recognition.cubic_resample import CubicResample
@@ -80,6 +81,7 @@ class FullGestureClassifier(GestureModel):
         return self
 
     def predict_proba(self, samples):
+        check_is_fitted(self)
         return self.pipeline_.predict_proba(list(samples))
 
     def __setstate__(self, state):

@@ -7,9 +7,9 @@ angles are unwrapped along time so a +179 -> -179 degree jump stays continuous.
 Glove channels pass through unchanged.
 """
 import numpy as np
-from sklearn.base import BaseEstimator, TransformerMixin
 
 from gesture_hri import channels as ch
+from gesture_hri.recognition.stateless import StatelessTransformer
 
 
 def _check_sample(sample) -> np.ndarray:
@@ -69,11 +69,8 @@ class LocalFrameTracker:
         return out
 
 
-class LocalFrame(BaseEstimator, TransformerMixin):
+class LocalFrame(StatelessTransformer):
     """Transformer applying Psi to a list of samples (stateless)."""
-
-    def fit(self, samples, y=None):
-        return self
 
     def transform(self, samples):
         return [to_local_frame(s) for s in samples]

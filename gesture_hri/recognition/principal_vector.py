@@ -7,7 +7,8 @@ magnitude is positive, identically in the batch and the incremental paths.
 A prefix of one frame has no direction: its PV is the zero vector.
 """
 import numpy as np
-from sklearn.base import BaseEstimator, TransformerMixin
+
+from gesture_hri.recognition.stateless import StatelessTransformer
 
 
 def _fix_sign(vectors: np.ndarray) -> np.ndarray:
@@ -65,11 +66,8 @@ class IncrementalPrincipalVector:
         return _fix_sign(vecs[:, -1])
 
 
-class PrincipalVectorFeatures(BaseEstimator, TransformerMixin):
+class PrincipalVectorFeatures(StatelessTransformer):
     """List of samples -> (N, d): the PV of each whole sample (PV-FULL)."""
-
-    def fit(self, samples, y=None):
-        return self
 
     def transform(self, samples):
         return np.stack([principal_vector(s) for s in samples])

@@ -1,11 +1,12 @@
 """Per-channel standardisation of variable-length samples (training-set statistics)."""
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils.validation import check_is_fitted
 
 MIN_STD = 1e-6
 
 
-class ChannelScaler(BaseEstimator, TransformerMixin):
+class ChannelScaler(TransformerMixin, BaseEstimator):
     """Standardise every channel of every frame with the mean / std of all training frames.
 
     Channels that are constant in the training data keep unit scale.
@@ -23,4 +24,5 @@ class ChannelScaler(BaseEstimator, TransformerMixin):
         return (np.asarray(frame, dtype=np.float64) - self.mean_) / self.scale_
 
     def transform(self, samples):
+        check_is_fitted(self)
         return [(np.asarray(s, dtype=np.float64) - self.mean_) / self.scale_ for s in samples]

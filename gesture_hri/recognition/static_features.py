@@ -1,6 +1,7 @@
 """Static-gesture features: the 22 glove values and the pitch, standardised."""
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils.validation import check_is_fitted
 
 from gesture_hri import channels as ch
 
@@ -17,7 +18,7 @@ def select_static_features(frames) -> np.ndarray:
     return np.column_stack([frames[:, ch.GLOVE], frames[:, ch.PITCH]])
 
 
-class StaticFeatures(BaseEstimator, TransformerMixin):
+class StaticFeatures(TransformerMixin, BaseEstimator):
     """Select glove + pitch and standardise with the training-set mean and std."""
 
     def fit(self, frames, y=None):
@@ -28,10 +29,11 @@ class StaticFeatures(BaseEstimator, TransformerMixin):
         return self
 
     def transform(self, frames):
+        check_is_fitted(self)
         return (select_static_features(frames) - self.mean_) / self.scale_
 
 
-class UserGloveCalibration(BaseEstimator, TransformerMixin):
+class UserGloveCalibration(TransformerMixin, BaseEstimator):
     """Standardise the glove channels of (N, 28) frames with one user's own per-sensor mean / std.
 
     Fitted on unlabelled frames of that user (a calibration recording); other channels
@@ -48,6 +50,7 @@ class UserGloveCalibration(BaseEstimator, TransformerMixin):
         return self
 
     def transform(self, frames):
+        check_is_fitted(self)
         out = np.array(frames, dtype=np.float64, copy=True)
         out[:, ch.GLOVE] = (out[:, ch.GLOVE] - self.mean_) / self.scale_
         return out

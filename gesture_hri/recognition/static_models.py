@@ -15,6 +15,7 @@ from sklearn.gaussian_process import GaussianProcessClassifier
 from sklearn.gaussian_process.kernels import RBF
 from sklearn.naive_bayes import GaussianNB
 from sklearn.neighbors import KNeighborsClassifier
+from sklearn.utils.validation import check_is_fitted
 
 from gesture_hri.recognition.augmentation import expand_static
 from gesture_hri.recognition.compiled_forest import CompiledForest
@@ -103,6 +104,7 @@ class StaticGestureClassifier(GestureModel):
         return self
 
     def predict_proba(self, frames):
+        check_is_fitted(self)
         frames = np.asarray(frames, dtype=np.float64)
         if self.user_calibration:
             if self.calibration_ is None:

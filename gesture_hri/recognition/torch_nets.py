@@ -9,6 +9,8 @@ import io
 import numpy as np
 import torch
 from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, validate_data
 from torch import nn
 
 
@@ -71,8 +73,9 @@ class NoisyMLPClassifier(ClassifierMixin, BaseEstimator):
         self.seed = seed
 
     def fit(self, X, y):
-        X = np.asarray(X, dtype=np.float32)
-        self.classes_, yi = np.unique(np.asarray(y), return_inverse=True)
+        X, y = validate_data(self, X, y, dtype=np.float32)
+        check_classification_targets(y)
+        self.classes_, yi = np.unique(y, return_inverse=True)
         rng = np.random.default_rng(self.seed)
         torch.manual_seed(self.seed)
         n_val = int(round(len(X) * self.validation_fraction)) if self.patience else 0
@@ -108,12 +111,15 @@ class NoisyMLPClassifier(ClassifierMixin, BaseEstimator):
         return self
 
     def predict_proba(self, X):
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float32, reset=False)
         with torch.no_grad():
-            logits = self.net_(torch.as_tensor(np.asarray(X, dtype=np.float32)))
+            logits = self.net_(torch.as_tensor(X))
             return torch.softmax(logits, dim=-1).numpy().astype(np.float64)
 
     def predict(self, X):
-        return self.classes_[np.argmax(self.predict_proba(X), axis=1)]
+        proba = self.predict_proba(X)  # checks the fit first
+        return self.classes_[np.argmax(proba, axis=1)]
 
     def __getstate__(self):
         state = self.__dict__.copy()
