@@ -45,3 +45,20 @@ def uc2017_static(uc2017_dir):
     from gesture_hri.data.uc2017 import load_static
 
     return load_static(static_file(uc2017_dir))
+
+
+@pytest.fixture(scope="session")
+def static_set():
+    """The UC2017 static set when found, else the seeded SYNTHETIC one (the fallback compose and train use).
+
+    For tests of the models, which run without the real data; tests of the real files
+    themselves use ``uc2017_static``.
+    """
+    from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
+    from gesture_hri.data.synthetic_static import generate_static
+    from gesture_hri.data.uc2017 import load_static
+
+    try:
+        return load_static(static_file(find_data_dir()))
+    except DataNotFoundError:
+        return generate_static(seed=0)

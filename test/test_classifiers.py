@@ -18,16 +18,6 @@ torch.set_num_threads(2)
 
 
 @pytest.fixture(scope="module")
-def static_set():
-    from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
-    from gesture_hri.data.uc2017 import load_static
-    try:
-        return load_static(static_file(find_data_dir()))
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 static data not available: {exc}")
-
-
-@pytest.fixture(scope="module")
 def small_dynamic(static_set):
     return generate_dynamic(n_subjects=2, reps_per_class=3, seed=1, static_set=static_set)
 
@@ -109,7 +99,9 @@ def test_load_rejects_other_feature_configuration_and_corrupt_files(static_set, 
         FullGestureClassifier.load(tmp_path / "ok")
 
 
-def test_paper_protocol_random_forest_on_trained_subjects(static_set):
+def test_paper_protocol_random_forest_on_trained_subjects(uc2017_static):
+    """The paper's accuracy on the real SG24 recordings: needs UC2017."""
+    static_set = uc2017_static
     split = paper_split(static_set.labels, static_set.subjects, seed=0)
     assert split.other_subject not in static_set.subjects[split.train]
     rf = StaticGestureClassifier("rf", seed=0).fit(static_set.frames[split.train], static_set.labels[split.train])

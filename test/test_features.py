@@ -11,16 +11,6 @@ from gesture_hri.recognition.sequence_scaler import ChannelScaler
 from gesture_hri.recognition.static_features import StaticFeatures, select_static_features
 
 
-@pytest.fixture(scope="module")
-def static_set():
-    from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
-    from gesture_hri.data.uc2017 import load_static
-    try:
-        return load_static(static_file(find_data_dir()))
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 static data not available: {exc}")
-
-
 def _world_sample(local_xyz, local_yaw, yaw0, p0, rng):
     """World-frame sample from a local trajectory, heading yaw0 (deg) and start position p0."""
     c, s = np.cos(np.radians(yaw0)), np.sin(np.radians(yaw0))

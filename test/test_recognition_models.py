@@ -18,16 +18,6 @@ torch.set_num_threads(2)
 
 
 @pytest.fixture(scope="module")
-def static_set():
-    from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
-    from gesture_hri.data.uc2017 import load_static
-    try:
-        return load_static(static_file(find_data_dir()))
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 static data not available: {exc}")
-
-
-@pytest.fixture(scope="module")
 def small_dynamic(static_set):
     return generate_dynamic(n_subjects=2, reps_per_class=3, seed=1, static_set=static_set)
 
@@ -91,7 +81,7 @@ def test_user_calibration_needs_subjects_and_a_calibration(static_set):
     assert "user_calibration" in model.feature_config()
     with pytest.raises(RuntimeError, match="calibrate"):
         model.predict_proba(frames[:2])
-    user = static_set.frames[static_set.subjects == 3]
+    user = static_set.frames[static_set.subjects == np.unique(static_set.subjects)[2]]  # UC2017 subject 3
     proba = model.calibrate(user).predict_proba(user[:5])
     assert proba.shape == (5, 24) and np.allclose(proba.sum(axis=1), 1.0)
     # a glove that reads uniformly higher on this user gives the same answer after calibration

@@ -19,11 +19,6 @@ from gesture_hri.data.uc2017 import load_dynamic, save_dynamic
 
 
 @pytest.fixture(scope="module")
-def static_set(uc2017_static):
-    return uc2017_static
-
-
-@pytest.fixture(scope="module")
 def config():
     return load_gesture_config()
 

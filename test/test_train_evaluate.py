@@ -19,11 +19,9 @@ from gesture_hri.recognition.static_models import StaticGestureClassifier
 
 @pytest.fixture(scope="module")
 def data_dir():
-    from gesture_hri.data.locate import DataNotFoundError, find_data_dir
-    try:
-        return find_data_dir()
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 data not available: {exc}")
+    """The UC2017 directory, or None: train then falls back to the SYNTHETIC static set."""
+    from gesture_hri.data.sources import locate_data_dir
+    return locate_data_dir()
 
 
 def _tiny(role, seed=0, online="rocket"):
@@ -47,13 +45,14 @@ def models_dir(data_dir, tmp_path_factory):
         from contextlib import redirect_stdout
         buf = io.StringIO()
         with redirect_stdout(buf):
-            assert main(["train", "--data", str(data_dir), "--out", str(out), "--no-progress"]) == 0
+            data = ["--data", str(data_dir)] if data_dir is not None else []
+            assert main(["train", *data, "--out", str(out), "--no-progress"]) == 0
     finally:
         mp.undo()
     return out, buf.getvalue()
 
 
-def test_train_writes_models_with_metadata(models_dir):
+def test_train_writes_models_with_metadata(models_dir, static_set):
     out, stdout = models_dir
     if "SYNTHETIC" not in stdout:
         pytest.skip("a real DG10 file was found: synthetic path not exercised")
@@ -61,19 +60,16 @@ def test_train_writes_models_with_metadata(models_dir):
         meta = json.loads((out / role / "model.json").read_text())
         assert meta["role"] == role and len(meta["data_hash"]) == 64
         assert "holdout_accuracy" in meta["metrics"]
-        assert meta["synthetic"] == (role != "sg")
+        assert meta["synthetic"] == (static_set.synthetic or role != "sg")
     assert json.loads((out / "dg_full" / "model.json").read_text())["class_names"][0] == "DG1"
 
 
-def test_load_deployed_runtime_api(models_dir, data_dir):
-    from gesture_hri.data.locate import static_file
-    from gesture_hri.data.uc2017 import load_static
+def test_load_deployed_runtime_api(models_dir, static_set):
     dep = load_deployed(models_dir[0])
-    static = load_static(static_file(data_dir))
-    proba = dep.classify_static(static.frames[0])
+    proba = dep.classify_static(static_set.frames[0])
     assert proba.shape == (24,) and abs(proba.sum() - 1) < 1e-9
     assert dep.static_class_names[0] == "SG1" and len(dep.dynamic_class_names) == 10
-    sample = generate_dynamic(n_subjects=1, reps_per_class=1, seed=5, static_set=static).samples[0]
+    sample = generate_dynamic(n_subjects=1, reps_per_class=1, seed=5, static_set=static_set).samples[0]
     state = dep.dynamic_start()
     for frame in sample:
         p = dep.dynamic_step(state, frame)
@@ -86,9 +82,10 @@ def test_load_deployed_missing_index_is_clear(tmp_path):
         load_deployed(tmp_path)
 
 
-def test_evaluate_json_on_static_file(models_dir, data_dir, capsys):
+def test_evaluate_json_on_static_file(models_dir, uc2017_dir, capsys):
+    """Scores on the real SG24 file (2280 samples of subjects 1-7): needs UC2017."""
     from gesture_hri.data.locate import static_file
-    assert main(["evaluate", "--models", str(models_dir[0]), "--data", str(static_file(data_dir)), "--json"]) == 0
+    assert main(["evaluate", "--models", str(models_dir[0]), "--data", str(static_file(uc2017_dir)), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     rep = result["models"]["sg"]
     assert result["layout"] == "static" and rep["n_samples"] == 2280
@@ -96,8 +93,8 @@ def test_evaluate_json_on_static_file(models_dir, data_dir, capsys):
     assert len(rep["per_class"]) == 24
 
 
-def test_evaluate_json_on_generated_dynamic_file(models_dir, data_dir, tmp_path, capsys):
-    ds = generate_dynamic(n_subjects=1, reps_per_class=2, seed=9)
+def test_evaluate_json_on_generated_dynamic_file(models_dir, static_set, tmp_path, capsys):
+    ds = generate_dynamic(n_subjects=1, reps_per_class=2, seed=9, static_set=static_set)
     path = tmp_path / "DG10_dataset_euler.h5"
     save_dynamic(path, ds)
     assert main(["evaluate", "--models", str(models_dir[0]), "--data", str(path), "--json"]) == 0
