@@ -1,8 +1,7 @@
 """The decision node's end-pose dwell runs on the stream's clock (motion-state stamps), not on wall time."""
-import time
-
 import pytest
 from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, SegmentEvent
+from rclpy.duration import Duration
 
 from gesture_hri.ros import qos
 from gesture_hri.ros.time import from_ns
@@ -22,7 +21,6 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
     states = probe.node.create_publisher(MotionState, "/motion/state", qos.SENSOR)
     assert probe.wait_for(lambda: all(p.get_subscription_count() for p in (events, static, dynamic, states))
                           and probe.node.count_publishers("/gesture/decision"), timeout=20)
-    time.sleep(0.5)
 
     def event(kind, segment, t_ms):
         msg = SegmentEvent(event=kind, segment_id=segment, length=100)
@@ -42,16 +40,16 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
 
     def dynamic_gesture_then_its_end_pose(segment, t_ms):
         event(SegmentEvent.DYNAMIC_START, segment, t_ms)
-        time.sleep(0.3)  # a block lasts: its start is in long before its static sample (another topic)
         event(SegmentEvent.DYNAMIC_END, segment, t_ms + 1000)
+        # a block's events reach the node before its scores (other topics): wait for the node's acknowledgement
+        assert events.wait_for_all_acked(Duration(seconds=5))
         scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2"], [0.9, 0.1], segment, t_ms + 1000, final=True)
         scores(static, GestureScores.STATIC, ["SG1", "SG2"], [0.9, 0.1], segment, t_ms + 1000)
 
     dynamic_gesture_then_its_end_pose(1, 0)
     assert probe.wait_for(lambda: [m.label for _, m in decisions] == ["DG1"], timeout=5)
-    clock(1500)  # only 0.5 s of stream time held, however long the wall clock waits
-    time.sleep(1.5)
-    assert [m.label for _, m in decisions] == ["DG1"]
+    clock(1500)  # only 0.5 s of stream time held, however long the wall clock waits (1.5 s here)
+    assert not probe.wait_for(lambda: len(decisions) > 1, timeout=1.5), [m.label for _, m in decisions]
     for t in range(1600, 2100, 100):  # 1.0 s of stream time in a fraction of a second of wall time
         clock(t)
     assert probe.wait_for(lambda: [m.label for _, m in decisions] == ["DG1", "SG1"], timeout=5)
@@ -61,8 +59,15 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
     assert probe.wait_for(lambda: len(decisions) == 3, timeout=5)
     clock(4300)
     event(SegmentEvent.DYNAMIC_START, 3, 4400)  # the hand moved on: that was only the end pose
+    assert events.wait_for_all_acked(Duration(seconds=5))
     for t in range(4500, 6000, 100):
         clock(t)
-    time.sleep(1.0)
-    assert [m.label for _, m in decisions] == ["DG1", "SG1", "DG1"]
+    # a later gesture whose end pose completes its dwell on later clock stamps: once its SG1 is out, a wrong
+    # SG1 of segment 2 (due at stream time 5.0 s) would have come before it
+    dynamic_gesture_then_its_end_pose(4, 7000)
+    assert probe.wait_for(lambda: len(decisions) >= 4, timeout=5), [m.label for _, m in decisions]
+    # 1.1 s after the end pose, repeated until decided: however late the node takes the end pose in
+    assert probe.wait_for(lambda: clock(9100) or len(decisions) >= 5, timeout=5), [m.label for _, m in decisions]
+    assert [(m.label, m.segment_id) for _, m in decisions] == [("DG1", 1), ("SG1", 1), ("DG1", 2), ("DG1", 4),
+                                                              ("SG1", 4)]
     nodes.assert_alive()

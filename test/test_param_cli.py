@@ -25,7 +25,6 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     scores_pub = probe.node.create_publisher(GestureScores, "/gesture/static_scores", qos.RELIABLE)
     assert probe.wait_for(lambda: scores_pub.get_subscription_count()
                           and probe.node.count_publishers("/gesture/decision"), timeout=20)
-    time.sleep(0.5)
 
     def static_sample(segment_id, score=0.9):
         msg = GestureScores(kind=GestureScores.STATIC, class_names=["SG1", "SG2"], scores=[score, 1 - score],
@@ -45,10 +44,9 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     assert done.returncode == 0, done.stdout + done.stderr
     assert float(param(domain_id, "get", "/decision", "tau_static").stdout.strip()) == pytest.approx(0.95)
     static_sample(2)  # 0.9 < 0.95 now: no decision
-    time.sleep(1.0)
-    assert len(decisions) == 1
-    static_sample(3, score=0.97)
-    assert probe.wait_for(lambda: len(decisions) == 2, timeout=5)
+    static_sample(3, score=0.97)  # same topic, after it: had sample 2 been accepted, its decision came first
+    assert probe.wait_for(lambda: len(decisions) >= 2, timeout=5)
+    assert [m.segment_id for _, m in decisions] == [1, 3]
 
     refused = param(domain_id, "set", "decision", "tau_static", "1.5")
     assert refused.returncode == 1 and "refused" in refused.stdout, refused.stdout
