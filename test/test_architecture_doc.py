@@ -13,12 +13,15 @@ def test_every_node_is_documented():
         assert f"`{name}`" in DOC, f"node {name} missing from docs/architecture.md"
 
 
-def test_every_topic_in_the_nodes_is_documented():
-    pattern = re.compile(r'create_(?:publisher|subscription)\(\s*\w+,\s*f?"(/[^"]+)"')
-    topics = set()
+def test_every_topic_in_the_nodes_is_relative_and_documented():
+    """Nodes name topics and services relative to their namespace; the doc lists them resolved in the root."""
+    pattern = re.compile(r'create_(?:publisher|subscription|service)\(\s*\w+,\s*f?"([^"]+)"')
+    names = set()
     for path in (REPO / "gesture_hri" / "nodes").glob("*.py"):
-        topics |= set(pattern.findall(path.read_text()))
-    assert topics, "no topics found: the pattern no longer matches the node code"
-    for topic in topics:
-        documented = topic.replace("{name}", "<object>")
-        assert f"`{documented}`" in DOC, f"topic {topic} missing from docs/architecture.md"
+        names |= set(pattern.findall(path.read_text()))
+    assert names, "no topics found: the pattern no longer matches the node code"
+    absolute = sorted(name for name in names if name.startswith("/"))
+    assert not absolute, f"absolute names defeat namespacing and remapping: {absolute}"
+    for name in names:
+        documented = "/" + name.replace("{name}", "<object>")
+        assert f"`{documented}`" in DOC, f"topic {documented} missing from docs/architecture.md"
