@@ -26,7 +26,7 @@ sequence:
 
 
 @pytest.fixture
-def scenario_file(tmp_path):
+def scenario_file(tmp_path, uc2017_dir):
     path = tmp_path / "graph_test.yaml"
     path.write_text(SCENARIO)
     return path
