@@ -21,6 +21,7 @@ ORIENTATION = slice(3, 6)
 TRACKER = slice(0, 6)
 GLOVE = slice(6, 28)
 
+GLOVE_RANGE = (0.0, 255.0)  # raw glove readings
 GLOVE_RATE_HZ = 100.0
 TRACKER_RATE_HZ = 120.0
 

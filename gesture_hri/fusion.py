@@ -9,10 +9,15 @@ is known) or until ``max_wait_s`` of wall time has passed (then the nearest seen
 so far is used). Normally the wait ends with the next tracker frame (a few ms);
 the timeout only matters in a tracker dropout, and is long enough (0.1 s) that a
 tracker stream lagging behind the glove stream — as when replaying many times
-faster than real time on a loaded machine — is still paired correctly. If no tracker frame lies within ``stale_timeout_s`` of the glove
-frame, the fused frame is marked stale and its tracker channels are NaN: fusion
-never invents tracker data. NaN, wrong-sized, and out-of-order frames are dropped
-and counted.
+faster than real time on a loaded machine — is still paired correctly. If no
+tracker frame lies within ``stale_timeout_s`` of the glove frame, the fused frame
+is marked stale and its tracker channels are NaN: fusion never invents tracker
+data.
+
+Bad frames are dropped and counted by cause: wrong size, NaN, glove readings
+outside 0..255, and stamps out of order or too far in the future. Each stream's
+stamps pass a :class:`~gesture_hri.stamp_gate.StampGate`, which resynchronises
+the stream after a run of rejected stamps: one bad stamp never locks it out.
 """
 from __future__ import annotations
 
@@ -23,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gesture_hri import channels
+from gesture_hri.stamp_gate import ADMITTED, RESYNC, StampGate, StampLimits
 
 
 @dataclass(frozen=True)
@@ -40,33 +46,33 @@ class FusedFrame:
 class NearestFrameFusion:
     """Pairs glove frames with the nearest tracker frame; see the module docstring."""
 
-    def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.1, buffer_s: float = 2.0):
+    def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.1, buffer_s: float = 2.0,
+                 stamps: StampLimits | None = None):
         if stale_timeout_s <= 0 or max_wait_s < 0 or buffer_s <= 0:
             raise ValueError("stale_timeout_s and buffer_s must be > 0, max_wait_s >= 0")
+        self.stamps = stamps or StampLimits()
+        self._glove_gate, self._tracker_gate = StampGate(self.stamps), StampGate(self.stamps)
         self.stale_timeout_ns = int(stale_timeout_s * 1e9)
         self.max_wait_ns = int(max_wait_s * 1e9)
         self.buffer_ns = int(buffer_s * 1e9)
         self._tracker_stamps: deque[int] = deque()
         self._tracker_values: deque[np.ndarray] = deque()
         self._pending: deque[tuple[int, np.ndarray, int]] = deque()
-        self._last_glove_ns: int | None = None
         self._seq = 0
         self.dropped: Counter[str] = Counter()
+        self.resyncs: Counter[str] = Counter()
+        self.last_drop: str | None = None  # cause of the latest drop
         self.fused = 0
         self.stale = 0
 
     # -- input -----------------------------------------------------------------
-    def add_tracker(self, stamp_ns: int, values) -> bool:
-        """Buffer one tracker frame (x, y, z, yaw, pitch, roll); False if dropped."""
+    def add_tracker(self, stamp_ns: int, values, arrival_ns: int | None = None) -> bool:
+        """Buffer one tracker frame (x, y, z, yaw, pitch, roll) received at ``arrival_ns``
+        (default: its stamp); False if dropped."""
         values = np.asarray(values, dtype=np.float64).ravel()
-        if values.size != channels.N_TRACKER:
-            self.dropped["tracker_wrong_size"] += 1
+        if not self._valid("tracker", values, channels.N_TRACKER):
             return False
-        if not np.all(np.isfinite(values)):
-            self.dropped["tracker_nan"] += 1
-            return False
-        if self._tracker_stamps and stamp_ns <= self._tracker_stamps[-1]:
-            self.dropped["tracker_out_of_order"] += 1
+        if not self._admit("tracker", self._tracker_gate, stamp_ns, arrival_ns):
             return False
         self._tracker_stamps.append(int(stamp_ns))
         self._tracker_values.append(values)
@@ -77,24 +83,43 @@ class NearestFrameFusion:
         return True
 
     def add_glove(self, stamp_ns: int, values, arrival_ns: int) -> bool:
-        """Queue one glove frame (22 values) received at wall time ``arrival_ns``; False if dropped."""
+        """Queue one glove frame (22 values in 0..255) received at wall time ``arrival_ns``; False if dropped."""
         values = np.asarray(values, dtype=np.float64).ravel()
-        if values.size != channels.N_GLOVE:
-            self.dropped["glove_wrong_size"] += 1
+        if not self._valid("glove", values, channels.N_GLOVE, channels.GLOVE_RANGE):
             return False
-        if not np.all(np.isfinite(values)):
-            self.dropped["glove_nan"] += 1
+        if not self._admit("glove", self._glove_gate, stamp_ns, arrival_ns):
             return False
-        if self._last_glove_ns is not None and stamp_ns <= self._last_glove_ns:
-            self.dropped["glove_out_of_order"] += 1
-            return False
-        self._last_glove_ns = int(stamp_ns)
         self._pending.append((int(stamp_ns), values, int(arrival_ns)))
         return True
 
+    def _valid(self, stream: str, values: np.ndarray, size: int, value_range=None) -> bool:
+        if values.size != size:
+            self.reject(f"{stream}_wrong_size")
+            return False
+        if not np.all(np.isfinite(values)):
+            self.reject(f"{stream}_nan")
+            return False
+        if value_range is not None and not np.all((values >= value_range[0]) & (values <= value_range[1])):
+            self.reject(f"{stream}_out_of_range")
+            return False
+        return True
+
+    def _admit(self, stream: str, gate: StampGate, stamp_ns: int, arrival_ns: int | None) -> bool:
+        verdict = gate.admit(stamp_ns, stamp_ns if arrival_ns is None else arrival_ns)
+        if verdict == RESYNC:
+            self.resyncs[f"{stream}_resync"] += 1
+            if stream == "tracker":  # the buffered frames belong to the old time line
+                self._tracker_stamps.clear()
+                self._tracker_values.clear()
+        elif verdict != ADMITTED:
+            self.reject(f"{stream}_{verdict}")
+            return False
+        return True
+
     def reject(self, reason: str) -> None:
-        """Count a frame dropped before it reached the core (e.g. an invalid quaternion)."""
+        """Count a dropped frame; also for frames dropped before they reached the core (an invalid quaternion)."""
         self.dropped[reason] += 1
+        self.last_drop = reason
 
     # -- output ----------------------------------------------------------------
     def release(self, now_ns: int) -> list[FusedFrame]:
@@ -148,4 +173,4 @@ class NearestFrameFusion:
 
     def counters(self) -> dict[str, int]:
         """Counts of fused, stale and dropped frames (by reason)."""
-        return {"fused": self.fused, "stale": self.stale, **dict(self.dropped)}
+        return {"fused": self.fused, "stale": self.stale, **dict(self.dropped), **dict(self.resyncs)}

@@ -3,6 +3,8 @@ import numpy as np
 import pytest
 
 from gesture_hri.fusion import NearestFrameFusion
+from gesture_hri.replay import ReplayClock
+from gesture_hri.stamp_gate import StampLimits
 
 MS = 1_000_000
 
@@ -102,3 +104,110 @@ def test_out_of_order_frames_are_dropped_and_counted():
     assert not fusion.add_tracker(9, tracker_values(9))
     counters = fusion.counters()
     assert counters["glove_out_of_order"] == 2 and counters["tracker_out_of_order"] == 1
+
+
+def live_streams(seconds=1.0, start_ns=1_700_000_000 * 10**9):
+    """Glove (100 Hz) and tracker (120 Hz) frames at wall-clock stamps, in arrival order: (stamp, kind)."""
+    glove = [(start_ns + i * 10 * MS, "g") for i in range(int(seconds * 100))]
+    tracker = [(start_ns + 3 * MS + int(i * 1e9 / 120), "t") for i in range(int(seconds * 120))]
+    return sorted(glove + tracker)
+
+
+def feed(fusion, frames, bad=None):
+    """Feed (stamp, kind) frames arriving at their stamps; ``bad`` = (index, kind, stamp) is sent before frame index."""
+    out = []
+    for k, (stamp, kind) in enumerate(frames):
+        if bad is not None and k == bad[0]:
+            if bad[1] == "g":
+                fusion.add_glove(bad[2], np.full(22, 100.0), arrival_ns=stamp)
+            else:
+                fusion.add_tracker(bad[2], tracker_values(0), arrival_ns=stamp)
+        if kind == "g":
+            fusion.add_glove(stamp, np.full(22, 100.0), arrival_ns=stamp)
+        else:
+            fusion.add_tracker(stamp, tracker_values(stamp), arrival_ns=stamp)
+        out += fusion.release(now_ns=stamp)
+    return out + fusion.flush()
+
+
+YEAR_NS = 365 * 24 * 3600 * 10**9
+
+
+@pytest.mark.parametrize("kind", ["g", "t"])
+@pytest.mark.parametrize("ahead_ns", [3 * 10**9, YEAR_NS], ids=["plus_3s", "plus_1_year"])
+def test_one_future_stamped_frame_never_locks_the_stream_out(kind, ahead_ns):
+    frames = live_streams()
+    k = len(frames) // 4
+    fusion = NearestFrameFusion(max_wait_s=0.012)
+    out = feed(fusion, frames, bad=(k, kind, frames[k][0] + ahead_ns))
+    n_glove = sum(1 for _, kd in frames if kd == "g")
+    assert len(out) == n_glove  # every valid glove frame, the ones after the bad frame too
+    assert not any(f.tracker_stale for f in out)  # ... and every one with its tracker frame
+    stream = "glove" if kind == "g" else "tracker"
+    assert fusion.counters()[f"{stream}_future"] == 1
+    assert fusion.counters().get(f"{stream}_out_of_order", 0) == 0
+
+
+def test_backward_jump_resynchronises_after_resync_frames():
+    stamps = StampLimits(resync_frames=5)
+    fusion = NearestFrameFusion(max_wait_s=0.0, stamps=stamps)
+    t0 = 100 * 10**9
+    for i in range(10):  # the stream runs at t0 ...
+        assert fusion.add_glove(t0 + i * 10 * MS, np.zeros(22), arrival_ns=t0 + i * 10 * MS)
+    now = t0 + 100 * MS
+    restarted = [now - 30 * 10**9 + i * 10 * MS for i in range(20)]  # ... then its clock jumps 30 s back
+    admitted = [fusion.add_glove(s, np.zeros(22), arrival_ns=now + i * 10 * MS) for i, s in enumerate(restarted)]
+    assert admitted == [False] * 5 + [True] * 15  # 5 frames lost, not the rest of the session
+    counters = fusion.counters()
+    assert counters["glove_out_of_order"] == 5 and counters["glove_resync"] == 1
+    out = fusion.release(now_ns=now + 300 * MS)
+    assert [f.stamp_ns for f in out][-15:] == restarted[5:]
+
+
+def test_tracker_resync_forgets_the_old_time_line():
+    fusion = NearestFrameFusion(max_wait_s=0.0, stamps=StampLimits(resync_frames=1))
+    fusion.add_tracker(50 * 10**9, tracker_values(0), arrival_ns=10 * 10**9)  # far ahead: rejected
+    assert fusion.add_tracker(50 * 10**9 + 8 * MS, tracker_values(0), arrival_ns=10 * 10**9)  # resync to it
+    assert fusion.add_tracker(10 * 10**9, tracker_values(0), arrival_ns=10 * 10**9) is False
+    assert fusion.add_tracker(10 * 10**9 + 8 * MS, tracker_values(1), arrival_ns=10 * 10**9)  # back: resync
+    fusion.add_glove(10 * 10**9 + 9 * MS, np.zeros(22), arrival_ns=10 * 10**9)
+    (frame,) = fusion.release(now_ns=10 * 10**9)
+    assert not frame.tracker_stale and frame.tracker_stamp_ns == 10 * 10**9 + 8 * MS
+    assert fusion.counters()["tracker_resync"] == 2
+
+
+@pytest.mark.parametrize("values, reason", [
+    (np.full(5, 100.0), "glove_wrong_size"),  # a glove frame with 5 of 22 values
+    (np.r_[np.full(5, 100.0), np.full(17, 1e300)], "glove_out_of_range"),  # padded with garbage
+    (np.r_[np.full(21, 100.0), -1.0], "glove_out_of_range"),
+])
+def test_short_or_out_of_range_glove_frame_is_dropped_and_counted(values, reason):
+    fusion = NearestFrameFusion()
+    assert fusion.add_glove(1, values, arrival_ns=1) is False
+    assert fusion.counters()[reason] == 1 and fusion.last_drop == reason and fusion.pending == 0
+
+
+def test_replay_at_20x_with_gaps_and_stalls_is_fused_completely():
+    """At rate r the drivers stamp frames with the recorded spacing: stamps run ahead of the clock by (r - 1) t."""
+    rng = np.random.default_rng(3)
+    recorded = live_streams(seconds=60.0, start_ns=0)
+    gap = (20 * 10**9, 23 * 10**9)  # a 3 s tracker dropout in the recording
+    recorded = [(s, kd) for s, kd in recorded if not (kd == "t" and gap[0] <= s < gap[1])]
+    clock = ReplayClock(t0_ns=0, start_wall_ns=1_700_000_000 * 10**9, rate=20.0)
+    fusion = NearestFrameFusion()
+    out, stall_until = [], 0
+    for stamp, kind in recorded:
+        due = clock.due_ns(stamp)
+        if rng.random() < 0.002:  # the driver thread stalls 0.3 s, then catches up at once
+            stall_until = due + 300 * MS
+        arrival = max(due, stall_until) + int(rng.integers(0, 2 * MS))
+        out_stamp = clock.out_stamp_ns(stamp)
+        if kind == "g":
+            assert fusion.add_glove(out_stamp, np.full(22, 100.0), arrival_ns=arrival)
+        else:
+            assert fusion.add_tracker(out_stamp, tracker_values(stamp), arrival_ns=arrival)
+        out += fusion.release(now_ns=arrival)
+    out += fusion.flush()
+    assert len(out) == sum(1 for _, kd in recorded if kd == "g")
+    assert out[-1].stamp_ns - arrival > 50 * 10**9  # far beyond max_future of the clock: judged by progress
+    assert set(fusion.counters()) == {"fused", "stale"}

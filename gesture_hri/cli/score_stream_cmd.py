@@ -18,7 +18,7 @@ import numpy as np
 from gesture_hri.online.calibration import score_segmentation
 from gesture_hri.online.decision import DecisionParams
 from gesture_hri.online.offline import fuse_stream
-from gesture_hri.online.params_file import read_node_parameters
+from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.online.segmentation import SegmentationParams, segment_frames
@@ -29,8 +29,9 @@ def register(subparsers):
     p = subparsers.add_parser("score-stream", help="replay a composed bag through the recognition graph and score it")
     p.add_argument("--bag", required=True, help="bag written by `gesture-hri compose` (with ground truth)")
     p.add_argument("--models", default="models", help="models directory (gesture-hri train)")
-    p.add_argument("--segmentation", default="params/segmentation.yaml", help="segmentation parameter file")
-    p.add_argument("--decision", default="params/decision.yaml", help="decision parameter file")
+    p.add_argument("--segmentation", default=None,
+                   help="segmentation parameter file (default: the shipped params/segmentation.yaml)")
+    p.add_argument("--decision", default=None, help="decision parameter file (default: the shipped params/decision.yaml)")
     p.add_argument("--offline", action="store_true", help="run the pipeline in-process instead of the live nodes")
     p.add_argument("--domain-id", type=int, default=57, help="ROS_DOMAIN_ID of the live run (default 57)")
     p.add_argument("--tolerance", type=float, default=1.0, help="s after a gesture's end a decision still matches")
@@ -39,9 +40,11 @@ def register(subparsers):
 
 
 def run(args) -> int:
+    args.segmentation = args.segmentation or shipped_params_file("segmentation.yaml")
+    args.decision = args.decision or shipped_params_file("decision.yaml")
     stream = read_stream_bag(args.bag)
     seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
-    dec = DecisionParams(**read_node_parameters(args.decision, "decision"))
+    dec = decision_params(args.decision)
     fused = fuse_stream(stream)
     results = {"bag": str(args.bag), "duration_s": stream.duration_s, "mode": "offline" if args.offline else "live",
                "segmentation": score_segmentation(segment_frames(fused.frames, seg), stream.truth.phase).as_dict()}
@@ -53,6 +56,15 @@ def run(args) -> int:
     results.update(score.summary(), **extra)
     print(json.dumps(results, indent=1) if args.json else format_results(results))
     return 0
+
+
+def decision_params(path) -> DecisionParams:
+    """The decision parameters of ``path``; unknown names are an error naming the file."""
+    values = read_node_parameters(path, "decision")
+    unknown = sorted(set(values) - set(DecisionParams.names()))
+    if unknown:
+        raise ValueError(f"{path}: unknown decision parameter(s) {unknown}; expected {list(DecisionParams.names())}")
+    return DecisionParams(**values)
 
 
 def offline_decisions(models_dir, seg, dec, fused):

@@ -11,8 +11,6 @@ frames (SG classes named by each gesture). Every synthetic file says so
 from __future__ import annotations
 
 import hashlib
-import os
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +18,9 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from gesture_hri import channels
-from gesture_hri.data.locate import REPO_ROOT, find_data_dir, static_file
+from gesture_hri.data.locate import find_data_dir, static_file
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, SG_CLASS_NAMES, DynamicSet, StaticSet, load_static
+from gesture_hri.online.params_file import shipped_params_file
 
 CONFIG_NAME = "dg10_gestures.yaml"
 _INT8_MAX = 127
@@ -33,13 +32,10 @@ class GestureConfigError(ValueError):
 
 def params_file(name: str) -> Path:
     """params/<name> of the source tree, else of the install (share/gesture_hri/params)."""
-    candidates = [REPO_ROOT / "params" / name]
-    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
-    candidates += [Path(p) / "share" / "gesture_hri" / "params" / name for p in prefixes]
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise GestureConfigError(f"{name} not found; tried: {', '.join(map(str, candidates))}")
+    try:
+        return shipped_params_file(name)
+    except FileNotFoundError as exc:
+        raise GestureConfigError(str(exc)) from None
 
 
 def default_config_path() -> Path:

@@ -2,7 +2,9 @@
 
 Subscribes ``/glove/raw`` (GloveFrame) and ``/tracker/pose`` (PoseStamped), publishes
 ``/hand/frame`` (gesture_hri_msgs/HandFrame), all with sensor-data QoS. The logic
-lives in :mod:`gesture_hri.fusion`; bad frames are dropped, counted and logged.
+lives in :mod:`gesture_hri.fusion`; bad frames (wrong size, NaN, invalid quaternion,
+stamps out of order or beyond ``max_future`` of the node's clock) are dropped, counted
+by cause and logged (throttled per cause); see docs/pipeline.md, "What bad input gets".
 """
 import time
 
@@ -13,50 +15,73 @@ from rclpy.node import Node
 
 from gesture_hri.fusion import NearestFrameFusion
 from gesture_hri.ros import qos
+from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
 from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.stamp_gate import StampLimits
 from gesture_hri.stream.conversions import pose_to_tracker
-
 
 
 class Fusion(Node):
     def __init__(self):
         super().__init__("fusion")
-        stale = declare(self, "stale_timeout", 0.05,
-                        "s; a tracker frame farther than this from a glove frame is stale", range_=(0.001, 10.0))
-        max_wait = declare(self, "max_wait", 0.1,
-                           "s (wall time); longest a glove frame waits for a tracker frame stamped after it",
-                           range_=(0.0, 10.0))
+        stale = declare(self, "stale_timeout", 0.05, "s; a tracker frame farther than this from a glove frame is "
+                        "stale", read_only=True, range_=(0.001, 10.0))
+        max_wait = declare(self, "max_wait", 0.1, "s (wall time); longest a glove frame waits for a tracker frame "
+                           "stamped after it", read_only=True, range_=(0.0, 10.0))
+        defaults = StampLimits()
+        stamps = StampLimits(
+            max_future_s=declare(self, "max_future", defaults.max_future_s,
+                                 "s; a frame stamped farther than this ahead of the node's clock (or of its "
+                                 "stream's progress) is dropped", read_only=True, range_=(0.001, 1e9)),
+            max_stamp_rate=declare(self, "max_stamp_rate", defaults.max_stamp_rate,
+                                   "fastest replay rate whose stamps are trusted across gaps in a stream",
+                                   read_only=True, range_=(1.0, 1e6)),
+            resync_frames=declare(self, "resync_frames", defaults.resync_frames,
+                                  "consecutive frames with rejected stamps after which a stream is "
+                                  "resynchronised to the next frame's stamp", read_only=True))
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
-        self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait)
+        self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps)
+        self.drops = DropLog(self.get_logger())
         self.pub = self.create_publisher(HandFrame, "hand/frame", qos.SENSOR)
-        self.create_subscription(GloveFrame, "glove/raw", self.on_glove, qos.SENSOR)
-        self.create_subscription(PoseStamped, "tracker/pose", self.on_tracker, qos.SENSOR)
+        subscribe_checked(self, GloveFrame, "glove/raw", self.on_glove, qos.SENSOR,
+                          lambda exc: self.on_malformed("glove", exc))
+        subscribe_checked(self, PoseStamped, "tracker/pose", self.on_tracker, qos.SENSOR,
+                          lambda exc: self.on_malformed("tracker", exc))
         self.create_timer(max(max_wait / 4, 0.002), self.flush_waiting)
         self.create_timer(self.report_period, self.report)
         self._reported = {}
+        self._resyncs = {"glove": 0, "tracker": 0}
         self._last_yaw = None  # keeps the yaw of the fused stream unwrapped
 
     def on_glove(self, msg: GloveFrame):
-        if self.core.add_glove(to_ns(msg.header.stamp), np.asarray(msg.sensors), time.time_ns()):
+        stamp = to_ns(msg.header.stamp)
+        if self.core.add_glove(stamp, np.asarray(msg.sensors), time.time_ns()):
+            self.note_resync("glove", stamp)
             self.publish(self.core.release(time.time_ns()))
         else:
-            self.warn_drop()
+            self.warn_drop(f"glove frame stamped {stamp * 1e-9:.3f} s")
 
     def on_tracker(self, msg: PoseStamped):
         p, o = msg.pose.position, msg.pose.orientation
+        stamp = to_ns(msg.header.stamp)
         try:
             values = pose_to_tracker((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), yaw_reference=self._last_yaw)
         except ValueError:
             self.core.reject("tracker_invalid_quaternion")
-            self.warn_drop()
+            self.warn_drop(f"tracker pose stamped {stamp * 1e-9:.3f} s")
             return
-        if self.core.add_tracker(to_ns(msg.header.stamp), values):
+        if self.core.add_tracker(stamp, values, time.time_ns()):
+            self.note_resync("tracker", stamp)
             self._last_yaw = values[3]
             self.publish(self.core.release(time.time_ns()))
         else:
-            self.warn_drop()
+            self.warn_drop(f"tracker pose stamped {stamp * 1e-9:.3f} s")
+
+    def on_malformed(self, stream: str, exc: Exception):
+        self.core.reject(f"{stream}_malformed")
+        self.warn_drop(f"a {stream} message that does not deserialize (truncated?): {exc}")
 
     def flush_waiting(self):
         if self.core.pending:
@@ -74,9 +99,14 @@ class Fusion(Node):
             msg.seq = frame.seq
             self.pub.publish(msg)
 
-    def warn_drop(self):
-        self.get_logger().warning(f"dropped a bad frame; counters {self.core.counters()}",
-                                  throttle_duration_sec=1.0)
+    def note_resync(self, stream: str, stamp_ns: int):
+        if self.core.resyncs[f"{stream}_resync"] != self._resyncs[stream]:
+            self._resyncs[stream] = self.core.resyncs[f"{stream}_resync"]
+            self.drops.warn(f"{stream}_resync", f"the {stream} stream is resynchronised at {stamp_ns * 1e-9:.3f} s "
+                            f"after {self.core.stamps.resync_frames} frames with rejected stamps")
+
+    def warn_drop(self, what: str):
+        self.drops.warn(self.core.last_drop, f"dropped {what}; counters {self.core.counters()}")
 
     def report(self):
         counters = self.core.counters()

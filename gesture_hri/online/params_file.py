@@ -1,9 +1,25 @@
-"""ROS 2 parameter files (``node: {ros__parameters: {...}}``) read and written without ROS."""
+"""ROS 2 parameter files (``node: {ros__parameters: {...}}``) read and written without ROS, and the shipped ones."""
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import yaml
+
+from gesture_hri.data.locate import REPO_ROOT
+
+
+def shipped_params_file(name: str) -> Path:
+    """params/<name> of the source tree, else of the install (share/gesture_hri/params under an ament prefix
+    or sys.prefix), whatever the working directory."""
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
+    candidates = [REPO_ROOT / "params" / name] + [Path(p) / "share" / "gesture_hri" / "params" / name
+                                                  for p in prefixes]
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f"{name} not found; tried: {', '.join(map(str, candidates))}")
 
 
 def read_node_parameters(path, node: str) -> dict:

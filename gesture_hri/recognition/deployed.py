@@ -36,23 +36,34 @@ class DeployedModels:
 
 
 def load_deployed(models_dir) -> DeployedModels:
-    """Load the models written by `gesture-hri train` (see docs/recognition.md)."""
+    """Load the models written by `gesture-hri train` (see docs/recognition.md).
+
+    Raises ModelFormatError naming the file on a missing or corrupt file, a model of
+    the wrong kind for its role, class names that do not match the estimator, or
+    online and full DG models with different classes.
+    """
     models_dir = Path(models_dir)
     index_path = models_dir / INDEX_FILE
     try:
         index = json.loads(index_path.read_text())
     except FileNotFoundError:
         raise ModelFormatError(f"{index_path}: missing; run `gesture-hri train --out {models_dir}`") from None
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ModelFormatError(f"{index_path}: corrupt ({exc})") from None
     models, metadata = {}, {}
     expected = {"sg": ("static", False), "dg_online": ("dynamic", True), "dg_full": ("dynamic", False)}
     for role in ROLES:
-        if role not in index:
+        if not isinstance(index, dict) or not isinstance(index.get(role), str):
             raise ModelFormatError(f"{index_path}: no entry for role '{role}'")
         model, meta = load_model(models_dir / index[role])
         kind, online = expected[role]
         if model.input_kind != kind or (online and not model.online):
             raise ModelFormatError(f"{models_dir / index[role]}: a {type(model).__name__} cannot serve as '{role}'")
+        if "class_names" not in meta:
+            raise ModelFormatError(f"{models_dir / index[role]}: metadata has no class_names")
         models[role], metadata[role] = model, meta
+    online_names, full_names = metadata["dg_online"]["class_names"], metadata["dg_full"]["class_names"]
+    if online_names != full_names:
+        raise ModelFormatError(f"{models_dir}: the online and full DG models have different classes "
+                               f"({online_names} vs {full_names}); train them together")
     return DeployedModels(models["sg"], models["dg_online"], models["dg_full"], metadata)

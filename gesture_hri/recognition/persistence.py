@@ -130,4 +130,17 @@ def load_model(directory, expected_feature_config=None):
     if not isinstance(model, cls):
         raise ModelFormatError(f"{directory / ESTIMATOR_FILE}: holds {type(model).__name__}, "
                                f"metadata says {cls.__name__}")
+    _check_classes(model, meta, path)
     return model, meta
+
+
+def _check_classes(model, meta, path) -> None:
+    """The metadata's classes and class names must match the estimator's classes (its output size)."""
+    classes = _jsonable(np.asarray(getattr(model, "classes_", [])))
+    if meta["classes"] != classes:
+        raise ModelFormatError(f"{path}: metadata classes {meta['classes']} differ from the estimator's "
+                               f"{classes} (in {ESTIMATOR_FILE})")
+    names = meta.get("class_names", classes)
+    if not isinstance(names, list) or len(names) != len(classes):
+        raise ModelFormatError(f"{path}: {len(names) if isinstance(names, list) else 'no list of'} class names "
+                               f"for an estimator with {len(classes)} classes")

@@ -1,4 +1,9 @@
-"""The ``main()`` shared by every node: init, spin, clean shutdown on Ctrl-C / TERM."""
+"""The ``main()`` shared by every node: init, spin, clean shutdown on Ctrl-C / TERM.
+
+A bad configuration (models directory, parameter file or value) ends the node with
+one line ``<node>: error: <cause>`` and exit status 1 (:mod:`gesture_hri.errors`;
+the traceback only with GESTURE_HRI_DEBUG=1).
+"""
 import os
 import signal
 import sys
@@ -6,6 +11,8 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+
+from gesture_hri.errors import report_user_error, user_errors
 
 
 def loopback_default() -> None:
@@ -35,6 +42,8 @@ def spin_node(node_class, args=None) -> int:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except user_errors() as exc:
+        return report_user_error(node_name(node_class, node), exc)
     finally:
         if node is not None:
             close = getattr(node, "close", None)
@@ -43,6 +52,11 @@ def spin_node(node_class, args=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def node_name(node_class, node=None) -> str:
+    """The node's name; before it has one (its constructor failed), its module's (= its default name)."""
+    return node.get_name() if node is not None else node_class.__module__.rpartition(".")[2]
 
 
 def node_entry(node_class):

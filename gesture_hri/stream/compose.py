@@ -27,7 +27,6 @@ HAND_RATE_HZ = channels.GLOVE_RATE_HZ
 IDLE, STATIC, DYNAMIC, TRANSITION = 0, 1, 2, 3
 PHASE_NAMES = ("IDLE", "STATIC", "DYNAMIC", "TRANSITION")
 
-GLOVE_RANGE = (0.0, 255.0)
 _ANGLES = [channels.YAW, channels.PITCH, channels.ROLL]
 _WRAPPED = [channels.YAW, channels.ROLL]  # pitch stays within [-90, 90]
 _TREMOR_BURN_IN = 200
@@ -402,7 +401,7 @@ class _Composer:
         noise = self.sc.noise
         glove = signal(np.clip(glove_t, 0.0, end_s))[:, channels.GLOVE]
         glove = glove + self.rng_noise.normal(0.0, noise.glove_std, glove.shape)
-        glove = np.clip(glove, *GLOVE_RANGE)
+        glove = np.clip(glove, *channels.GLOVE_RANGE)
         if self.sc.quantize_glove:
             glove = np.round(glove)
         tracker = signal(np.clip(tracker_t, 0.0, end_s))[:, channels.TRACKER]

@@ -1,0 +1,58 @@
+"""Bad incoming messages in a node: counted, logged throttled per cause, never silently lost.
+
+rclpy's ``throttle_duration_sec`` throttles a call site: a flood of one kind of bad
+message would hide the first of another kind. :class:`DropLog` logs the first drop
+of each cause at once, then at most one line per cause and period, saying how many
+drops of that cause the period held. :func:`subscribe_checked` subscribes to the
+serialized messages and deserializes them itself, because rmw drops a message that
+fails to deserialize (a truncated array) without a word.
+"""
+from __future__ import annotations
+
+import time
+from collections import Counter
+
+from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.serialization import deserialize_message
+
+
+class DropLog:
+    """Counts drops by cause (``counts``) and logs them on ``logger``, at most once per ``period_s`` per cause."""
+
+    def __init__(self, logger, period_s: float = 5.0, clock=time.monotonic):
+        self.logger, self.period_s, self.clock = logger, float(period_s), clock
+        self.counts: Counter[str] = Counter()
+        self._last: dict[str, float] = {}
+        self._held: Counter[str] = Counter()
+
+    def drop(self, cause: str, message: str) -> None:
+        """Count a dropped message of ``cause`` and `warn` about it (``message`` says what was dropped)."""
+        self.counts[cause] += 1
+        self.warn(cause, f"dropped {message}")
+
+    def warn(self, cause: str, message: str) -> bool:
+        """Log ``message`` about ``cause`` unless one was logged within the period; True if logged."""
+        now = self.clock()
+        last = self._last.get(cause)
+        if last is not None and now - last < self.period_s:
+            self._held[cause] += 1
+            return False
+        held = self._held.pop(cause, 0)
+        more = f" ({held} more since the last report)" if held else ""
+        self.logger.warning(f"{message} [{cause}]{more}")
+        self._last[cause] = now
+        return True
+
+
+def subscribe_checked(node, msg_type, topic: str, callback, qos_profile, on_malformed):
+    """``node.create_subscription``, but a message that does not deserialize calls ``on_malformed(error)``."""
+
+    def on_serialized(data: bytes):
+        try:
+            msg = deserialize_message(data, msg_type)
+        except rclpy_implementation.RMWError as exc:
+            on_malformed(exc)
+            return
+        callback(msg)
+
+    return node.create_subscription(msg_type, topic, on_serialized, qos_profile, raw=True)

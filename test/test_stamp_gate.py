@@ -1,0 +1,67 @@
+"""Unit tests of the stamp gate and the per-cause drop log (no ROS graph)."""
+import pytest
+
+from gesture_hri.stamp_gate import ADMITTED, FUTURE, OUT_OF_ORDER, RESYNC, StampGate, StampLimits
+
+S = 10**9
+MS = 10**6
+
+
+def test_interleaved_future_stamps_are_rejected_one_by_one_without_resync():
+    gate = StampGate(StampLimits(max_future_s=1.0, resync_frames=2))
+    now = 1000 * S
+    verdicts = []
+    for i in range(20):
+        verdicts.append(gate.admit(now + i * 10 * MS, now + i * 10 * MS))
+        verdicts.append(gate.admit(now + 3600 * S, now + i * 10 * MS))  # every other frame an hour ahead
+    assert verdicts == [ADMITTED, FUTURE] * 20
+    assert gate.last_ns == now + 190 * MS
+
+
+def test_a_stream_consistently_ahead_of_the_clock_is_adopted_after_resync_frames():
+    gate = StampGate(StampLimits(max_future_s=1.0, resync_frames=3))
+    now, ahead = 1000 * S, 5 * S  # e.g. a sensor clock 5 s ahead, or a node started in the middle of a fast replay
+    verdicts = [gate.admit(now + ahead + i * 10 * MS, now + i * 10 * MS) for i in range(8)]
+    assert verdicts == [FUTURE] * 3 + [RESYNC] + [ADMITTED] * 4
+
+
+def test_horizon_follows_the_stream_progress_up_to_max_stamp_rate():
+    gate = StampGate(StampLimits(max_future_s=1.0, max_stamp_rate=20.0))
+    assert gate.admit(0, 0) == ADMITTED
+    # 0.5 s of clock later, stamps may have advanced up to 20 x 0.5 s (+ 1 s tolerance)
+    assert gate.horizon_ns(500 * MS) == 11 * S
+    assert gate.admit(10 * S, 500 * MS) == ADMITTED
+    assert gate.admit(100 * S, 600 * MS) == FUTURE
+    assert gate.admit(10 * S, 600 * MS) == OUT_OF_ORDER
+
+
+@pytest.mark.parametrize("kwargs", [{"max_future_s": 0.0}, {"max_stamp_rate": 0.5}, {"resync_frames": 0}])
+def test_bad_limits_are_refused(kwargs):
+    with pytest.raises(ValueError):
+        StampLimits(**kwargs)
+
+
+class FakeLogger:
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, line):
+        self.lines.append(line)
+
+
+def test_drop_log_throttles_per_cause_not_per_call_site():
+    from gesture_hri.ros.bad_input import DropLog
+
+    t = [0.0]
+    log = DropLog(FakeLogger(), period_s=5.0, clock=lambda: t[0])
+    for _ in range(100):
+        log.drop("glove_nan", "a NaN glove frame")
+    log.drop("tracker_future", "a tracker pose an hour ahead")  # not hidden by the flood of another cause
+    t[0] = 6.0
+    log.drop("glove_nan", "a NaN glove frame")
+    assert log.logger.lines == [
+        "dropped a NaN glove frame [glove_nan]",
+        "dropped a tracker pose an hour ahead [tracker_future]",
+        "dropped a NaN glove frame [glove_nan] (99 more since the last report)",
+    ]
+    assert log.counts == {"glove_nan": 101, "tracker_future": 1}
