@@ -22,6 +22,7 @@ _OTHER_USER_ERRORS = (
     ("gesture_hri.stream.bag", "BagError"),
     ("gesture_hri.data.fetch", "FetchError"),
     ("rclpy.exceptions", "ParameterException"),
+    ("rclpy._rclpy_pybind11", "RCLError"),  # e.g. rclpy.init on a --params-file that does not parse
 )
 
 

@@ -43,6 +43,20 @@ class FusedFrame:
     seq: int
 
 
+def fused_frame_problem(frame) -> str | None:
+    """Why ``frame`` is not a fused frame as fusion makes them ('wrong_size', 'glove_nan',
+    'glove_out_of_range'), or None; NaN tracker channels are valid (a stale tracker)."""
+    frame = np.asarray(frame, dtype=np.float64)
+    if frame.shape != (channels.N_CHANNELS,):
+        return "wrong_size"
+    glove = frame[channels.GLOVE]
+    if not np.all(np.isfinite(glove)):
+        return "glove_nan"
+    if not np.all((glove >= channels.GLOVE_RANGE[0]) & (glove <= channels.GLOVE_RANGE[1])):
+        return "glove_out_of_range"
+    return None
+
+
 class NearestFrameFusion:
     """Pairs glove frames with the nearest tracker frame; see the module docstring."""
 

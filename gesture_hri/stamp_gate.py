@@ -2,15 +2,16 @@
 
 A stamp is rejected when it is not after the last admitted one (``out_of_order``)
 or lies beyond the *horizon* (``future``): ``max_future_s`` past the later of the
-node's clock and the stream's own progress, ``last admitted stamp + max_stamp_rate
-x (clock time since it arrived)``. The second term keeps replays faster than real
-time valid: at rate r the replay drivers stamp frames with the recorded spacing, so
-stamps run ahead of the clock by (r - 1) x the time since the replay started
-(gesture_hri/replay.py), but never faster than r x the clock. After
-``resync_frames`` consecutive rejected stamps the next frame is admitted whatever
-its stamp (``resync``): a stream whose clock jumped (a restarted sensor or replay,
-or one bad future stamp that got through) loses those frames, not the rest of the
-session.
+node's clock and the stream's own progress, ``last admitted stamp + clock time since
+it arrived``. The second term keeps replays faster than real time valid: at rate r
+the replay drivers stamp frames with the recorded spacing, so stamps run ahead of
+the clock by (r - 1) x the time since the replay started (gesture_hri/replay.py),
+while consecutive frames stay a frame period apart. A gap in a stream replayed at
+rate r > 1 longer than about ``max_future_s`` x r / (r - 1) of recorded time counts
+as a jump. After ``resync_frames`` consecutive rejected stamps the next frame is
+admitted whatever its stamp (``resync``): a stream whose clock jumped (a restarted
+sensor or replay, or one bad future stamp that got through) loses those frames, not
+the rest of the session.
 """
 from __future__ import annotations
 
@@ -22,17 +23,14 @@ REJECTED = (OUT_OF_ORDER, FUTURE)
 
 @dataclass(frozen=True)
 class StampLimits:
-    """Parameters of a :class:`StampGate` (the fusion node's max_future, max_stamp_rate, resync_frames)."""
+    """Parameters of a :class:`StampGate` (the fusion node's max_future and resync_frames)."""
 
     max_future_s: float = 1.0
-    max_stamp_rate: float = 50.0
     resync_frames: int = 10
 
     def __post_init__(self):
         if not self.max_future_s > 0:
             raise ValueError(f"max_future_s must be > 0, got {self.max_future_s}")
-        if not self.max_stamp_rate >= 1:
-            raise ValueError(f"max_stamp_rate must be >= 1, got {self.max_stamp_rate}")
         if self.resync_frames < 1:
             raise ValueError(f"resync_frames must be >= 1, got {self.resync_frames}")
 
@@ -51,16 +49,19 @@ class StampGate:
         """The latest stamp admitted at clock time ``now_ns``."""
         reference = int(now_ns)
         if self.last_ns is not None:
-            progress = self.last_ns + int(self.limits.max_stamp_rate * max(now_ns - self._last_arrival_ns, 0))
+            progress = self.last_ns + max(now_ns - self._last_arrival_ns, 0)
             reference = max(reference, progress)
         return reference + self._max_future_ns
 
-    def admit(self, stamp_ns: int, now_ns: int) -> str:
-        """ADMITTED, RESYNC (admitted after too many rejections), OUT_OF_ORDER or FUTURE (rejected)."""
-        stamp_ns, now_ns = int(stamp_ns), int(now_ns)
+    def admit(self, stamp_ns: int, now_ns: int | None = None) -> str:
+        """ADMITTED, RESYNC (admitted after too many rejections), OUT_OF_ORDER or FUTURE (rejected).
+
+        Without a clock time ``now_ns`` only the order is checked (nodes downstream of fusion).
+        """
+        stamp_ns = int(stamp_ns)
         if self.last_ns is not None and stamp_ns <= self.last_ns:
             verdict = OUT_OF_ORDER
-        elif stamp_ns > self.horizon_ns(now_ns):
+        elif now_ns is not None and stamp_ns > self.horizon_ns(int(now_ns)):
             verdict = FUTURE
         else:
             verdict = ADMITTED
@@ -69,5 +70,5 @@ class StampGate:
                 self.rejected_run += 1
                 return verdict
             verdict = RESYNC
-        self.last_ns, self._last_arrival_ns, self.rejected_run = stamp_ns, now_ns, 0
+        self.last_ns, self._last_arrival_ns, self.rejected_run = stamp_ns, now_ns or 0, 0
         return verdict

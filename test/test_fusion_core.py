@@ -191,7 +191,7 @@ def test_replay_at_20x_with_gaps_and_stalls_is_fused_completely():
     """At rate r the drivers stamp frames with the recorded spacing: stamps run ahead of the clock by (r - 1) t."""
     rng = np.random.default_rng(3)
     recorded = live_streams(seconds=60.0, start_ns=0)
-    gap = (20 * 10**9, 23 * 10**9)  # a 3 s tracker dropout in the recording
+    gap = (20 * 10**9, 20_800 * MS)  # a 0.8 s tracker dropout in the recording (< max_future x 20 / 19)
     recorded = [(s, kd) for s, kd in recorded if not (kd == "t" and gap[0] <= s < gap[1])]
     clock = ReplayClock(t0_ns=0, start_wall_ns=1_700_000_000 * 10**9, rate=20.0)
     fusion = NearestFrameFusion()

@@ -25,17 +25,17 @@ def test_a_stream_consistently_ahead_of_the_clock_is_adopted_after_resync_frames
     assert verdicts == [FUTURE] * 3 + [RESYNC] + [ADMITTED] * 4
 
 
-def test_horizon_follows_the_stream_progress_up_to_max_stamp_rate():
-    gate = StampGate(StampLimits(max_future_s=1.0, max_stamp_rate=20.0))
+def test_horizon_follows_the_stream_progress_when_it_runs_ahead_of_the_clock():
+    gate = StampGate(StampLimits(max_future_s=1.0))
     assert gate.admit(0, 0) == ADMITTED
-    # 0.5 s of clock later, stamps may have advanced up to 20 x 0.5 s (+ 1 s tolerance)
-    assert gate.horizon_ns(500 * MS) == 11 * S
-    assert gate.admit(10 * S, 500 * MS) == ADMITTED
-    assert gate.admit(100 * S, 600 * MS) == FUTURE
-    assert gate.admit(10 * S, 600 * MS) == OUT_OF_ORDER
+    assert gate.horizon_ns(500 * MS) == 1500 * MS  # clock time, or progress since the last frame, + 1 s
+    assert gate.admit(1400 * MS, 500 * MS) == ADMITTED  # e.g. a replay at rate 3
+    assert gate.horizon_ns(600 * MS) == 2500 * MS
+    assert gate.admit(4 * S, 600 * MS) == FUTURE
+    assert gate.admit(1400 * MS, 600 * MS) == OUT_OF_ORDER
 
 
-@pytest.mark.parametrize("kwargs", [{"max_future_s": 0.0}, {"max_stamp_rate": 0.5}, {"resync_frames": 0}])
+@pytest.mark.parametrize("kwargs", [{"max_future_s": 0.0}, {"resync_frames": 0}])
 def test_bad_limits_are_refused(kwargs):
     with pytest.raises(ValueError):
         StampLimits(**kwargs)

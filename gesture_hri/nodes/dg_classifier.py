@@ -9,8 +9,12 @@ the block's frames are classified by the full-gesture (CI) model (final=true,
 stamped like the event; a block that moved less than ``min_excursion_cm`` gets
 a final with no scores and no model name, so the decision node knows its
 outcome at once); on DYNAMIC_ABORT the block is dropped. Logic:
-:class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`.
+:class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`. Bad frames (wrong
+size, NaN glove, stamps out of order or in the future), events of unknown kind and messages that do
+not deserialize are dropped, counted by cause and logged (throttled per cause).
 """
+import time
+
 import numpy as np
 from gesture_hri_msgs.msg import GestureScores, HandFrame, SegmentEvent
 from rclpy.node import Node
@@ -18,6 +22,7 @@ from rclpy.node import Node
 from gesture_hri.online.dynamic_block import BlockScores, DynamicBlockClassifier
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.ros import qos
+from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
 from gesture_hri.ros.time import from_ns, to_ns
@@ -38,8 +43,11 @@ class DGClassifier(Node):
         self.names = list(self.models.dynamic_class_names)
         self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion)
         self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
-        self.create_subscription(HandFrame, "hand/frame", self.on_frame, qos.SENSOR)
-        self.create_subscription(SegmentEvent, "segment/events", self.on_event, qos.RELIABLE)
+        self.drops = DropLog(self.get_logger())
+        subscribe_checked(self, HandFrame, "hand/frame", self.on_frame, qos.SENSOR,
+                          self.drops.malformed("frame_malformed", "hand frame"))
+        subscribe_checked(self, SegmentEvent, "segment/events", self.on_event, qos.RELIABLE,
+                          self.drops.malformed("event_malformed", "segment event"))
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
         self.get_logger().info(f"online model {self.online_name}, full model {self.full_name} from {models_dir}")
@@ -48,7 +56,10 @@ class DGClassifier(Node):
         frame = np.asarray(msg.channels, dtype=np.float64)
         if msg.tracker_stale:
             frame[:6] = np.nan
-        scores = self.core.add_frame(to_ns(msg.header.stamp), frame)
+        scores = self.core.add_frame(to_ns(msg.header.stamp), frame, time.time_ns())
+        if self.core.last_drop is not None:
+            self.drops.warn(self.core.last_drop, f"dropped hand frame {msg.seq} stamped "
+                            f"{to_ns(msg.header.stamp) * 1e-9:.3f} s; counters {self.counters()}")
         if scores is not None:
             self.publish(scores, scores.stamp_ns, self.online_name)
 
@@ -65,6 +76,8 @@ class DGClassifier(Node):
         elif msg.event == SegmentEvent.DYNAMIC_ABORT:
             self.core.abort(msg.segment_id)
             self.get_logger().info(f"block {msg.segment_id} aborted: not classified")
+        elif msg.event != SegmentEvent.STATIC_SAMPLE:
+            self.drops.drop("unknown_event", f"segment event of unknown kind {msg.event} (segment {msg.segment_id})")
 
     def publish(self, scores, stamp_ns: int, model: str):
         out = GestureScores()
@@ -79,13 +92,17 @@ class DGClassifier(Node):
         out.model = model if len(scores.proba) else ""
         self.pub.publish(out)
 
+    def counters(self) -> dict:
+        return {**self.core.counters, **self.drops.counts}
+
     def report(self):
-        if self.core.counters != self._reported:
-            self.get_logger().info(f"dg_classifier counters: {self.core.counters}")
-            self._reported = dict(self.core.counters)
+        counters = self.counters()
+        if counters != self._reported:
+            self.get_logger().info(f"dg_classifier counters: {counters}")
+            self._reported = counters
 
     def close(self):
-        self.get_logger().info(f"dg_classifier counters at exit: {self.core.counters}")
+        self.get_logger().info(f"dg_classifier counters at exit: {self.counters()}")
 
 
 main = node_entry(DGClassifier)

@@ -35,9 +35,6 @@ class Fusion(Node):
             max_future_s=declare(self, "max_future", defaults.max_future_s,
                                  "s; a frame stamped farther than this ahead of the node's clock (or of its "
                                  "stream's progress) is dropped", read_only=True, range_=(0.001, 1e9)),
-            max_stamp_rate=declare(self, "max_stamp_rate", defaults.max_stamp_rate,
-                                   "fastest replay rate whose stamps are trusted across gaps in a stream",
-                                   read_only=True, range_=(1.0, 1e6)),
             resync_frames=declare(self, "resync_frames", defaults.resync_frames,
                                   "consecutive frames with rejected stamps after which a stream is "
                                   "resynchronised to the next frame's stamp", read_only=True))

@@ -5,19 +5,26 @@ Subscribes ``/hand/frame`` (HandFrame, sensor QoS); publishes ``/motion/state``
 reliable): DYNAMIC_START / DYNAMIC_END of each dynamic block, STATIC_SAMPLE, and
 DYNAMIC_ABORT when a tracker dropout (NaN channels) interrupts a block. The logic
 is :class:`gesture_hri.online.segmentation.Segmenter`; parameters in
-params/segmentation.yaml (fitted by `gesture-hri calibrate`).
+params/segmentation.yaml (fitted by `gesture-hri calibrate`). Malformed frames (wrong
+size, NaN or out-of-range glove channels; NaN tracker channels are a dropout, not an
+error), frames stamped out of order and messages that do not deserialize are dropped,
+counted by cause and logged (throttled per cause).
 """
 import math
+import time
 
 import numpy as np
 from gesture_hri_msgs.msg import HandFrame, MotionState, SegmentEvent
 from rclpy.node import Node
 
+from gesture_hri.fusion import fused_frame_problem
 from gesture_hri.online.segmentation import EVENT_NAMES, SegmentationParams, Segmenter
 from gesture_hri.ros import qos
+from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
 from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 DESCRIPTIONS = {
     "position_velocity": "cm/s; threshold of the tracker position speed",
@@ -44,7 +51,10 @@ class Segmentation(Node):
         self.core = Segmenter(SegmentationParams.from_dict(values, "segmentation node parameters"))
         self.state_pub = self.create_publisher(MotionState, "motion/state", qos.SENSOR)
         self.event_pub = self.create_publisher(SegmentEvent, "segment/events", qos.RELIABLE)
-        self.create_subscription(HandFrame, "hand/frame", self.on_frame, qos.SENSOR)
+        self.drops = DropLog(self.get_logger())
+        self.stamps = StampGate()
+        subscribe_checked(self, HandFrame, "hand/frame", self.on_frame, qos.SENSOR,
+                          self.drops.malformed("frame_malformed", "hand frame"))
         self.create_timer(self.report_period, self.report)
         self._last_seq = None
         self.missed_frames = 0
@@ -56,6 +66,14 @@ class Segmentation(Node):
         self._last_seq = msg.seq
         stamp = to_ns(msg.header.stamp)
         frame = np.asarray(msg.channels, dtype=np.float64)
+        problem = fused_frame_problem(frame)
+        verdict = self.stamps.admit(stamp, time.time_ns()) if problem is None else None
+        if problem is not None or verdict in REJECTED:
+            self.drops.drop(problem or verdict, f"hand frame {msg.seq} stamped {stamp * 1e-9:.3f} s")
+            return
+        if verdict == RESYNC:
+            self.drops.note(RESYNC, f"stamps resynchronised at hand frame {msg.seq} ({stamp * 1e-9:.3f} s) "
+                            f"after {self.stamps.limits.resync_frames} frames out of order")
         if msg.tracker_stale:
             frame[:6] = np.nan  # no tracker data, whatever the message holds
         result = self.core.process(stamp, frame)
@@ -86,7 +104,7 @@ class Segmentation(Node):
                 self.get_logger().debug(f"{EVENT_NAMES[event.event]} segment {event.segment_id}")
 
     def counters(self) -> dict:
-        return {**self.core.counters, "missed_frames": self.missed_frames}
+        return {**self.core.counters, "missed_frames": self.missed_frames, **self.drops.counts}
 
     def report(self):
         counters = self.counters()

@@ -4,16 +4,25 @@ Subscribes ``/segment/events`` (SegmentEvent, reliable) and classifies every
 STATIC_SAMPLE frame with the deployed static model (`load_deployed(models_dir)`);
 publishes ``/gesture/static_scores`` (GestureScores, reliable), stamped like the
 event (the frame that produced the sample). A short static window instead of a
-single frame: the segmentation's ``static_sample_frames``.
+single frame: the segmentation's ``static_sample_frames``. A static sample that is
+not 28 finite values with glove readings in 0..255, one stamped before the previous
+one, and a message that does not deserialize are dropped, counted by cause and
+logged (throttled per cause).
 """
+import time
+
 import numpy as np
 from gesture_hri_msgs.msg import GestureScores, SegmentEvent
 from rclpy.node import Node
 
+from gesture_hri.fusion import fused_frame_problem
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.ros import qos
+from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
+from gesture_hri.ros.time import to_ns
+from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 
 class SGClassifier(Node):
@@ -23,9 +32,11 @@ class SGClassifier(Node):
         self.models = load_deployed(models_dir)
         self.model_name = type(self.models.sg).__name__
         self.pub = self.create_publisher(GestureScores, "gesture/static_scores", qos.RELIABLE)
-        self.create_subscription(SegmentEvent, "segment/events", self.on_event, qos.RELIABLE)
+        self.drops = DropLog(self.get_logger())
+        self.stamps = StampGate()
+        subscribe_checked(self, SegmentEvent, "segment/events", self.on_event, qos.RELIABLE,
+                          self.drops.malformed("event_malformed", "segment event"))
         self.classified = 0
-        self.rejected = 0
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
         self.get_logger().info(f"static model {self.model_name} from {models_dir}")
@@ -34,10 +45,15 @@ class SGClassifier(Node):
         if msg.event != SegmentEvent.STATIC_SAMPLE:
             return
         frame = np.asarray(msg.frame, dtype=np.float64)
-        if frame.shape != (28,) or not np.all(np.isfinite(frame)):
-            self.rejected += 1
-            self.get_logger().warning(f"static sample of segment {msg.segment_id} is not 28 finite values: skipped")
+        stamp = to_ns(msg.header.stamp)
+        problem = fused_frame_problem(frame) or (None if np.all(np.isfinite(frame)) else "tracker_nan")
+        verdict = self.stamps.admit(stamp, time.time_ns()) if problem is None else None
+        if problem is not None or verdict in REJECTED:
+            self.drops.drop(problem or verdict, f"static sample of segment {msg.segment_id} ({len(frame)} values, "
+                            f"stamped {stamp * 1e-9:.3f} s)")
             return
+        if verdict == RESYNC:
+            self.drops.note(RESYNC, f"stamps resynchronised at the static sample of segment {msg.segment_id}")
         proba = self.models.classify_static(frame)
         out = GestureScores()
         out.header = msg.header
@@ -51,14 +67,17 @@ class SGClassifier(Node):
         self.pub.publish(out)
         self.classified += 1
 
+    def counters(self) -> dict:
+        return {"classified": self.classified, **self.drops.counts}
+
     def report(self):
-        counters = (self.classified, self.rejected)
+        counters = self.counters()
         if counters != self._reported:
-            self.get_logger().info(f"static samples classified: {self.classified}, rejected: {self.rejected}")
+            self.get_logger().info(f"sg_classifier counters: {counters}")
             self._reported = counters
 
     def close(self):
-        self.get_logger().info(f"static samples classified: {self.classified}, rejected: {self.rejected}")
+        self.get_logger().info(f"sg_classifier counters at exit: {self.counters()}")
 
 
 main = node_entry(SGClassifier)

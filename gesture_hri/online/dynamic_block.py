@@ -11,7 +11,11 @@ Movement epenthesis (the hand moving from one gesture to the next) also forms
 dynamic blocks. It is short-range: scores are given only once the hand has moved
 ``min_excursion_cm`` away from the block's first position, so a block that never
 does (a transition) is never classified, online or at its end. Frames without
-tracker data (NaN) are never given to a model.
+tracker data (NaN) are never given to a model; malformed frames (see
+:func:`gesture_hri.fusion.fused_frame_problem`) and frames stamped out of order are
+dropped and counted by cause, and so are frames stamped beyond ``max_future`` of the
+clock (a run of rejected stamps resynchronises the stream:
+:class:`gesture_hri.stamp_gate.StampGate`).
 """
 from __future__ import annotations
 
@@ -21,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from gesture_hri import channels
+from gesture_hri.fusion import fused_frame_problem
+from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 
 @dataclass(frozen=True)
@@ -54,6 +60,8 @@ class DynamicBlockClassifier:
         self._state = None
         self._frames: list[tuple[int, np.ndarray]] = []
         self._start_ns = 0
+        self._stamps = StampGate()
+        self.last_drop: str | None = None  # why the latest frame was dropped (None: it was not)
         self.counters = {"blocks": 0, "steps": 0, "invalid_frames": 0, "start_not_buffered": 0, "aborted": 0,
                          "below_excursion": 0}
 
@@ -61,18 +69,32 @@ class DynamicBlockClassifier:
     def open(self) -> bool:
         return self.segment_id is not None
 
-    def add_frame(self, stamp_ns: int, frame) -> BlockScores | None:
-        """Buffer a frame; while a block is open, step it and return the block's scores so far."""
+    def add_frame(self, stamp_ns: int, frame, now_ns: int | None = None) -> BlockScores | None:
+        """Buffer a frame received at clock time ``now_ns`` (None: stamps are not checked against a clock);
+        while a block is open, step it and return the block's scores so far."""
         frame = np.asarray(frame, dtype=np.float64)
+        self.last_drop = None
+        problem = fused_frame_problem(frame)
+        if problem is not None:
+            return self._drop(problem)
         if not np.all(np.isfinite(frame)):
             self.counters["invalid_frames"] += 1
             return None
         stamp_ns = int(stamp_ns)
-        if self._ring and stamp_ns <= self._ring[-1][0]:
-            return None
+        verdict = self._stamps.admit(stamp_ns, now_ns)
+        if verdict in REJECTED:
+            return self._drop(verdict)
+        if verdict == RESYNC:  # the buffered frames belong to the old time line
+            self.counters[RESYNC] = self.counters.get(RESYNC, 0) + 1
+            self._ring.clear()
         self._ring.append((stamp_ns, frame))
         if self.open and stamp_ns >= self._start_ns:
             return self._step(stamp_ns, frame)
+        return None
+
+    def _drop(self, cause: str) -> None:
+        self.counters[cause] = self.counters.get(cause, 0) + 1
+        self.last_drop = cause
         return None
 
     def start(self, segment_id: int, start_stamp_ns: int) -> BlockScores | None:

@@ -25,10 +25,18 @@ class DropLog:
         self._last: dict[str, float] = {}
         self._held: Counter[str] = Counter()
 
-    def drop(self, cause: str, message: str) -> None:
-        """Count a dropped message of ``cause`` and `warn` about it (``message`` says what was dropped)."""
+    def drop(self, cause: str, what: str) -> None:
+        """Count a dropped message of ``cause`` and `warn` about it (``what`` says what was dropped)."""
+        self.note(cause, f"dropped {what}")
+
+    def note(self, cause: str, message: str) -> None:
+        """Count an event of ``cause`` (a drop, a resynchronisation) and `warn` about it."""
         self.counts[cause] += 1
-        self.warn(cause, f"dropped {message}")
+        self.warn(cause, message)
+
+    def malformed(self, cause: str, what: str):
+        """An ``on_malformed`` for :func:`subscribe_checked` that drops the message as ``cause``."""
+        return lambda exc: self.drop(cause, f"a {what} that does not deserialize (truncated?): {exc}")
 
     def warn(self, cause: str, message: str) -> bool:
         """Log ``message`` about ``cause`` unless one was logged within the period; True if logged."""

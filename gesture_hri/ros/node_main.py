@@ -29,11 +29,11 @@ def spin_node(node_class, args=None) -> int:
     loopback_default()
     # Ctrl-C and TERM (as run_pipeline.sh sends) both raise KeyboardInterrupt in the
     # spinning thread, so the node's close() still runs with a valid context.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     node = None
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # fails on bad --ros-args
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
         node = node_class()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
