@@ -8,10 +8,12 @@ the replay drivers stamp frames with the recorded spacing, so stamps run ahead o
 the clock by (r - 1) x the time since the replay started (gesture_hri/replay.py),
 while consecutive frames stay a frame period apart. A gap in a stream replayed at
 rate r > 1 longer than about ``max_future_s`` x r / (r - 1) of recorded time counts
-as a jump. After ``resync_frames`` consecutive rejected stamps the next frame is
-admitted whatever its stamp (``resync``): a stream whose clock jumped (a restarted
-sensor or replay, or one bad future stamp that got through) loses those frames, not
-the rest of the session.
+as a jump. After ``resync_frames`` consecutive rejected stamps that follow one another
+(each after the previous and within ``max_future_s`` of it) the next such frame is
+admitted (``resync``): a stream whose clock jumped (a restarted sensor or replay,
+frames lost in a burst of a fast replay, or a bad future stamp that got through)
+loses those few frames, not the rest of the session, while isolated bad stamps
+(which the next good frame does not follow) never move the stream.
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ class StampLimits:
     """Parameters of a :class:`StampGate` (the fusion node's max_future and resync_frames)."""
 
     max_future_s: float = 1.0
-    resync_frames: int = 10
+    resync_frames: int = 3
 
     def __post_init__(self):
         if not self.max_future_s > 0:
@@ -43,7 +45,8 @@ class StampGate:
         self._max_future_ns = int(self.limits.max_future_s * 1e9)
         self.last_ns: int | None = None
         self._last_arrival_ns = 0
-        self.rejected_run = 0
+        self.rejected_run = 0  # consecutive rejected stamps that follow one another
+        self._run_last: tuple[int, int] | None = None  # (stamp, clock time) of the run's latest frame
 
     def horizon_ns(self, now_ns: int) -> int:
         """The latest stamp admitted at clock time ``now_ns``."""
@@ -66,9 +69,15 @@ class StampGate:
         else:
             verdict = ADMITTED
         if verdict in REJECTED:
+            follows = self._run_last is not None and self._run_last[0] < stamp_ns <= (
+                self._run_last[0] + self._max_future_ns + max((now_ns or 0) - self._run_last[1], 0))
+            if not follows:
+                self.rejected_run = 0
             if self.rejected_run < self.limits.resync_frames:
                 self.rejected_run += 1
+                self._run_last = (stamp_ns, now_ns or 0)
                 return verdict
             verdict = RESYNC
-        self.last_ns, self._last_arrival_ns, self.rejected_run = stamp_ns, now_ns or 0, 0
+        self.last_ns, self._last_arrival_ns = stamp_ns, now_ns or 0
+        self.rejected_run, self._run_last = 0, None
         return verdict

@@ -233,16 +233,16 @@ def test_segmentation_drops_bad_frames_and_resynchronises(nodes, probe):
     pub.publish(truncated(hand_frame(t1 + 220 * MS, seq + 1)))                  # does not deserialize
     pub.publish(hand_frame(t1 + 3600 * 10**9, seq := seq + 1))                 # an hour ahead of the clock
     pub.publish(hand_frame(t1 + 230 * MS, seq := seq + 1))                     # good
-    back = t1 - 60 * 10**9  # the stream's clock jumps back a minute: 10 frames dropped, then resynchronised
+    back = t1 - 60 * 10**9  # the stream's clock jumps back a minute: 3 frames dropped, then resynchronised
     for i in range(30):
         pub.publish(hand_frame(back + i * 10 * MS, seq := seq + 1))
-    expected = base + 20 + 1 + 20  # every good frame, the ones after the jump too once resynchronised
+    expected = base + 20 + 1 + 27  # every good frame, the ones after the jump too once resynchronised
     assert probe.wait_for(lambda: len(states) >= expected, timeout=10)
     nodes.assert_alive()
     nodes.stop("segmentation")
     assert len(states) == expected
     log = nodes.log("segmentation")
-    assert "'out_of_order': 11" in log and "'resync': 1" in log
+    assert "'out_of_order': 4" in log and "'resync': 1" in log
     for cause in ("glove_nan", "glove_out_of_range", "frame_malformed", "future"):
         assert f"'{cause}': 1" in log and f"[{cause}]" in log
 

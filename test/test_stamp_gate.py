@@ -65,3 +65,15 @@ def test_drop_log_throttles_per_cause_not_per_call_site():
         "dropped a NaN glove frame [glove_nan] (99 more since the last report)",
     ]
     assert log.counts == {"glove_nan": 101, "tracker_future": 1}
+
+
+def test_only_rejected_stamps_that_follow_one_another_resynchronise():
+    gate = StampGate(StampLimits(max_future_s=1.0, resync_frames=2))
+    now = 1000 * S
+    assert gate.admit(now, now) == ADMITTED
+    # bad stamps all over the place never add up to a resynchronisation ...
+    scattered = [now + 3600 * S, now - 60 * S, now + 7200 * S, now - 120 * S, now + 3600 * S]
+    assert [gate.admit(s, now) for s in scattered] == [FUTURE, OUT_OF_ORDER, FUTURE, OUT_OF_ORDER, FUTURE]
+    # ... a stream that goes on from a new stamp does, after resync_frames of its frames
+    assert [gate.admit(now - 60 * S + i * 10 * MS, now + i * 10 * MS) for i in range(4)] == [
+        OUT_OF_ORDER, OUT_OF_ORDER, RESYNC, ADMITTED]
