@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "gesture_hri.cli.topic_cmd",
     "gesture_hri.cli.bag_cmd",
     "gesture_hri.cli.train_cmd",
+    "gesture_hri.cli.enroll_cmd",
     "gesture_hri.cli.evaluate_cmd",
     "gesture_hri.cli.calibrate_cmd",
     "gesture_hri.cli.param_cmd",

@@ -16,6 +16,8 @@ def register(subparsers):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--online-model", choices=ONLINE_CHOICES, default="lstm",
                    help="online DG model family (default: lstm, the best on the benchmark)")
+    p.add_argument("--exclude-subjects", type=int, nargs="+", default=[], metavar="ID",
+                   help="leave these subjects out of training (e.g. to measure enrolment on unseen users)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -24,8 +26,9 @@ def run(args) -> int:
     try:
         out = args.out if args.out is not None else default_models_dir(args.data)
         summary = train_deployable(args.data, out, seed=args.seed, online=args.online_model,
-                                   progress=not args.no_progress)
-    except DataNotFoundError as exc:
+                                   progress=not args.no_progress,
+                                   exclude_subjects=args.exclude_subjects)
+    except (DataNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for role, info in summary.items():

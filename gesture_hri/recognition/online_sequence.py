@@ -67,14 +67,28 @@ class SequenceNetClassifier(OnlineGestureModel):
         self.channels_ = ChannelScaler().fit([to_local_frame(s) for s in samples])
         scaled = self._scaled(samples)
         torch.manual_seed(self.seed)
-        rng = np.random.default_rng(self.seed)
         self.net_ = self._build(scaled[0].shape[1], len(self.classes_))
-        opt = torch.optim.Adam(self.net_.parameters(), lr=self.lr)
+        self._train(scaled, yi, self.epochs, self.lr, self.schedule, np.random.default_rng(self.seed), progress)
+        return self
+
+    def fine_tune(self, samples, y, epochs: int, lr: float, seed: int = 0):
+        """Continue training the fitted network on ``samples`` (no augmentation, same scaling), constant ``lr``."""
+        y = np.asarray(y)
+        unknown = set(y.tolist()) - set(self.classes_.tolist())
+        if unknown:
+            raise ValueError(f"fine_tune: classes {sorted(unknown)} are not among the model's {self.classes_.tolist()}")
+        yi = np.searchsorted(self.classes_, y)
+        torch.manual_seed(seed)
+        self._train(self._scaled(list(samples)), yi, epochs, lr, "constant", np.random.default_rng(seed))
+        return self
+
+    def _train(self, scaled, yi, epochs, lr, schedule, rng, progress=None):
+        opt = torch.optim.Adam(self.net_.parameters(), lr=lr)
         lengths = np.array([len(s) for s in scaled])
         n_batches = int(np.ceil(len(scaled) / self.batch_size))
-        sched = (torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=self.lr, total_steps=self.epochs * n_batches)
-                 if self.schedule == "onecycle" else None)
-        for epoch in range(self.epochs):
+        sched = (torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=epochs * n_batches)
+                 if schedule == "onecycle" else None)
+        for epoch in range(epochs):
             self.net_.train()
             order = rng.permutation(len(scaled))
             # batches of similar length waste less padding
@@ -107,7 +121,6 @@ class SequenceNetClassifier(OnlineGestureModel):
                 progress(epoch, total / len(batches))
         self.net_.eval()
         self.stepper_ = make_stepper(self.net_)
-        return self
 
     def predict_proba_prefixes(self, sample, lengths):
         x = torch.from_numpy(self._scaled([sample])[0][:max(lengths)]).float()[None]

@@ -11,6 +11,7 @@ from tqdm import tqdm
 from gesture_hri.data.locate import dynamic_file, static_file
 from gesture_hri.data.sources import locate_data_dir, static_data
 from gesture_hri.data.synthetic import generate_dynamic
+from gesture_hri.data.synthetic_static import generate_static
 from gesture_hri.data.uc2017 import load_dynamic, load_static
 from gesture_hri.recognition.evaluation import COMPLETIONS, online_probas
 from gesture_hri.recognition.full_models import FullGestureClassifier
@@ -64,7 +65,8 @@ def dynamic_training_set(data_dir, seed: int = 0, log=print, static_set=None):
     return generate_dynamic(seed=seed, static_set=static_set)
 
 
-def _holdout_metrics(model, X, y):
+def holdout_metrics(model, X, y):
+    """Hold-out accuracy (online models: also at each of COMPLETIONS)."""
     if model.online:
         proba = online_probas(model, X, COMPLETIONS)
         accs = {str(q): float(np.mean(model.classes_[p.argmax(axis=1)] == y)) for q, p in zip(COMPLETIONS, proba)}
@@ -72,42 +74,68 @@ def _holdout_metrics(model, X, y):
     return {"holdout_accuracy": float(np.mean(model.predict(X) == y))}
 
 
+def training_sets(data_dir=None, seed: int = 0, exclude_subjects=(), synthetic_static: bool = False, log=print):
+    """The data every role is trained on, as `train_deployable` uses them: ({role: data set}, data directory).
+
+    ``exclude_subjects`` drops those subjects (static and dynamic ids) after the data are
+    loaded or generated; ``synthetic_static`` takes the SYNTHETIC static set even where
+    UC2017 files exist (to re-derive the data of models trained without them).
+    """
+    static = generate_static(seed=seed) if synthetic_static else static_data(data_dir, seed=seed, log=log)
+    directory = None if synthetic_static else locate_data_dir(data_dir)
+    dynamic = dynamic_training_set(directory, seed=seed, log=log, static_set=static)
+    if len(exclude_subjects):
+        static = static.subset(~np.isin(static.subjects, list(exclude_subjects)))
+        dynamic = dynamic.subset(~np.isin(dynamic.subjects, list(exclude_subjects)))
+        if not len(static) or not len(dynamic):
+            raise ValueError(f"excluding subjects {sorted(exclude_subjects)} leaves no training data")
+    return {"sg": static, "dg_online": dynamic, "dg_full": dynamic}, directory
+
+
+def holdout_split(data, seed: int = 0):
+    """(training, hold-out) indices of a data set: stratified, HOLDOUT_FRACTION held out."""
+    return train_test_split(np.arange(len(data)), test_size=HOLDOUT_FRACTION, stratify=data.labels,
+                            random_state=seed)
+
+
 def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str = "lstm",
-                     progress: bool = True, log=print) -> dict:
+                     progress: bool = True, log=print, exclude_subjects=(), make_model=make_deployable) -> dict:
     """Train and save the three deployable models under ``out_dir``; returns a summary per role.
 
     Each model is fitted on a stratified 85 % of its data; the other 15 % gives the
     recorded hold-out metrics. Torch uses 2 threads. Without UC2017 static files the
     SG model is trained on the SYNTHETIC static set (see gesture_hri.data.sources;
     its metadata records ``synthetic: true``); an explicit ``data_dir`` must hold them.
+    ``exclude_subjects`` leaves those subjects out (`training_sets`); ``make_model(role,
+    seed, online)`` builds the models (tests pass small ones). The metadata's
+    ``training_data`` records what re-derives the data (`gesture-hri enroll` does).
     """
     torch.set_num_threads(2)
-    static = static_data(data_dir, seed=seed, log=log)
-    data_dir = locate_data_dir(data_dir)
+    sources, directory = training_sets(data_dir, seed, exclude_subjects, log=log)
+    recipe = {"data_dir": str(Path(directory).resolve()) if directory is not None else None, "seed": seed,
+              "exclude_subjects": sorted(int(s) for s in exclude_subjects),
+              "synthetic_static": bool(sources["sg"].synthetic)}
     out_dir = Path(out_dir)
-    dynamic = dynamic_training_set(data_dir, seed=seed, log=log, static_set=static)
-    sources = {"sg": static, "dg_online": dynamic, "dg_full": dynamic}
     summary = {}
     bar = tqdm(ROLES, desc="training", unit="model", disable=not progress)
     for role in bar:
         data = sources[role]
         X_all = data.frames if role == "sg" else data.samples
-        tr, ho = train_test_split(np.arange(len(data)), test_size=HOLDOUT_FRACTION, stratify=data.labels,
-                                  random_state=seed)
-        model = make_deployable(role, seed, online)
+        tr, ho = holdout_split(data, seed)
+        model = make_model(role, seed, online)
         bar.set_postfix_str(f"{role}: {type(model).__name__}")
         X_tr = data.frames[tr] if role == "sg" else [X_all[i] for i in tr]
         X_ho = data.frames[ho] if role == "sg" else [X_all[i] for i in ho]
         t0 = time.perf_counter()
         model.fit(X_tr, data.labels[tr])
         train_s = time.perf_counter() - t0
-        metrics = {"train_s": round(train_s, 3), **_holdout_metrics(model, X_ho, data.labels[ho])}
+        metrics = {"train_s": round(train_s, 3), **holdout_metrics(model, X_ho, data.labels[ho])}
         synthetic = bool(getattr(data, "synthetic", False))
         model.save(out_dir / role, class_names=data.class_names, role=role,
                    data_source=str(data.source) if data.source else "generated",
-                   data_hash=data_hash(X_all if role != "sg" else data.frames, data.labels, data.subjects),
+                   data_hash=data_hash(X_all, data.labels, data.subjects),
                    synthetic=synthetic, description=getattr(data, "description", ""), seed=seed,
-                   metrics=metrics)
+                   training_data=recipe, metrics=metrics)
         summary[role] = {"model": type(model).__name__, "params": model.get_params(), "synthetic": synthetic,
                          **metrics}
     bar.close()

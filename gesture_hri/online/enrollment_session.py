@@ -1,0 +1,204 @@
+"""A guided enrolment session: the prompt schedule of a scenario, and the user's samples cut from a recording.
+
+The schedule gives every gesture of the scenario a window on the session's clock
+(nominal durations: the middle of each range, a dynamic gesture's nominal duration
+from params/dg10_gestures.yaml). The live segmentation (`Segmenter`, offline over the
+fused recording) finds the blocks; in time order each prompt takes the block of its
+kind nearest to where it is expected, the expectation following the user's drift
+(the offset of the previous match). A static prompt takes a static sample whose
+stillness lasts at least half the hold. Blocks that match no prompt are dropped
+and listed in the report, as are prompts that got no block.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from gesture_hri.data.synthetic import load_gesture_config
+from gesture_hri.data.uc2017 import DG_CLASS_NAMES, SG_CLASS_NAMES, DynamicSet, StaticSet
+from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE, Segmenter
+
+NS = 1_000_000_000
+MATCH_TOLERANCE_S = 1.5  # a block further than this from where its prompt is expected does not match
+MIN_MATCHED_FRACTION = 0.75  # fewer matched prompts: the schedule does not fit the recording
+ANCHOR_KEY = "gesture_hri.enrollment_anchor_ns"  # bag custom_data: session clock zero (sensor stamp, ns)
+SCENARIO_KEY = "gesture_hri.enrollment_scenario"
+
+
+class SessionError(ValueError):
+    """The prompt schedule does not fit the recording; carries the quality report."""
+
+    def __init__(self, message: str, report: dict):
+        super().__init__(message)
+        self.report = report
+
+
+@dataclass(frozen=True)
+class Prompt:
+    """One prompted gesture: its window [start_s, end_s] on the session clock (a static hold, or a dynamic gesture)."""
+
+    index: int
+    kind: str  # "static" or "dynamic"
+    label: str
+    start_s: float
+    end_s: float
+    lead_s: float  # the transition before it (part of its dynamic block)
+
+
+@dataclass(frozen=True)
+class Block:
+    """A block the segmentation found: a dynamic gesture's frames, or a static sample and its still time."""
+
+    kind: str
+    start_ns: int
+    end_ns: int
+    frames: np.ndarray  # dynamic: (n, 28); static: (1, 28), the static sample
+
+    def time_s(self, anchor_ns: int) -> float:
+        """Where it is compared with its prompt: a dynamic block's centre, a static sample's first still frame."""
+        t = (self.start_ns + self.end_ns) / 2 if self.kind == "dynamic" else self.start_ns
+        return (t - anchor_ns) / NS
+
+
+def _mid(low_high) -> float:
+    return 0.5 * (low_high[0] + low_high[1])
+
+
+def prompt_schedule(scenario) -> tuple[list[Prompt], float]:
+    """(prompts, total duration in s) of a `Scenario`, on the session clock (0 = start of the session)."""
+    durations = {name: g["duration_s"] for name, g in load_gesture_config()["gestures"].items()}
+    t, first, prompts = 0.0, True, []
+    for item in scenario.items:
+        if item.kind == "idle":
+            t += _mid(item.duration_s)
+            continue
+        lead = 0.0 if first else _mid(scenario.transition.duration_s)
+        t += lead
+        length = _mid(item.duration_s) if item.kind == "static" else float(durations[item.label])
+        prompts.append(Prompt(len(prompts), item.kind, item.label, t, t + length, lead))
+        t += length
+        if item.kind == "dynamic":
+            t += _mid(scenario.transition.rest_after_dynamic_s)
+        first = False
+    return prompts, t
+
+
+def find_blocks(stamps_ns, frames, params) -> tuple[list[Block], int]:
+    """Dynamic blocks and static samples of fused frames, as the live segmentation cuts them; (blocks, aborted)."""
+    seg = Segmenter(params)
+    stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+    opened, samples, dynamic, aborted = {}, [], [], 0
+    for stamp, frame in zip(stamps_ns, frames):
+        for ev in seg.process(int(stamp), frame).events:
+            if ev.event == DYNAMIC_START:
+                opened[ev.segment_id] = ev.start_stamp_ns
+            elif ev.event == DYNAMIC_ABORT:
+                opened.pop(ev.segment_id, None)
+                aborted += 1
+            elif ev.event == DYNAMIC_END and ev.segment_id in opened:
+                first = int(np.searchsorted(stamps_ns, opened.pop(ev.segment_id)))
+                block = frames[first:first + ev.length]
+                if len(block) >= 2 and np.all(np.isfinite(block)):
+                    dynamic.append(Block("dynamic", int(stamps_ns[first]), int(stamps_ns[first + len(block) - 1]),
+                                         np.array(block)))
+            elif ev.event == STATIC_SAMPLE and ev.frame is not None and np.all(np.isfinite(ev.frame)):
+                still = params.min_static_frames - params.margin_frames + seg.delay  # frames back to the first still one
+                start = int(stamps_ns[max(0, int(np.searchsorted(stamps_ns, ev.stamp_ns)) - still)])
+                samples.append([start, ev.frame])
+    # a static sample's stillness lasts until the next dynamic block starts (or the recording ends)
+    starts = np.array(sorted(b.start_ns for b in dynamic), dtype=np.int64)
+    static = []
+    for start, frame in samples:
+        later = starts[starts > start]
+        end = int(later[0]) if len(later) else int(stamps_ns[-1])
+        static.append(Block("static", start, end, frame[None, :]))
+    return sorted(dynamic + static, key=lambda b: b.start_ns), aborted
+
+
+def match_prompts(prompts: list[Prompt], blocks: list[Block], anchor_ns: int,
+                  tolerance_s: float = MATCH_TOLERANCE_S) -> dict[int, int]:
+    """{prompt index: block index}, in time order, each prompt taking the nearest block of its kind."""
+    offset, last, matches = 0.0, -1, {}
+    for p in prompts:
+        if p.kind == "dynamic":
+            expected = 0.5 * (p.start_s - p.lead_s + p.end_s) + offset
+        else:
+            expected = p.start_s + offset
+        best, best_d = None, tolerance_s
+        for j in range(last + 1, len(blocks)):
+            b = blocks[j]
+            if (b.start_ns - anchor_ns) / NS - expected > tolerance_s:
+                break  # blocks are in start order: the rest are later still
+            t = b.time_s(anchor_ns)
+            if b.kind != p.kind or abs(t - expected) > best_d:
+                continue
+            if p.kind == "static" and (b.end_ns - b.start_ns) / NS < 0.5 * (p.end_s - p.start_s):
+                continue
+            best, best_d = j, abs(t - expected)
+        if best is not None:
+            matches[p.index] = best
+            offset = blocks[best].time_s(anchor_ns) - (expected - offset)
+            last = best
+    return matches
+
+
+def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None = None,
+                    recording_s: float | None = None) -> tuple[StaticSet | None, DynamicSet | None, dict]:
+    """The user's labelled samples cut from a recorded guided session, and the quality report.
+
+    Raises SessionError (with the report) when the schedule does not fit the recording:
+    the recording much shorter or longer than the schedule, or too few prompts matched.
+    """
+    stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+    anchor_ns = int(stamps_ns[0]) if anchor_ns is None else int(anchor_ns)
+    recording_s = (int(stamps_ns[-1]) - anchor_ns) / NS if recording_s is None else recording_s
+    prompts, schedule_s = prompt_schedule(scenario)
+    blocks, aborted = find_blocks(stamps_ns, frames, params)
+    matches = match_prompts(prompts, blocks, anchor_ns)
+    used = set(matches.values())
+    report = {
+        "scenario": scenario.source, "schedule_s": round(schedule_s, 3), "recording_s": round(recording_s, 3),
+        "prompts": len(prompts), "matched": len(matches), "blocks": len(blocks), "aborted_blocks": aborted,
+        "matches": [{"prompt": i, "label": prompts[i].label, "expected_s": round(prompts[i].start_s, 3),
+                     "block_start_s": round((blocks[j].start_ns - anchor_ns) / NS, 3)} for i, j in matches.items()],
+        "missed_prompts": [{**asdict(p), "start_s": round(p.start_s, 3), "end_s": round(p.end_s, 3)}
+                           for p in prompts if p.index not in matches],
+        "unmatched_blocks": [{"kind": b.kind, "start_s": round((b.start_ns - anchor_ns) / NS, 3),
+                              "end_s": round((b.end_ns - anchor_ns) / NS, 3)}
+                             for j, b in enumerate(blocks) if j not in used],
+    }
+    if not 0.8 * schedule_s <= recording_s <= 1.5 * schedule_s + 10.0:
+        raise SessionError(f"the recording lasts {recording_s:.1f} s, the prompt schedule {schedule_s:.1f} s: "
+                           f"they do not belong together", report)
+    if len(matches) < MIN_MATCHED_FRACTION * len(prompts):
+        raise SessionError(f"only {len(matches)} of {len(prompts)} prompts matched a segmented block "
+                           f"(at least {MIN_MATCHED_FRACTION:.0%} needed)", report)
+    static = [(prompts[i].label, blocks[j].frames[0]) for i, j in matches.items() if prompts[i].kind == "static"]
+    dynamic = [(prompts[i].label, blocks[j].frames) for i, j in matches.items() if prompts[i].kind == "dynamic"]
+    static_set = dynamic_set = None
+    if static:
+        static_set = StaticSet(np.array([f for _, f in static]),
+                               np.array([SG_CLASS_NAMES.index(lab) + 1 for lab, _ in static], dtype=np.int64),
+                               np.zeros(len(static), dtype=np.int64), None)
+    if dynamic:
+        dynamic_set = DynamicSet([f for _, f in dynamic],
+                                 np.array([DG_CLASS_NAMES.index(lab) + 1 for lab, _ in dynamic], dtype=np.int64),
+                                 np.zeros(len(dynamic), dtype=np.int64), None)
+    return static_set, dynamic_set, report
+
+
+def summary_lines(report: dict) -> list[str]:
+    """A few printable lines of a quality report."""
+    lines = [f"session: {report['matched']} of {report['prompts']} prompts matched "
+             f"({report['blocks']} blocks segmented, {len(report['unmatched_blocks'])} dropped, "
+             f"{report['aborted_blocks']} aborted); recording {report['recording_s']:.1f} s, "
+             f"schedule {report['schedule_s']:.1f} s"]
+    if report["missed_prompts"]:
+        lines.append("  missed prompts: " + ", ".join(f"#{p['index']} {p['label']} at {p['start_s']:.1f} s"
+                                                       for p in report["missed_prompts"]))
+    if report["unmatched_blocks"]:
+        lines.append("  dropped blocks: " + ", ".join(f"{b['kind']} {b['start_s']:.1f}-{b['end_s']:.1f} s"
+                                                       for b in report["unmatched_blocks"][:20])
+                     + (" ..." if len(report["unmatched_blocks"]) > 20 else ""))
+    return lines

@@ -1,0 +1,350 @@
+"""Enrolment: adapt the deployable models to one user from a few labelled samples of theirs.
+
+The training data of the base models are re-derived from their metadata
+(``training_data``, checked against ``data_hash``), the user's samples are added
+with extra weight (``EnrollmentParams``), and:
+
+- ``sg``: every subject's glove channels are standardised with that subject's own
+  statistics (the user's from their enrolment frames: `UserGloveCalibration`), and the
+  extra trees are refitted on training frames + the user's frames;
+- ``dg_full``: the CI ANN+LR is refitted on training samples + the user's samples;
+- ``dg_online``: the LSTM is fine-tuned a few epochs on training + the user's samples
+  (other online models are refitted).
+
+A role without user samples is copied unchanged. Every class of a given kind needs
+at least ``min_per_class`` user samples, otherwise the enrolment is refused (a model
+adapted to part of the classes would drift towards them), and so is a kind whose labels
+the base models contradict on more than half the samples (wrong labels, or a session
+that did not follow its prompts). The result is a complete
+models directory (written atomically) with ``enrollment.json`` and, in every adapted
+model's ``model.json``, an ``enrollment`` entry (base directory, user data hash).
+See docs/recognition.md, "Enrolment".
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from threadpoolctl import threadpool_limits
+
+from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUATERNION_FILE
+from gesture_hri.data.uc2017 import DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic, load_static
+from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
+from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, training_sets,
+                                             write_index)
+
+ENROLLMENT_FILE = "enrollment.json"
+REPORT_FILE = "enrollment_report.json"
+KIND_OF_ROLE = {"sg": "static", "dg_online": "dynamic", "dg_full": "dynamic"}
+MAX_FORGETTING = 0.01  # accuracy on the training subjects' hold-out may drop by at most 1 point
+
+
+class EnrollmentError(ValueError):
+    """Enrolment input (base models, user data, output directory) that cannot give a sound model."""
+
+
+@dataclass(frozen=True)
+class EnrollmentParams:
+    """How strongly the user's samples count (chosen in docs/recognition.md, "Enrolment")."""
+
+    sg_calibration: bool = True  # standardise each subject's glove channels with their own statistics
+    sg_copies: int = 20  # each user SG frame enters the extra trees this many times
+    dg_copies: int = 5  # each user DG sample enters the DG training set this many times
+    lstm_epochs: int = 2  # fine-tuning epochs of the online LSTM
+    lstm_lr: float = 5e-4
+    min_per_class: int = 1  # user samples needed per class of a kind that is given (0: any)
+    min_agreement: float = 0.5  # least fraction of user samples the base models label as the user did
+    seed: int = 0
+
+    def __post_init__(self):
+        for name in ("sg_copies", "dg_copies", "lstm_epochs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.min_per_class < 0 or not 0 <= self.min_agreement <= 1:
+            raise ValueError("min_per_class must be >= 0 and min_agreement within [0, 1]")
+        if not self.lstm_lr > 0:
+            raise ValueError(f"lstm_lr must be > 0, got {self.lstm_lr}")
+
+
+@dataclass
+class UserSamples:
+    """A user's labelled samples: static frames and/or dynamic gestures (either may be None)."""
+
+    static: StaticSet | None = None
+    dynamic: DynamicSet | None = None
+    source: str = ""
+
+    def hash(self) -> str:
+        parts = []
+        if self.static is not None:
+            parts += [self.static.frames, self.static.labels]
+        if self.dynamic is not None:
+            parts += [self.dynamic.samples, self.dynamic.labels]
+        return data_hash(*parts)
+
+    def counts(self) -> dict:
+        out = {}
+        for kind, data in (("static", self.static), ("dynamic", self.dynamic)):
+            if data is not None:
+                names, counts = np.unique(data.labels, return_counts=True)
+                out[kind] = {data.class_names[int(c) - 1]: int(n) for c, n in zip(names, counts)}
+        return out
+
+
+def load_user_data(path) -> UserSamples:
+    """The user's samples from an SG24 file, a DG10 file, or a directory holding one or both (UC2017 layout)."""
+    path = Path(path)
+    if path.is_dir():
+        names = (STATIC_EULER_FILE, STATIC_QUATERNION_FILE) + DYNAMIC_FILES
+        files = [path / n for n in names if (path / n).is_file()] or sorted(path.glob("*.h5"))
+    elif path.is_file():
+        files = [path]
+    else:
+        raise EnrollmentError(f"{path}: no such file or directory")
+    if not files:
+        raise EnrollmentError(f"{path}: no SG24 / DG10 file (.h5) in this directory")
+    found = {}
+    for f in files:
+        try:
+            kind = file_kind(f)
+            if kind in found:
+                continue  # the euler file came first; the quaternion copy holds the same samples
+            found[kind] = load_static(f) if kind == "static" else load_dynamic(f)
+        except UC2017Error as exc:
+            raise EnrollmentError(str(exc)) from None
+    return UserSamples(found.get("static"), found.get("dynamic"), str(path))
+
+
+def check_user_samples(user: UserSamples, class_names: dict, params: EnrollmentParams) -> None:
+    """Refuse user samples that would give a silently worse model: no samples, unknown or missing classes."""
+    if user.static is None and user.dynamic is None:
+        raise EnrollmentError(f"{user.source or 'user data'}: no static or dynamic samples")
+    for kind, data in (("static", user.static), ("dynamic", user.dynamic)):
+        if data is None:
+            continue
+        names = class_names[kind]
+        labels = [data.class_names[int(c) - 1] if 1 <= int(c) <= len(data.class_names) else str(c)
+                  for c in data.labels]
+        unknown = sorted(set(labels) - set(names))
+        if unknown:
+            raise EnrollmentError(f"{user.source}: {kind} labels {unknown} are not classes of the base models "
+                                  f"({names[0]}..{names[-1]})")
+        counts = {n: labels.count(n) for n in names}
+        short = [n for n, c in counts.items() if c < params.min_per_class]
+        if short:
+            raise EnrollmentError(
+                f"{user.source}: {kind} classes {short} have fewer than {params.min_per_class} sample(s); "
+                f"enrolment needs every class of a kind it adapts (give all of them, or leave that kind out)")
+
+
+@dataclass
+class BaseModels:
+    """A base models directory: per role its metadata, and the re-derived training data with its split."""
+
+    directory: Path
+    metadata: dict
+    data: dict  # role -> StaticSet / DynamicSet
+    split: dict  # role -> (train indices, hold-out indices)
+
+
+def read_base(base_dir) -> dict:
+    """Per-role metadata of a models directory (ModelFormatError -> EnrollmentError)."""
+    base_dir = Path(base_dir)
+    try:
+        index = json.loads((base_dir / INDEX_FILE).read_text())
+        return {role: read_metadata(base_dir / index[role]) for role in ROLES}
+    except FileNotFoundError:
+        raise EnrollmentError(f"{base_dir}: not a models directory (no {INDEX_FILE}; run `gesture-hri train`)") from None
+    except (KeyError, TypeError, json.JSONDecodeError, ModelFormatError) as exc:
+        raise EnrollmentError(f"{base_dir}: invalid models directory ({exc})") from None
+
+
+def rederive_training_data(base_dir, metadata: dict, log=print) -> BaseModels:
+    """Rebuild the data the base models were trained on; fails if they are not available (hash differs)."""
+    recipes = {role: meta.get("training_data") for role, meta in metadata.items()}
+    if any(r is None for r in recipes.values()):
+        raise EnrollmentError(f"{base_dir}: the models record no training_data (trained by an older "
+                              f"`gesture-hri train`); retrain them to enrol")
+    recipe = recipes["sg"]
+    try:
+        sources, _ = training_sets(recipe["data_dir"], recipe["seed"], recipe["exclude_subjects"],
+                                   recipe.get("synthetic_static", False), log=lambda *_: None)
+    except (OSError, ValueError) as exc:
+        raise EnrollmentError(f"{base_dir}: the base models' training data are not available ({exc})") from None
+    split = {}
+    for role in ROLES:
+        data = sources[role]
+        X = data.frames if role == "sg" else data.samples
+        if data_hash(X, data.labels, data.subjects) != metadata[role].get("data_hash"):
+            raise EnrollmentError(
+                f"{base_dir}: the training data of '{role}' re-derived from {recipe['data_dir'] or 'generated data'} "
+                f"(seed {recipe['seed']}) differ from those the model was trained on (data_hash); "
+                f"the base models' data are not available here")
+        split[role] = holdout_split(data, metadata[role].get("seed", recipe["seed"]))
+    return BaseModels(Path(base_dir), metadata, sources, split)
+
+
+def _rows(X, idx):
+    return X[idx] if isinstance(X, np.ndarray) else [X[i] for i in idx]
+
+
+USER_ID = -1  # subject id of the user's samples among the training subjects'
+
+
+def _adapt(role: str, base_model, meta: dict, train, user_X, user_y, params: EnrollmentParams):
+    """The role's model adapted to the user's samples (a new estimator); ``train`` = (X, y, subjects)."""
+    train_X, train_y, train_subjects = train
+    copies = params.sg_copies if role == "sg" else params.dg_copies
+    y = np.concatenate([train_y, np.repeat(user_y, copies)])
+    if role == "sg":
+        X = np.concatenate([train_X, np.repeat(user_X, copies, axis=0)])
+        subjects = np.concatenate([train_subjects, np.full(len(user_y) * copies, USER_ID)])
+        if not params.sg_calibration:
+            return type(base_model)(**meta["params"]).fit(X, y)
+        model = type(base_model)(**{**meta["params"], "user_calibration": True}).fit(X, y, subjects)
+        return model.calibrate(user_X)
+    X = list(train_X) + [s for s in user_X for _ in range(copies)]
+    if role == "dg_online" and hasattr(base_model, "fine_tune"):
+        return base_model.fine_tune(X, y, params.lstm_epochs, params.lstm_lr, seed=params.seed)
+    return type(base_model)(**meta["params"]).fit(X, y)
+
+
+def training_subjects_accuracy(model, X_ho, y_ho, subjects_ho, train_X, train_subjects) -> float:
+    """Accuracy on the training subjects' hold-out; a user-calibrated SG model gets each subject's own calibration
+    (from that subject's training frames), as it would after enrolling them, and keeps the user's afterwards."""
+    if not getattr(model, "user_calibration", False):
+        return holdout_metrics(model, X_ho, y_ho)["holdout_accuracy"]
+    user_calibration, hits = model.calibration_, []
+    try:
+        for s in np.unique(subjects_ho):
+            rows = subjects_ho == s
+            model.calibrate(train_X[train_subjects == s])
+            hits.append(model.predict(X_ho[rows]) == y_ho[rows])
+    finally:
+        model.calibration_ = user_calibration
+    return float(np.mean(np.concatenate(hits)))
+
+
+def check_agreement(base_dir, index: dict, user: UserSamples, params: EnrollmentParams) -> dict:
+    """Fraction of the user's samples per kind that the base models label as the user did; refuses below
+    ``min_agreement`` (wrong labels, or a session that did not follow its prompts)."""
+    out = {}
+    for kind, role, data in (("static", "sg", user.static), ("dynamic", "dg_full", user.dynamic)):
+        if data is None:
+            continue
+        model, _ = load_model(Path(base_dir) / index[role])
+        agree = float(np.mean(model.predict(data.frames if kind == "static" else data.samples) == data.labels))
+        out[kind] = agree
+        if agree < params.min_agreement:
+            raise EnrollmentError(
+                f"{user.source}: the base models label only {100 * agree:.0f} % of the {kind} samples as given "
+                f"(at least {100 * params.min_agreement:.0f} % expected): wrong labels, or gestures that do not "
+                f"follow the prompts")
+    return out
+
+
+def enroll(base_dir, user: UserSamples, out_dir, params: EnrollmentParams = EnrollmentParams(), *,
+           overwrite: bool = False, report: dict | None = None, log=print) -> dict:
+    """Adapt the models of ``base_dir`` to ``user`` and write a complete models directory ``out_dir``.
+
+    Returns the enrolment record (also written to ``out_dir/enrollment.json``); ``report``
+    (e.g. the block matching of a guided session) is written next to it.
+    """
+    base_dir, out_dir = Path(base_dir), Path(out_dir)
+    metadata = read_base(base_dir)
+    check_out_dir(out_dir, base_dir, overwrite)
+    class_names = {"static": tuple(metadata["sg"]["class_names"]),
+                   "dynamic": tuple(metadata["dg_online"]["class_names"])}
+    check_user_samples(user, class_names, params)
+    index = json.loads((base_dir / INDEX_FILE).read_text())
+    agreement = check_agreement(base_dir, index, user, params)
+    torch.set_num_threads(2)
+    with threadpool_limits(1, user_api="blas"):  # threaded BLAS on small matrices only waits on a busy machine
+        return _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report, log)
+
+
+def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report, log) -> dict:
+    t0 = time.perf_counter()
+    base = rederive_training_data(base_dir, metadata, log)
+    derive_s = time.perf_counter() - t0
+    user_hash = user.hash()
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".part", dir=out_dir.parent))
+    record = {"format_version": 1, "base": str(base_dir.resolve()), "user_data_hash": user_hash,
+              "user_source": user.source, "user_samples": user.counts(), "params": asdict(params),
+              "base_agreement": agreement, "adapted": [], "kept": [], "holdout_accuracy_training_subjects": {}, "warnings": []}
+    try:
+        compute_s = 0.0
+        for role in ROLES:
+            user_data = user.static if KIND_OF_ROLE[role] == "static" else user.dynamic
+            if user_data is None:
+                shutil.copytree(base_dir / index[role], tmp / role)
+                record["kept"].append(role)
+                continue
+            base_model, meta = load_model(base_dir / index[role])
+            data, (tr, ho) = base.data[role], base.split[role]
+            X = data.frames if role == "sg" else data.samples
+            user_X = user_data.frames if role == "sg" else user_data.samples
+            held_out = (_rows(X, ho), data.labels[ho], data.subjects[ho], _rows(X, tr), data.subjects[tr])
+            before = training_subjects_accuracy(base_model, *held_out)
+            log(f"enrolling {role}: {len(user_data)} user samples + {len(tr)} training samples")
+            t1 = time.perf_counter()
+            model = _adapt(role, base_model, meta, (_rows(X, tr), data.labels[tr], data.subjects[tr]), user_X,
+                           user_data.labels, params)
+            compute_s += time.perf_counter() - t1
+            after = training_subjects_accuracy(model, *held_out)
+            record["holdout_accuracy_training_subjects"][role] = {"base": before, "enrolled": after}
+            if before - after > MAX_FORGETTING:
+                record["warnings"].append(f"{role}: accuracy on the training subjects' hold-out dropped from "
+                                          f"{100 * before:.1f} to {100 * after:.1f} %")
+            keep = {k: v for k, v in meta.items() if k not in ("format_version", "model_class", "params",
+                                                                "feature_config", "classes", "class_names")}
+            keep["metrics"] = {**keep.get("metrics", {}), "holdout_accuracy": after}
+            model.save(tmp / role, class_names=meta["class_names"], **keep,
+                       enrollment={"base": record["base"], "user_data_hash": user_hash, "user_source": user.source,
+                                   "user_samples": len(user_data), "params": asdict(params)})
+            record["adapted"].append(role)
+        record["compute_s"] = round(compute_s, 3)
+        record["rederive_s"] = round(derive_s, 3)
+        write_index(tmp)
+        (tmp / ENROLLMENT_FILE).write_text(json.dumps(record, indent=2) + "\n")
+        if report is not None:
+            (tmp / REPORT_FILE).write_text(json.dumps(report, indent=2) + "\n")
+        _replace_dir(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    for warning in record["warnings"]:
+        log(f"warning: {warning}")
+    return record
+
+
+def check_out_dir(out_dir: Path, base_dir: Path, overwrite: bool) -> None:
+    """Refuse an existing output (unless ``overwrite`` and it is an enrolled models directory) or the base itself."""
+    if out_dir.resolve() == base_dir.resolve():
+        raise EnrollmentError(f"{out_dir}: the output would replace the base models; choose another --out")
+    if not out_dir.parent.is_dir():
+        raise EnrollmentError(f"{out_dir.parent}: no such directory")
+    if out_dir.exists():
+        if not overwrite:
+            raise EnrollmentError(f"{out_dir}: exists; pass --overwrite to replace an enrolled models directory")
+        if not (out_dir / ENROLLMENT_FILE).is_file():
+            raise EnrollmentError(f"{out_dir}: exists and is not an enrolled models directory (no {ENROLLMENT_FILE}); "
+                                  f"not replacing it")
+
+
+def _replace_dir(new: Path, target: Path) -> None:
+    """Move ``new`` to ``target``; an existing ``target`` (checked by check_out_dir) is replaced."""
+    if not target.exists():
+        os.rename(new, target)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
+    os.rename(target, old / target.name)
+    os.rename(new, target)
+    shutil.rmtree(old, ignore_errors=True)

@@ -1,0 +1,164 @@
+"""`gesture-hri enroll --data`: adaptation from labelled user files, the enrolled directory, bad input."""
+import hashlib
+import json
+import os
+import shutil
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # noqa: E402 (before torch loads: see enroll_cmd)
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from enroll_fixtures import make_base, make_data_dir, user_sets, write_user_files  # noqa: E402
+
+from gesture_hri.cli.main import main  # noqa: E402
+from gesture_hri.data.locate import STATIC_EULER_FILE  # noqa: E402
+from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
+from gesture_hri.recognition.enrollment import (ENROLLMENT_FILE, EnrollmentError, UserSamples,  # noqa: E402
+                                               enroll, load_user_data)
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    """(data dir, base models, user SG + DG samples) shared by the tests of this module."""
+    root = tmp_path_factory.mktemp("enroll")
+    data_dir = make_data_dir(root / "data")
+    base = make_base(root / "base", data_dir)
+    return data_dir, base, *user_sets(per_class=2)
+
+
+def digests(directory):
+    return {str(p.relative_to(directory)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+def test_sg_only_adapts_sg_and_keeps_dg_models_byte_identical(setup, tmp_path, capsys):
+    _, base, static, _ = setup
+    user_dir = write_user_files(tmp_path / "user", static, None)
+    out = tmp_path / "enrolled"
+    assert main(["enroll", "--models", str(base), "--data", str(user_dir / STATIC_EULER_FILE), "--out", str(out)]) == 0
+    assert "sg         adapted" in capsys.readouterr().out
+    for role in ("dg_online", "dg_full"):
+        assert digests(out / role) == digests(base / role)
+    assert digests(out / "sg") != digests(base / "sg")
+    models = load_deployed(out)
+    record = json.loads((out / ENROLLMENT_FILE).read_text())
+    assert record["adapted"] == ["sg"] and record["kept"] == ["dg_online", "dg_full"]
+    assert record["base"] == str(base.resolve())
+    assert record["user_data_hash"] == UserSamples(static).hash()
+    assert models.metadata["sg"]["enrollment"]["base"] == str(base.resolve())
+    assert models.metadata["sg"]["enrollment"]["user_data_hash"] == record["user_data_hash"]
+    assert models.sg.user_calibration and models.sg.calibration_ is not None
+    # forgetting is measured on the training subjects' hold-out, and within the limit on these data
+    acc = record["holdout_accuracy_training_subjects"]["sg"]
+    assert acc["base"] - acc["enrolled"] <= 0.01 and not record["warnings"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary directory left
+
+
+def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):
+    _, base, static, dynamic = setup
+    user = UserSamples(static, dynamic, "test user")
+    record = enroll(base, user, tmp_path / "enrolled", log=lambda *_: None)
+    assert record["adapted"] == ["sg", "dg_online", "dg_full"]
+    base_models, enrolled = load_deployed(base), load_deployed(tmp_path / "enrolled")
+    for models in (base_models, enrolled):
+        models.dg_online.start()  # online models load with a working stepper
+    # the user's own samples: the enrolled models fit them at least as well as the base models
+    own = [np.mean(m.sg.predict(static.frames) == static.labels) for m in (base_models, enrolled)]
+    own_dg = [np.mean(m.dg_full.predict(dynamic.samples) == dynamic.labels) for m in (base_models, enrolled)]
+    assert own[1] >= own[0] and own[1] == 1.0
+    assert own_dg[1] >= own_dg[0]
+    assert enrolled.metadata["dg_online"]["enrollment"]["user_data_hash"] == user.hash()
+
+
+def test_user_data_directory_with_both_files_is_read(setup, tmp_path):
+    _, _, static, dynamic = setup
+    user = load_user_data(write_user_files(tmp_path / "user", static, dynamic))
+    assert len(user.static) == 48 and len(user.dynamic) == 20
+
+
+def test_missing_classes_are_refused_and_nothing_is_written(setup, tmp_path, capsys):
+    _, base, static, _ = setup
+    partial = static.subset(static.labels != 24)
+    user_dir = write_user_files(tmp_path / "user", partial, None)
+    out = tmp_path / "enrolled"
+    assert main(["enroll", "--models", str(base), "--data", str(user_dir), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "['SG24']" in err and "fewer than 1 sample" in err
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["user"]
+
+
+def test_wrong_labels_are_refused(setup, tmp_path):
+    _, base, static, _ = setup
+    shuffled = type(static)(static.frames, np.roll(static.labels, 7), static.subjects, None)
+    with pytest.raises(EnrollmentError, match="label only .* wrong labels"):
+        enroll(base, UserSamples(shuffled, None, "shuffled"), tmp_path / "enrolled", log=lambda *_: None)
+    assert not (tmp_path / "enrolled").exists()
+
+
+def test_labels_outside_the_classes_are_refused(setup, tmp_path, capsys):
+    _, base, static, _ = setup
+    user_dir = write_user_files(tmp_path / "user", static, None)
+    import h5py
+
+    with h5py.File(user_dir / STATIC_EULER_FILE, "r+") as f:
+        f["Target"][0, 0] = 30
+    assert main(["enroll", "--models", str(base), "--data", str(user_dir), "--out", str(tmp_path / "o")]) == 2
+    assert "labels outside 1..24" in capsys.readouterr().err
+
+
+def test_invalid_base_and_existing_out_dir_are_refused(setup, tmp_path, capsys):
+    _, base, static, _ = setup
+    user = UserSamples(static, None, "user")
+    with pytest.raises(EnrollmentError, match="not a models directory"):
+        enroll(tmp_path, user, tmp_path / "out")
+    other = tmp_path / "not_ours"
+    other.mkdir()
+    (other / "keep.txt").write_text("mine")
+    with pytest.raises(EnrollmentError, match="exists; pass --overwrite"):
+        enroll(base, user, other)
+    with pytest.raises(EnrollmentError, match="not an enrolled models directory"):
+        enroll(base, user, other, overwrite=True)
+    assert (other / "keep.txt").read_text() == "mine"
+    with pytest.raises(EnrollmentError, match="replace the base models"):
+        enroll(base, user, base, overwrite=True)
+    out = tmp_path / "enrolled"
+    enroll(base, user, out, log=lambda *_: None)
+    first = json.loads((out / ENROLLMENT_FILE).read_text())
+    enroll(base, UserSamples(static.subset(np.arange(len(static))[::-1]), None, "again"), out, overwrite=True,
+           log=lambda *_: None)
+    assert json.loads((out / ENROLLMENT_FILE).read_text())["user_source"] == "again" != first["user_source"]
+    assert load_deployed(out).metadata["sg"]["enrollment"]["user_source"] == "again"
+
+
+def test_base_whose_training_data_are_gone_is_refused(setup, tmp_path):
+    data_dir, base, static, _ = setup
+    moved = tmp_path / "base"
+    shutil.copytree(base, moved)
+    for role in ("sg", "dg_online", "dg_full"):  # the models say their data were somewhere else
+        meta_path = moved / role / "model.json"
+        meta = json.loads(meta_path.read_text())
+        meta["training_data"]["data_dir"] = str(tmp_path / "gone")
+        meta_path.write_text(json.dumps(meta))
+    with pytest.raises(EnrollmentError, match="training data are not available"):
+        enroll(moved, UserSamples(static, None, "user"), tmp_path / "out", log=lambda *_: None)
+    changed = tmp_path / "changed"
+    make_data_dir(changed)
+    import h5py
+
+    with h5py.File(changed / STATIC_EULER_FILE, "r+") as f:
+        f["Predictors"][0, 0] += 1.0
+    for role in ("sg", "dg_online", "dg_full"):
+        meta_path = moved / role / "model.json"
+        meta = json.loads(meta_path.read_text())
+        meta["training_data"]["data_dir"] = str(changed)
+        meta_path.write_text(json.dumps(meta))
+    with pytest.raises(EnrollmentError, match="differ from those the model was trained on"):
+        enroll(moved, UserSamples(static, None, "user"), tmp_path / "out", log=lambda *_: None)
+    assert not (tmp_path / "out").exists()
+
+
+def test_train_records_what_re_derives_its_data(setup):
+    data_dir, base, _, _ = setup
+    meta = json.loads((base / "sg" / "model.json").read_text())
+    assert meta["training_data"] == {"data_dir": str(data_dir.resolve()), "seed": 0, "exclude_subjects": [],
+                                     "synthetic_static": False}
