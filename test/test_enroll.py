@@ -90,7 +90,7 @@ def test_missing_classes_are_refused_and_nothing_is_written(setup, tmp_path, cap
 def test_wrong_labels_are_refused(setup, tmp_path):
     _, base, static, _ = setup
     shuffled = type(static)(static.frames, np.roll(static.labels, 7), static.subjects, None)
-    with pytest.raises(EnrollmentError, match="label only .* wrong labels"):
+    with pytest.raises(EnrollmentError, match="their given label among .* wrong labels"):
         enroll(base, UserSamples(shuffled, None, "shuffled"), tmp_path / "enrolled", log=lambda *_: None)
     assert not (tmp_path / "enrolled").exists()
 

@@ -152,7 +152,7 @@ def record_session(args) -> str:
     import rclpy
     from rclpy.serialization import deserialize_message
 
-    from gesture_hri.online.enrollment_session import ANCHOR_KEY, SCENARIO_KEY, prompt_schedule
+    from gesture_hri.online.enrollment_session import ANCHOR_KEY, MATCH_TOLERANCE_S, SCENARIO_KEY, prompt_schedule
     from gesture_hri.recognition.enrollment import EnrollmentError
     from gesture_hri.ros.introspection import message_class, subscription_qos
     from gesture_hri.ros.time import to_ns
@@ -192,7 +192,7 @@ def record_session(args) -> str:
             if not first:
                 raise EnrollmentError(f"no glove frame within {args.sensor_timeout:g} s")
             display = PromptDisplay(prompts, total_s)
-            while (t := (time.time_ns() - first["wall"]) / 1e9) < total_s:
+            while (t := (time.time_ns() - first["wall"]) / 1e9) < total_s + MATCH_TOLERANCE_S:  # late gestures too
                 display.update(t)
                 rclpy.spin_once(node, timeout_sec=0.02)
             print(file=sys.stdout)

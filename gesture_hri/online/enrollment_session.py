@@ -4,9 +4,9 @@ The schedule gives every gesture of the scenario a window on the session's clock
 (nominal durations: the middle of each range, a dynamic gesture's nominal duration
 from params/dg10_gestures.yaml). The live segmentation (`Segmenter`, offline over the
 fused recording) finds the blocks; in time order each prompt takes the block of its
-kind nearest to where it is expected, the expectation following the user's drift
-(the offset of the previous match). A static prompt takes a static sample whose
-stillness lasts at least half the hold. Blocks that match no prompt are dropped
+kind nearest to where it is expected (`match_prompts`), the expectation following the
+user's drift (the offset of the previous match). A static prompt takes a static
+sample whose stillness lasts at least half the hold. Blocks that match no prompt are dropped
 and listed in the report, as are prompts that got no block.
 """
 from __future__ import annotations
@@ -56,9 +56,8 @@ class Block:
     frames: np.ndarray  # dynamic: (n, 28); static: (1, 28), the static sample
 
     def time_s(self, anchor_ns: int) -> float:
-        """Where it is compared with its prompt: a dynamic block's centre, a static sample's first still frame."""
-        t = (self.start_ns + self.end_ns) / 2 if self.kind == "dynamic" else self.start_ns
-        return (t - anchor_ns) / NS
+        """The block's centre on the session clock (s)."""
+        return ((self.start_ns + self.end_ns) / 2 - anchor_ns) / NS
 
 
 def _mid(low_high) -> float:
@@ -118,27 +117,39 @@ def find_blocks(stamps_ns, frames, params) -> tuple[list[Block], int]:
 
 def match_prompts(prompts: list[Prompt], blocks: list[Block], anchor_ns: int,
                   tolerance_s: float = MATCH_TOLERANCE_S) -> dict[int, int]:
-    """{prompt index: block index}, in time order, each prompt taking the nearest block of its kind."""
+    """{prompt index: block index}, in time order, each prompt taking the nearest block of its kind.
+
+    A dynamic prompt compares its window's centre (transition included) with a block's
+    centre; a static prompt its hold's start with the times within the block's stillness
+    where half the hold still fits.
+    """
     offset, last, matches = 0.0, -1, {}
     for p in prompts:
         if p.kind == "dynamic":
-            expected = 0.5 * (p.start_s - p.lead_s + p.end_s) + offset
+            nominal = 0.5 * (p.start_s - p.lead_s + p.end_s)
         else:
-            expected = p.start_s + offset
-        best, best_d = None, tolerance_s
+            nominal = p.start_s
+        expected = nominal + offset
+        best, best_d, best_t = None, tolerance_s, None
         for j in range(last + 1, len(blocks)):
             b = blocks[j]
-            if (b.start_ns - anchor_ns) / NS - expected > tolerance_s:
+            start = (b.start_ns - anchor_ns) / NS
+            if start - expected > tolerance_s:
                 break  # blocks are in start order: the rest are later still
-            t = b.time_s(anchor_ns)
-            if b.kind != p.kind or abs(t - expected) > best_d:
+            if b.kind != p.kind:
                 continue
-            if p.kind == "static" and (b.end_ns - b.start_ns) / NS < 0.5 * (p.end_s - p.start_s):
-                continue
-            best, best_d = j, abs(t - expected)
+            if p.kind == "dynamic":
+                t = b.time_s(anchor_ns)
+            else:
+                latest = (b.end_ns - anchor_ns) / NS - 0.5 * (p.end_s - p.start_s)
+                if latest < start:
+                    continue  # too short a stillness for this hold
+                t = min(max(expected, start), latest)
+            if abs(t - expected) <= best_d:
+                best, best_d, best_t = j, abs(t - expected), t
         if best is not None:
             matches[p.index] = best
-            offset = blocks[best].time_s(anchor_ns) - (expected - offset)
+            offset = best_t - nominal
             last = best
     return matches
 

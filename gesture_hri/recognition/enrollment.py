@@ -14,8 +14,8 @@ with extra weight (``EnrollmentParams``), and:
 A role without user samples is copied unchanged. Every class of a given kind needs
 at least ``min_per_class`` user samples, otherwise the enrolment is refused (a model
 adapted to part of the classes would drift towards them), and so is a kind whose labels
-the base models contradict on more than half the samples (wrong labels, or a session
-that did not follow its prompts). The result is a complete
+the base models find unlikely on more than half the samples (`check_agreement`: wrong
+labels, or a session that did not follow its prompts). The result is a complete
 models directory (written atomically) with ``enrollment.json`` and, in every adapted
 model's ``model.json``, an ``enrollment`` entry (base directory, user data hash).
 See docs/recognition.md, "Enrolment".
@@ -43,6 +43,7 @@ from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics
 ENROLLMENT_FILE = "enrollment.json"
 REPORT_FILE = "enrollment_report.json"
 KIND_OF_ROLE = {"sg": "static", "dg_online": "dynamic", "dg_full": "dynamic"}
+AGREEMENT_TOP = 3  # a user's label "agrees" with the base models when among their 3 most likely classes
 MAX_FORGETTING = 0.01  # accuracy on the training subjects' hold-out may drop by at most 1 point
 
 
@@ -60,7 +61,7 @@ class EnrollmentParams:
     lstm_epochs: int = 2  # fine-tuning epochs of the online LSTM
     lstm_lr: float = 5e-4
     min_per_class: int = 1  # user samples needed per class of a kind that is given (0: any)
-    min_agreement: float = 0.5  # least fraction of user samples the base models label as the user did
+    min_agreement: float = 0.5  # least fraction of user samples whose label the base models find likely
     seed: int = 0
 
     def __post_init__(self):
@@ -233,20 +234,23 @@ def training_subjects_accuracy(model, X_ho, y_ho, subjects_ho, train_X, train_su
 
 
 def check_agreement(base_dir, index: dict, user: UserSamples, params: EnrollmentParams) -> dict:
-    """Fraction of the user's samples per kind that the base models label as the user did; refuses below
-    ``min_agreement`` (wrong labels, or a session that did not follow its prompts)."""
+    """Per kind, the fraction of the user's samples whose given label is among the base models' ``AGREEMENT_TOP``
+    most probable classes; below ``min_agreement`` the enrolment is refused (wrong labels, or a session that did
+    not follow its prompts: labels at random agree on about AGREEMENT_TOP / classes)."""
     out = {}
     for kind, role, data in (("static", "sg", user.static), ("dynamic", "dg_full", user.dynamic)):
         if data is None:
             continue
         model, _ = load_model(Path(base_dir) / index[role])
-        agree = float(np.mean(model.predict(data.frames if kind == "static" else data.samples) == data.labels))
+        proba = model.predict_proba(data.frames if kind == "static" else data.samples)
+        top = model.classes_[np.argsort(-proba, axis=1)[:, :AGREEMENT_TOP]]
+        agree = float(np.mean(np.any(top == np.asarray(data.labels)[:, None], axis=1)))
         out[kind] = agree
         if agree < params.min_agreement:
             raise EnrollmentError(
-                f"{user.source}: the base models label only {100 * agree:.0f} % of the {kind} samples as given "
-                f"(at least {100 * params.min_agreement:.0f} % expected): wrong labels, or gestures that do not "
-                f"follow the prompts")
+                f"{user.source}: only {100 * agree:.0f} % of the {kind} samples have their given label among the "
+                f"base models' {AGREEMENT_TOP} most likely classes (at least {100 * params.min_agreement:.0f} % "
+                f"expected): wrong labels, or gestures that do not follow the prompts")
     return out
 
 

@@ -4,7 +4,7 @@
 # checked by test/test_enroll_session.py). Also a `compose` scenario (docs/streams.md):
 # the prompt schedule takes the middle of every duration range (docs/online.md, "Enrolment").
 name: enrollment
-subjects: [8]
+subjects: [7]                 # performer when composed as a stand-in recording (tests)
 seed: 0
 start: {position_cm: [90.0, -10.0, 10.0], yaw_deg: -80.0}
 glove: {rate_hz: 100, jitter_ms: 1.0}

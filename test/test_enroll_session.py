@@ -1,0 +1,176 @@
+"""`gesture-hri enroll --bag --prompts`: the enrolment scenario, blocks of a recorded session matched to prompts."""
+import json
+import os
+from collections import Counter
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # noqa: E402 (before torch loads: see enroll_cmd)
+
+import pytest  # noqa: E402
+from enroll_fixtures import USER_DYNAMIC, USER_STATIC, make_base, make_data_dir  # noqa: E402
+
+from gesture_hri.cli.main import main  # noqa: E402
+from gesture_hri.data.synthetic import generate_dynamic  # noqa: E402
+from gesture_hri.data.synthetic_static import generate_static  # noqa: E402
+from gesture_hri.online.enrollment_session import prompt_schedule  # noqa: E402
+from gesture_hri.online.offline import scenario_variant  # noqa: E402
+from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
+from gesture_hri.recognition.enrollment import ENROLLMENT_FILE, REPORT_FILE  # noqa: E402
+from gesture_hri.stream.compose import compose  # noqa: E402
+from gesture_hri.stream.scenario import load_scenario  # noqa: E402
+from gesture_hri.stream.stream_bag import write_stream_bag  # noqa: E402
+
+MAX_SESSION_S = 180.0  # the user's time for "every class twice" (issue 9)
+
+
+def user_data():
+    static = generate_static(n_subjects=4, reps_per_class=6, seed=0)
+    return static, generate_dynamic(n_subjects=3, reps_per_class=4, seed=0, static_set=static)
+
+
+def compose_bag(scenario, path):
+    static, dynamic = user_data()
+    stream = compose(scenario, static_set=static, dynamic_set=dynamic)
+    write_stream_bag(stream, path)
+    return stream
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    """Base models, and a bag of the enrolment scenario performed by an unseen (synthetic) user."""
+    root = tmp_path_factory.mktemp("session")
+    base = make_base(root / "base", make_data_dir(root / "data"))
+    scenario = scenario_variant("enrollment", subjects=[USER_STATIC], dg_subjects=[USER_DYNAMIC])
+    stream = compose_bag(scenario, root / "bag")
+    return base, root / "bag", stream
+
+
+def test_enrollment_scenario_prompts_every_class_twice_within_three_minutes():
+    scenario = load_scenario("enrollment")
+    prompts, total_s = prompt_schedule(scenario)
+    assert total_s <= MAX_SESSION_S
+    counts = Counter(p.label for p in prompts)
+    assert counts == {**{f"SG{k}": 2 for k in range(1, 25)}, **{f"DG{k}": 2 for k in range(1, 11)}}
+    assert all(b.start_s >= a.end_s for a, b in zip(prompts, prompts[1:]))
+
+
+def test_recorded_session_blocks_match_their_prompts_and_the_rest_is_reported(session, tmp_path, capsys):
+    base, bag, stream = session
+    assert stream.duration_s <= MAX_SESSION_S  # as composed (real gesture durations), not only as scheduled
+    out = tmp_path / "enrolled"
+    code = main(["enroll", "--models", str(base), "--bag", str(bag), "--prompts", "enrollment", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "prompts matched" in captured.err
+    report = json.loads((out / REPORT_FILE).read_text())
+    # the stream's gestures are the prompts in order; every match lies on its own gesture
+    assert report["prompts"] == len(stream.events) == 68
+    assert report["matched"] >= 66
+    for m in report["matches"]:
+        event = stream.events[m["prompt"]]
+        assert event.label == m["label"]
+        start = m["block_start_s"] + stream.start_ns / 1e9
+        assert event.start_stamp / 1e9 - 1.0 <= start <= event.end_stamp / 1e9
+    # transitions between gestures and the rest after dynamic ones match no prompt: dropped and listed
+    assert report["unmatched_blocks"] and {b["kind"] for b in report["unmatched_blocks"]} == {"static", "dynamic"}
+    assert len(report["missed_prompts"]) == 68 - report["matched"]
+    record = json.loads((out / ENROLLMENT_FILE).read_text())
+    assert record["adapted"] == ["sg", "dg_online", "dg_full"]
+    assert sum(record["user_samples"]["static"].values()) + sum(record["user_samples"]["dynamic"].values()) \
+        == report["matched"]
+    load_deployed(out)
+
+
+def test_prompt_schedule_that_does_not_fit_the_bag_is_an_error_with_the_report(session, tmp_path, capsys):
+    base, _, _ = session
+    other = {"name": "other", "subjects": [USER_STATIC], "dg_subjects": [USER_DYNAMIC], "sequence": [
+        {"idle": 1.0}, {"static": "SG1", "hold_s": 1.5}, {"dynamic": "DG3"}, {"static": "SG5", "hold_s": 1.5},
+        {"idle": 1.0}]}
+    compose_bag(other, tmp_path / "short")
+    out = tmp_path / "enrolled"
+    code = main(["enroll", "--models", str(base), "--bag", str(tmp_path / "short"), "--prompts", "enrollment",
+                 "--out", str(out)])
+    assert code == 2
+    assert "do not belong together" in capsys.readouterr().err
+    assert not out.exists()
+    report = json.loads((tmp_path / "enrolled-enrollment_report.json").read_text())
+    assert report["schedule_s"] > 100 and report["recording_s"] < 10
+
+
+def test_session_where_half_the_prompts_were_not_performed_is_an_error(session, tmp_path, capsys):
+    base, _, _ = session
+    scenario = load_scenario("enrollment")
+    prompts, total_s = prompt_schedule(scenario)
+    half = prompts[len(prompts) // 2]
+    items, gestures = [], 0
+    for item in scenario.items:  # the first half as prompted, then the hand at rest until the end
+        if item.kind == "idle":
+            items.append({"idle": item.duration_s[0]})
+            continue
+        if gestures == half.index:
+            break
+        gestures += 1
+        items.append({"static": item.label, "hold_s": item.duration_s[0]} if item.kind == "static"
+                     else {"dynamic": item.label})
+    items.append({"idle": total_s - half.start_s + 1.0})
+    variant = scenario_variant("enrollment", subjects=[USER_STATIC], dg_subjects=[USER_DYNAMIC], sequence=items)
+    compose_bag(variant, tmp_path / "half")
+    code = main(["enroll", "--models", str(base), "--bag", str(tmp_path / "half"), "--prompts", "enrollment",
+                 "--out", str(tmp_path / "enrolled")])
+    assert code == 2
+    assert "prompts matched a segmented block" in capsys.readouterr().err
+    report = json.loads((tmp_path / "enrolled-enrollment_report.json").read_text())
+    assert report["matched"] <= half.index and len(report["missed_prompts"]) >= len(prompts) - half.index
+
+
+LIVE_SEQUENCE = [{"idle": 1.0}, {"dynamic": "DG3"}, {"static": "SG1"}, {"dynamic": "DG1"}, {"static": "SG5"},
+                 {"dynamic": "DG7"}, {"static": "SG10"}, {"idle": 1.0}]
+
+
+@pytest.mark.ros
+def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_id, nodes, probe):
+    """The guided session with drivers replaying a composed performance of its prompts standing in for the sensors."""
+    import subprocess
+    import sys
+    import time
+
+    import yaml
+
+    from gesture_hri.ros.graph import REPO, ros_env
+    from gesture_hri.stream.bag import bag_info
+
+    base, _, _ = session
+    prompts = tmp_path / "prompts.yaml"
+    prompts.write_text(yaml.safe_dump(scenario_variant("enrollment", subjects=[USER_STATIC],
+                                                       dg_subjects=[USER_DYNAMIC], sequence=LIVE_SEQUENCE)))
+    stream = compose_bag(load_scenario(prompts), tmp_path / "performed")
+    start_at = time.time() + 12.0
+    for driver in ("glove_driver", "tracker_driver"):
+        nodes.start(driver, driver, params={"bag": str(tmp_path / "performed"), "start_at": start_at})
+    out, recorded = tmp_path / "enrolled", tmp_path / "recorded"
+    cmd = [sys.executable, "-m", "gesture_hri.cli.main", "enroll", "--live", "--prompts", str(prompts),
+           "--models", str(base), "--out", str(out), "--record", str(recorded), "--allow-missing-classes"]
+    with open(tmp_path / "enroll.log", "w") as log:
+        proc = subprocess.Popen(cmd, env=ros_env(domain_id), cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+        try:
+            subscribed = probe.wait_for(lambda: probe.node.count_subscribers("/glove/raw") >= 1
+                                        and probe.node.count_subscribers("/tracker/pose") >= 1,
+                                        timeout=start_at - time.time() - 0.5)
+            assert subscribed, "enroll did not subscribe to the sensors before the replay started"
+            code = proc.wait(timeout=start_at - time.time() + stream.duration_s + 120)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    output = (tmp_path / "enroll.log").read_text()
+    assert code == 0, output
+    assert "[ 6/6] SG10" in output  # the prompts were shown, with progress
+    info = bag_info(recorded)
+    assert info["topics"]["/glove/raw"]["count"] >= 0.95 * len(stream.glove_stamps)
+    assert info["topics"]["/tracker/pose"]["count"] >= 0.95 * len(stream.tracker_stamps)
+    assert "/ground_truth" not in info["topics"]
+    report = json.loads((out / REPORT_FILE).read_text())
+    assert report["prompts"] == 6 and report["matched"] == 6
+    assert [m["label"] for m in report["matches"]] == [e.label for e in stream.events]
+    record = json.loads((out / ENROLLMENT_FILE).read_text())
+    assert record["user_samples"] == {"static": {"SG1": 1, "SG5": 1, "SG10": 1},
+                                      "dynamic": {"DG1": 1, "DG3": 1, "DG7": 1}}
+    load_deployed(out)
