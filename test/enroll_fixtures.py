@@ -1,6 +1,7 @@
 """Shared helpers of the enrolment tests: a small data directory, small base models, user files."""
 import h5py
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE
 from gesture_hri.data.synthetic import generate_dynamic
@@ -11,7 +12,7 @@ from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.static_models import StaticGestureClassifier
 from gesture_hri.recognition.training import train_deployable
 
-TRAIN_STATIC, USER_STATIC = [201, 202, 203], 204  # synthetic static subjects
+TRAIN_STATIC, EXCLUDED_STATIC, USER_STATIC = [201, 202], 203, 204  # synthetic static subjects (203 left out)
 TRAIN_DYNAMIC, USER_DYNAMIC = [101, 102], 103  # synthetic dynamic subjects
 
 
@@ -20,7 +21,7 @@ def save_static(path, data: StaticSet) -> None:
     with h5py.File(path, "w") as f:
         f.create_dataset("Predictors", data=np.ascontiguousarray(data.frames.T))
         f.create_dataset("Target", data=data.labels.reshape(1, -1).astype(np.int8))
-        f.create_dataset("User", data=data.subjects.reshape(1, -1).astype(np.int8))
+        f.create_dataset("User", data=data.subjects.reshape(1, -1).astype(np.int16))  # synthetic ids 201..: no int8
 
 
 def small_models(role, seed, online):
@@ -43,7 +44,7 @@ def user_sets(per_class: int = 2):
 
 
 def make_data_dir(directory):
-    """A small UC2017-layout data directory: synthetic static subjects 201-203, dynamic 101-102."""
+    """A small UC2017-layout data directory: synthetic static subjects 201-203, dynamic 101-102 (6 per class)."""
     directory.mkdir(parents=True, exist_ok=True)
     static = generate_static(n_subjects=3, reps_per_class=6, seed=0)
     save_static(directory / STATIC_EULER_FILE, static)
@@ -53,7 +54,10 @@ def make_data_dir(directory):
 
 
 def make_base(directory, data_dir):
-    train_deployable(data_dir, directory, seed=0, progress=False, log=lambda *_: None, make_model=small_models)
+    """Small base models trained by `train_deployable` on ``data_dir`` without subject EXCLUDED_STATIC."""
+    with threadpool_limits(1, user_api="blas"):
+        train_deployable(data_dir, directory, seed=0, progress=False, log=lambda *_: None, make_model=small_models,
+                         exclude_subjects=[EXCLUDED_STATIC])
     return directory
 
 

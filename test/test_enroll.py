@@ -8,13 +8,15 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # noqa: E402 (before torch 
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from enroll_fixtures import make_base, make_data_dir, user_sets, write_user_files  # noqa: E402
+from enroll_fixtures import (EXCLUDED_STATIC, TRAIN_STATIC, make_base, make_data_dir, user_sets,  # noqa: E402
+                             write_user_files)
 
 from gesture_hri.cli.main import main  # noqa: E402
 from gesture_hri.data.locate import STATIC_EULER_FILE  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
 from gesture_hri.recognition.enrollment import (ENROLLMENT_FILE, EnrollmentError, UserSamples,  # noqa: E402
                                                enroll, load_user_data)
+from gesture_hri.recognition.training import training_sets  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -160,5 +162,7 @@ def test_base_whose_training_data_are_gone_is_refused(setup, tmp_path):
 def test_train_records_what_re_derives_its_data(setup):
     data_dir, base, _, _ = setup
     meta = json.loads((base / "sg" / "model.json").read_text())
-    assert meta["training_data"] == {"data_dir": str(data_dir.resolve()), "seed": 0, "exclude_subjects": [],
-                                     "synthetic_static": False}
+    assert meta["training_data"] == {"data_dir": str(data_dir.resolve()), "seed": 0,
+                                     "exclude_subjects": [EXCLUDED_STATIC], "synthetic_static": False}
+    sources, _ = training_sets(**meta["training_data"])
+    assert sorted(set(sources["sg"].subjects)) == TRAIN_STATIC  # what every enrolment here re-derived

@@ -143,7 +143,7 @@ def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_
     prompts.write_text(yaml.safe_dump(scenario_variant("enrollment", subjects=[USER_STATIC],
                                                        dg_subjects=[USER_DYNAMIC], sequence=LIVE_SEQUENCE)))
     stream = compose_bag(load_scenario(prompts), tmp_path / "performed")
-    start_at = time.time() + 12.0
+    start_at = time.time() + 20.0  # the drivers load the bag, enroll starts and subscribes, on a busy machine too
     for driver in ("glove_driver", "tracker_driver"):
         nodes.start(driver, driver, params={"bag": str(tmp_path / "performed"), "start_at": start_at})
     out, recorded = tmp_path / "enrolled", tmp_path / "recorded"
@@ -155,7 +155,7 @@ def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_
             subscribed = probe.wait_for(lambda: probe.node.count_subscribers("/glove/raw") >= 1
                                         and probe.node.count_subscribers("/tracker/pose") >= 1,
                                         timeout=start_at - time.time() - 0.5)
-            assert subscribed, "enroll did not subscribe to the sensors before the replay started"
+            assert subscribed, "enroll did not subscribe before the replay started: " + (tmp_path / "enroll.log").read_text()
             code = proc.wait(timeout=start_at - time.time() + stream.duration_s + 120)
         finally:
             if proc.poll() is None:

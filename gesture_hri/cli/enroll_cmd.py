@@ -77,7 +77,8 @@ def finish(args, user, params, report) -> int:
               f"{100 * acc['enrolled']:5.1f} %")
     for role in record["kept"]:
         print(f"{role:<10} kept (no user samples of its kind)")
-    print(f"adaptation {record['compute_s']:.1f} s (re-deriving the training data {record['rederive_s']:.1f} s)")
+    print(f"adaptation {record['compute_s']:.1f} s (CPU {record['compute_cpu_s']:.1f} s; re-deriving the training data "
+          f"{record['rederive_s']:.1f} s)")
     print(f"enrolled models written to {args.out} ({ENROLLMENT_FILE}"
           + (", enrollment_report.json)" if report is not None else ")"))
     return 0
@@ -199,4 +200,6 @@ def record_session(args) -> str:
             bag.set_custom_data(ANCHOR_KEY, str(first["stamp"]))
             bag.set_custom_data(SCENARIO_KEY, str(scenario.source))
             del subscriptions
+    print(f"session recorded to {bag_path} (to enrol from it again: --bag {bag_path} --prompts {args.prompts})",
+          file=sys.stderr)
     return bag_path

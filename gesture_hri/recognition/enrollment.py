@@ -35,7 +35,8 @@ import torch
 from threadpoolctl import threadpool_limits
 
 from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUATERNION_FILE
-from gesture_hri.data.uc2017 import DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic, load_static
+from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic,
+                                    load_static)
 from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
 from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, training_sets,
                                              write_index)
@@ -137,7 +138,7 @@ def check_user_samples(user: UserSamples, class_names: dict, params: EnrollmentP
         if unknown:
             raise EnrollmentError(f"{user.source}: {kind} labels {unknown} are not classes of the base models "
                                   f"({names[0]}..{names[-1]})")
-        counts = {n: labels.count(n) for n in names}
+        counts = {n: labels.count(n) for n in names if n != NON_GESTURE}  # no user samples of non-gestures
         short = [n for n, c in counts.items() if c < params.min_per_class]
         if short:
             raise EnrollmentError(
@@ -284,7 +285,7 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
               "user_source": user.source, "user_samples": user.counts(), "params": asdict(params),
               "base_agreement": agreement, "adapted": [], "kept": [], "holdout_accuracy_training_subjects": {}, "warnings": []}
     try:
-        compute_s = 0.0
+        compute_s, compute_cpu_s, per_role = 0.0, 0.0, {}
         for role in ROLES:
             user_data = user.static if KIND_OF_ROLE[role] == "static" else user.dynamic
             if user_data is None:
@@ -298,10 +299,12 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             held_out = (_rows(X, ho), data.labels[ho], data.subjects[ho], _rows(X, tr), data.subjects[tr])
             before = training_subjects_accuracy(base_model, *held_out)
             log(f"enrolling {role}: {len(user_data)} user samples + {len(tr)} training samples")
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             model = _adapt(role, base_model, meta, (_rows(X, tr), data.labels[tr], data.subjects[tr]), user_X,
                            user_data.labels, params)
-            compute_s += time.perf_counter() - t1
+            per_role[role] = round(time.perf_counter() - t1, 3)
+            compute_s += per_role[role]
+            compute_cpu_s += time.process_time() - c1
             after = training_subjects_accuracy(model, *held_out)
             record["holdout_accuracy_training_subjects"][role] = {"base": before, "enrolled": after}
             if before - after > MAX_FORGETTING:
@@ -314,7 +317,9 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
                        enrollment={"base": record["base"], "user_data_hash": user_hash, "user_source": user.source,
                                    "user_samples": len(user_data), "params": asdict(params)})
             record["adapted"].append(role)
-        record["compute_s"] = round(compute_s, 3)
+        # wall time, and CPU time of all threads (on an otherwise idle machine the wall time is at most that)
+        record["compute_s"], record["compute_cpu_s"] = round(compute_s, 3), round(compute_cpu_s, 3)
+        record["compute_s_per_role"] = per_role
         record["rederive_s"] = round(derive_s, 3)
         write_index(tmp)
         (tmp / ENROLLMENT_FILE).write_text(json.dumps(record, indent=2) + "\n")
