@@ -99,7 +99,7 @@ def holdout_split(data, seed: int = 0):
 
 
 def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str = "lstm",
-                     progress: bool = True, log=print, exclude_subjects=(), make_model=make_deployable) -> dict:
+                     progress: bool = True, log=print, exclude_subjects=(), make_model=None) -> dict:
     """Train and save the three deployable models under ``out_dir``; returns a summary per role.
 
     Each model is fitted on a stratified 85 % of its data; the other 15 % gives the
@@ -107,10 +107,11 @@ def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str
     SG model is trained on the SYNTHETIC static set (see gesture_hri.data.sources;
     its metadata records ``synthetic: true``); an explicit ``data_dir`` must hold them.
     ``exclude_subjects`` leaves those subjects out (`training_sets`); ``make_model(role,
-    seed, online)`` builds the models (tests pass small ones). The metadata's
+    seed, online)`` builds the models (default `make_deployable`; tests pass small ones). The metadata's
     ``training_data`` records what re-derives the data (`gesture-hri enroll` does).
     """
     torch.set_num_threads(2)
+    make_model = make_model or make_deployable
     sources, directory = training_sets(data_dir, seed, exclude_subjects, log=log)
     recipe = {"data_dir": str(Path(directory).resolve()) if directory is not None else None, "seed": seed,
               "exclude_subjects": sorted(int(s) for s in exclude_subjects),
