@@ -13,7 +13,7 @@ after, and the adaptation compute time. Variants compared (EnrollmentParams):
   DG user samples x5, LSTM fine-tuned 2 epochs);
 - ``retrain only``: the same without the glove standardisation, user samples once (DG x1).
 
-Usage: .venv/bin/python bench/enrollment.py [--data DIR] [--users 4 5 6 7] [--json FILE]
+Usage: .venv/bin/python bench/enrollment.py [--data DIR] [--users 5 6 7] [--json FILE]
 """
 import os
 
@@ -58,7 +58,7 @@ def measure(models, static, dynamic) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default=None, help="UC2017 data directory (default: data discovery)")
-    parser.add_argument("--users", type=int, nargs="+", default=[4, 5, 6, 7], help="UC2017 subjects left out")
+    parser.add_argument("--users", type=int, nargs="+", default=[5, 6, 7], help="UC2017 subjects left out")
     parser.add_argument("--per-class", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", help="also write the results here")
@@ -96,7 +96,7 @@ def main() -> int:
                 forget = {r: a["base"] - a["enrolled"] for r, a in record["holdout_accuracy_training_subjects"].items()}
                 rows.append({"user": user, "dg_user": int(dg_user), "per_class": k, "variant": name,
                              **measure(load_deployed(out), eval_s, eval_d), "compute_s": record["compute_s"],
-                             "rederive_s": record["rederive_s"], "training_drop": forget,
+                             "compute_cpu_s": record["compute_cpu_s"], "rederive_s": record["rederive_s"], "training_drop": forget,
                              "training_holdout": record["holdout_accuracy_training_subjects"]})
                 print(json.dumps(rows[-1]), flush=True)
     print_table(rows)
@@ -108,16 +108,16 @@ def main() -> int:
 def print_table(rows) -> None:
     print("\nmean over users (accuracy % on the users' other samples; DG on SYNTHETIC performers)")
     print(f"{'samples/class':>13} {'variant':<13} {'SG':>6} {'DG full':>8} {'DG 50%':>7} {'DG 100%':>8} "
-          f"{'max drop sg/dgo/dgf (pt)':>25} {'compute s (max)':>16}")
+          f"{'max drop sg/dgo/dgf (pt)':>25} {'compute s, wall / CPU (max)':>28}")
     keys = sorted({(r["per_class"], r["variant"]) for r in rows})
     for k, name in keys:
         sel = [r for r in rows if r["per_class"] == k and r["variant"] == name]
         mean = {m: 100 * np.mean([r[m] for r in sel]) for m in ("sg", "dg_full", "dg_online_50", "dg_online_100")}
         drop = ("/".join(f"{100 * max(r['training_drop'][role] for r in sel):+.1f}"
                          for role in ("sg", "dg_online", "dg_full")) if k else "-")
-        compute = f"{max(r['compute_s'] for r in sel):.1f}" if k else "-"
+        compute = f"{max(r['compute_s'] for r in sel):.1f} / {max(r['compute_cpu_s'] for r in sel):.1f}" if k else "-"
         print(f"{k:>13} {name:<13} {mean['sg']:6.1f} {mean['dg_full']:8.1f} {mean['dg_online_50']:7.1f} "
-              f"{mean['dg_online_100']:8.1f} {drop:>25} {compute:>16}")
+              f"{mean['dg_online_100']:8.1f} {drop:>25} {compute:>28}")
     print("per user, SG %: " + "; ".join(
         f"{u}: " + ", ".join(f"{r['variant']}/{r['per_class']} {100 * r['sg']:.1f}" for r in rows if r["user"] == u)
         for u in sorted({r["user"] for r in rows})))

@@ -168,7 +168,7 @@ def read_base(base_dir) -> dict:
         raise EnrollmentError(f"{base_dir}: invalid models directory ({exc})") from None
 
 
-def rederive_training_data(base_dir, metadata: dict, log=print) -> BaseModels:
+def rederive_training_data(base_dir, metadata: dict) -> BaseModels:
     """Rebuild the data the base models were trained on; fails if they are not available (hash differs)."""
     recipes = {role: meta.get("training_data") for role, meta in metadata.items()}
     if any(r is None for r in recipes.values()):
@@ -277,7 +277,7 @@ def enroll(base_dir, user: UserSamples, out_dir, params: EnrollmentParams = Enro
 
 def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report, log) -> dict:
     t0 = time.perf_counter()
-    base = rederive_training_data(base_dir, metadata, log)
+    base = rederive_training_data(base_dir, metadata)
     derive_s = time.perf_counter() - t0
     user_hash = user.hash()
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".part", dir=out_dir.parent))
