@@ -249,7 +249,7 @@ def test_motion_gate_starts_over_when_the_segmentation_restarts():
     assert rule.static_scores(1, [0.9, 0.1], ["A", "B"], 2, True) is not None
 
 
-def test_the_pose_a_dynamic_gesture_ends_in_must_be_held_to_count():
+def test_the_pose_a_classified_dynamic_block_ends_in_must_be_held_to_count():
     rule = DecisionRule(DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.8))
     assert rule.dynamic_scores(1, [0.9, 0.1], DG, 10, 40, final=True).label == "DG1"
     assert rule.dynamic_settled(1) and rule.needs_dwell(1)
@@ -257,9 +257,12 @@ def test_the_pose_a_dynamic_gesture_ends_in_must_be_held_to_count():
     assert rule.static_scores(1, [0.9, 0.05, 0.05], SG, 12, True, held_s=0.8).label == "SG1"  # held: a gesture
     assert not rule.needs_dwell(2)
     assert rule.static_scores(2, [0.9, 0.05, 0.05], SG, 13, True, held_s=0.0).label == "SG1"
-    rule.dynamic_scores(3, [0.6, 0.4], DG, 13, 40, final=True)
+    assert rule.dynamic_scores(3, [0.4, 0.6], ["DG1", "NG"], 13, 40, final=True) is None  # NG: rejected
+    assert rule.needs_dwell(3)  # its end pose too must be held to count
+    assert rule.dynamic_scores(5, [0.3, 0.7], DG, 13, 40, final=True).label == "DG2"
+    assert rule.dynamic_scores(6, [0.45], ["DG1"], 13, 40, final=True) is None and rule.needs_dwell(6)  # < tau
     rule.block_unscored(4)
-    assert rule.dynamic_settled(4) and not rule.dynamic_settled(5) and not rule.needs_dwell(4)
+    assert rule.dynamic_settled(4) and not rule.dynamic_settled(7) and not rule.needs_dwell(4)
     assert rule.static_scores(4, [0.9, 0.05, 0.05], SG, 14, True, held_s=0.0).label == "SG1"
     at_once = DecisionRule(DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.0))
     at_once.dynamic_scores(1, [0.9, 0.1], DG, 10, 40, final=True)
@@ -268,21 +271,10 @@ def test_the_pose_a_dynamic_gesture_ends_in_must_be_held_to_count():
         DecisionParams(end_pose_dwell_s=-1.0)
 
 
-def test_offline_pipeline_waits_out_the_dwell_and_drops_a_sample_the_hand_moved_on_from():
-    from gesture_hri.online.decision import ScoreInput
-    from gesture_hri.online.pipeline import OnlineRecognizer
-
-    ms = 1_000_000
-    rec = OnlineRecognizer(None, decision=DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.5))
-    rec.gate.event(True, 1)
-    rec.gate.event(False, 1)
-    rec.rule.dynamic_scores(1, [0.9, 0.1], DG, 0, 40, final=True)
-    sample = ScoreInput(STATIC, 1, np.array([0.9, 0.05, 0.05]), tuple(SG), 0, 1, False, True)
-    rec._dwelling = [(sample, 0)]
-    assert rec._dwelled(400 * ms) == [] and len(rec._dwelling) == 1
-    assert [d.label for d in rec._dwelled(500 * ms)] == ["SG1"] and rec._dwelling == []
-    rec.rule.reset()
-    rec.rule.dynamic_scores(1, [0.9, 0.1], DG, 0, 40, final=True)
-    rec._dwelling = [(sample, 0)]
-    rec.gate.event(True, 2)  # the hand moved on: a new block
-    assert rec._dwelled(900 * ms) == [] and rec._dwelling == []
+def test_non_gesture_class_is_never_accepted_early_or_final():
+    names = ["DG1", "DG2", "NG"]
+    rule = DecisionRule(DecisionParams(tau_dynamic=0.5, tau_early=0.9, early_frames=2, min_early_frames=1))
+    assert all(rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, n, n, False, True) is None for n in range(1, 30))
+    assert rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, 30, 30, final=True) is None
+    assert rule.dynamic_settled(1) and rule.needs_dwell(1)
+    assert rule.dynamic_scores(2, [0.6, 0.0, 0.4], names, 1, 40, final=True).label == "DG1"

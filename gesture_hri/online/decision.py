@@ -13,12 +13,19 @@
 - Otherwise the full-gesture (final) scores at the block's end decide with
   ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
 - At most one decision per segment and kind; an aborted block gives none.
-- The static sample right after a block with an accepted dynamic gesture may be
-  no more than the pose that gesture ended in: it is decided only once the hand
+- The non-gesture class (`NON_GESTURE`, "NG": transitions, return motions, small
+  adjustments) is never accepted, early or final: such a block counts as rejected.
+- The static sample right after a block that the dynamic classifier classified
+  (accepted or rejected) may be no more than the pose that movement ended in (an
+  open hand after a rejected DG is no command): it is decided only once the hand
   has stayed still for ``end_pose_dwell_s`` (`needs_dwell`; the caller waits and
   passes ``held_s``). A user who pauses briefly after a dynamic gesture and moves
   on gets no spurious static gesture; one who goes straight to a static gesture
-  and holds it gets it, ``end_pose_dwell_s`` later.
+  and holds it gets it, ``end_pose_dwell_s`` later. A block too small to be
+  scored (`block_unscored`: a slight adjustment) is no gesture and costs no dwell.
+
+The waiting itself (the settle wait for a block's outcome, the dwell on the
+stream's clock) is `gesture_hri.online.decision_stage.DecisionStage`.
 
 The motion check comes from the segmentation's events (`MotionGate`): they are
 reliable and ordered, so a classifier output cannot be judged against a motion
@@ -29,6 +36,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+
+from gesture_hri.data.uc2017 import NON_GESTURE
 
 STATIC, DYNAMIC = 0, 1  # values of GestureScores.kind / GestureDecision.kind
 
@@ -128,12 +137,12 @@ class DecisionRule:
     def __init__(self, params: DecisionParams | None = None):
         self.params = params or DecisionParams()
         self._decided: set[tuple[int, int]] = set()
-        self._accepted_dynamic: set[int] = set()  # segments with an accepted dynamic gesture
+        self._classified: set[int] = set()  # blocks the dynamic classifier classified (accepted or rejected)
         self._streak: dict[int, tuple[int, int]] = {}  # segment -> (class index, consecutive frames)
 
     def needs_dwell(self, segment_id: int) -> bool:
-        """Whether the static sample of ``segment_id`` follows an accepted dynamic gesture (wait before deciding)."""
-        return int(segment_id) in self._accepted_dynamic and self.params.end_pose_dwell_s > 0
+        """Whether the static sample of ``segment_id`` follows a classified block (wait out the dwell before deciding)."""
+        return int(segment_id) in self._classified and self.params.end_pose_dwell_s > 0
 
     def static_scores(self, segment_id: int, proba, class_names, stamp_ns: int, motion_static: bool,
                       held_s: float = float("inf")) -> Decision | None:
@@ -157,23 +166,25 @@ class DecisionRule:
             return None
         best, score = _top(proba)
         p = self.params
+        gesture = class_names[best] != NON_GESTURE
         if final:
             self._streak.pop(int(segment_id), None)
             self._decided.add(key)
-            if score < p.tau_dynamic:
+            self._classified.add(int(segment_id))
+            if score < p.tau_dynamic or not gesture:
                 return None
-            self._accepted_dynamic.add(int(segment_id))
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), False,
                             int(elapsed_frames))
         if not (p.early_commit and motion_dynamic):
             self._streak.pop(int(segment_id), None)
             return None
         last, count = self._streak.get(int(segment_id), (-1, 0))
-        count = count + 1 if (score >= p.tau_early and best == last) else int(score >= p.tau_early)
+        confident = score >= p.tau_early and gesture
+        count = count + 1 if (confident and best == last) else int(confident)
         self._streak[int(segment_id)] = (best, count)
         if count >= p.early_frames and elapsed_frames >= p.min_early_frames:
             self._decided.add(key)
-            self._accepted_dynamic.add(int(segment_id))
+            self._classified.add(int(segment_id))
             self._streak.pop(int(segment_id), None)
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), True,
                             int(elapsed_frames))
@@ -199,7 +210,7 @@ class DecisionRule:
     def reset(self) -> None:
         """Forget every segment (the segmentation restarted and reuses ids)."""
         self._decided.clear()
-        self._accepted_dynamic.clear()
+        self._classified.clear()
         self._streak.clear()
 
     def abort(self, segment_id: int) -> None:

@@ -1,0 +1,204 @@
+"""The decision stage without ROS: settle wait, end-pose dwell after any classified block, NG, input checks."""
+import numpy as np
+import pytest
+
+from gesture_hri.data.uc2017 import NON_GESTURE
+from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams
+from gesture_hri.online.decision_stage import DecisionStage
+from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START
+
+SG = ("SG1", "SG2", "SG3")
+DG = ("DG1", "DG2", NON_GESTURE)
+MS = 1_000_000
+SG1 = [0.9, 0.05, 0.05]
+
+
+def stage(**params):
+    notices = []
+    values = dict(tau_static=0.5, tau_dynamic=0.6, tau_early=0.9, early_frames=3, min_early_frames=3,
+                  end_pose_dwell_s=1.0)
+    values.update(params)
+    s = DecisionStage(DecisionParams(**values), settle_timeout_s=0.3,
+                      report=lambda cause, message: notices.append((cause, message)))
+    return s, notices
+
+
+def block(s, k, t_ms, final=None, length_ms=800):
+    """Block k from t_ms to t_ms + length_ms; its final scores (None: unscored); the decisions."""
+    out = s.segment_event(DYNAMIC_START, k)
+    out += s.segment_event(DYNAMIC_END, k)
+    out += s.scores(DYNAMIC, k, [] if final is None else final, DG, (t_ms + length_ms) * MS, 80, True)
+    return out
+
+
+def hold(s, from_ms, to_ms):
+    """Clock ticks every 10 ms of stream time; the decisions they give."""
+    return [d for t in range(from_ms, to_ms + 1, 10) for d in s.tick(t * MS)]
+
+
+def labels(decisions):
+    return [d.label for d in decisions]
+
+
+def test_end_pose_of_a_rejected_dynamic_gesture_is_no_command_but_a_held_static_gesture_is():
+    s, _ = stage()
+    assert block(s, 1, 0, final=[0.5, 0.3, 0.2]) == []  # below tau_dynamic: rejected
+    assert s.scores(STATIC, 1, [0.1, 0.1, 0.8], SG, 800 * MS) == []  # the open hand it ended in: waits
+    assert hold(s, 800, 1500) == []
+    assert block(s, 2, 1600, final=[0.55, 0.4, 0.05]) == []  # the hand moved on: that was only the end pose
+    assert hold(s, 1600, 2300) == [] and s.pending == 0
+    # A static gesture that follows a rejected block and is held is taken, end_pose_dwell_s later.
+    assert s.scores(STATIC, 2, SG1, SG, 2400 * MS) == []
+    d = hold(s, 2400, 3600)
+    assert labels(d) == ["SG1"] and d[0].stamp_ns == 3400 * MS
+
+
+def test_non_gesture_class_is_never_accepted_and_counts_as_a_rejected_block():
+    s, _ = stage()
+    ng = [0.02, 0.03, 0.95]
+    for n in range(1, 30):  # a confident NG streak never commits early
+        assert s.scores(DYNAMIC, 1, ng, DG, n * 10 * MS, n) == [] if n > 1 else True
+        if n == 1:
+            s.segment_event(DYNAMIC_START, 1)
+    s.segment_event(DYNAMIC_END, 1)
+    assert s.scores(DYNAMIC, 1, ng, DG, 300 * MS, 30, True) == []  # nor at the block's end
+    assert s.scores(STATIC, 1, SG1, SG, 300 * MS) == [] and s.pending == 1  # its end pose waits out the dwell
+    assert labels(hold(s, 300, 1300)) == ["SG1"]
+    # A dynamic gesture whose class is not NG is still accepted early; NG in the streak breaks it.
+    s.segment_event(DYNAMIC_START, 2)
+    seq = [[0.95, 0.0, 0.05]] * 2 + [ng] + [[0.95, 0.0, 0.05]] * 3
+    out = [d for n, p in enumerate(seq, 1) for d in s.scores(DYNAMIC, 2, p, DG, (2000 + n) * MS, n)]
+    assert [(d.label, d.early, d.elapsed_frames) for d in out] == [("DG1", True, 6)]
+
+
+def test_static_sample_waits_for_the_outcome_of_the_block_it_ends():
+    s, _ = stage()
+    s.segment_event(DYNAMIC_START, 1)
+    s.segment_event(DYNAMIC_END, 1)
+    assert s.scores(STATIC, 1, SG1, SG, 800 * MS, now=10.0) == [] and s.pending == 1  # the final is not in yet
+    assert labels(s.scores(DYNAMIC, 1, [0.8, 0.1, 0.1], DG, 800 * MS, 80, True)) == ["DG1"]
+    assert hold(s, 800, 1700) == []
+    assert labels(hold(s, 1800, 1800)) == ["SG1"]
+    # An unscored block (too small a motion) is no gesture: the sample that ends it is decided at once.
+    s.segment_event(DYNAMIC_START, 2)
+    s.segment_event(DYNAMIC_END, 2)
+    assert s.scores(STATIC, 2, SG1, SG, 2500 * MS, now=11.0) == []
+    d = s.scores(DYNAMIC, 2, [], DG, 2500 * MS, 20, True)
+    assert labels(d) == ["SG1"] and d[0].stamp_ns == 2500 * MS
+    # An aborted block: nothing to wait for either.
+    s.segment_event(DYNAMIC_START, 3)
+    assert s.scores(STATIC, 3, SG1, SG, 3000 * MS, now=12.0) == []
+    assert labels(s.segment_event(DYNAMIC_ABORT, 3)) == ["SG1"]
+
+
+def test_settle_timeout_is_wall_clock_and_the_sample_then_waits_out_the_dwell():
+    s, notices = stage()
+    s.segment_event(DYNAMIC_START, 1)
+    s.segment_event(DYNAMIC_END, 1)
+    assert s.scores(STATIC, 1, SG1, SG, 800 * MS, now=100.0) == []
+    assert s.expire(100.29) == [] and s.settle_timeouts == 0
+    assert hold(s, 800, 2000) == []  # stream time alone does not end the wait
+    d = s.expire(100.3)  # the wait ends; the sample, held 1.2 s already, has waited out the dwell
+    assert labels(d) == ["SG1"] and d[0].stamp_ns == 2000 * MS
+    assert s.settle_timeouts == 1 and notices[-1][0] == "settle_timeout"
+    s.segment_event(DYNAMIC_START, 2)
+    s.segment_event(DYNAMIC_END, 2)
+    s.scores(STATIC, 2, SG1, SG, 2500 * MS, now=101.0)
+    assert s.expire(101.3) == [] and s.pending == 1  # timed out at once: the dwell is still to wait
+    assert labels(hold(s, 2500, 3500)) == ["SG1"]
+    # Offline (no wall clock given) a wait never times out.
+    s.segment_event(DYNAMIC_START, 3)
+    s.segment_event(DYNAMIC_END, 3)
+    s.scores(STATIC, 3, SG1, SG, 4000 * MS)
+    assert s.expire(1e12) == [] and s.pending == 1
+
+
+def test_a_block_too_small_to_score_costs_no_dwell():
+    s, _ = stage()
+    assert block(s, 1, 0, final=None) == []
+    assert labels(s.scores(STATIC, 1, SG1, SG, 800 * MS)) == ["SG1"]
+    off, _ = stage(end_pose_dwell_s=0.0)  # dwell off: decided at once after any block
+    assert block(off, 1, 0, final=[0.5, 0.3, 0.2]) == []
+    assert labels(off.scores(STATIC, 1, SG1, SG, 800 * MS)) == ["SG1"]
+
+
+BAD = [
+    ("length_mismatch", dict(kind=STATIC, proba=[0.9, 0.1], names=SG)),
+    ("empty", dict(kind=STATIC, proba=[], names=SG)),
+    ("empty", dict(kind=DYNAMIC, proba=[], names=DG, final=False)),
+    ("empty", dict(kind=STATIC, proba=[], names=())),
+    ("not_finite", dict(kind=STATIC, proba=[np.nan, 0.5, 0.5], names=SG)),
+    ("not_finite", dict(kind=DYNAMIC, proba=[np.inf, 0.0, 0.0], names=DG, final=True)),
+    ("out_of_range", dict(kind=STATIC, proba=[1.5, -0.5, 0.0], names=SG)),
+    ("unknown_label", dict(kind=STATIC, proba=[0.9, 0.1], names=("SG1", "thumbs_up"))),
+    ("unknown_label", dict(kind=DYNAMIC, proba=[0.9, 0.1], names=("SG1", "SG2"))),  # static names, dynamic scores
+    ("duplicate_label", dict(kind=STATIC, proba=[0.5, 0.5], names=("SG1", "SG1"))),
+    ("bad_kind", dict(kind=7, proba=[0.9, 0.1], names=("SG1", "SG2"))),
+]
+
+
+@pytest.mark.parametrize("cause,bad", BAD)
+def test_invalid_scores_are_dropped_counted_by_cause_and_reported(cause, bad):
+    s, notices = stage()
+    s.segment_event(DYNAMIC_START, 1)
+    s.segment_event(DYNAMIC_END, 1)
+    final = bad.get("final", False)
+    for _ in range(3):
+        assert s.scores(bad["kind"], 1, bad["proba"], bad["names"], 800 * MS, 80, final) == []
+    assert dict(s.dropped) == {cause: 3}
+    assert [c for c, _ in notices] == [cause] * 3 and "dropped" in notices[0][1]
+    # The stage carries on: the good sequence after it is decided.
+    assert labels(s.scores(DYNAMIC, 1, [0.9, 0.05, 0.05], DG, 800 * MS, 80, True)) == ["DG1"]
+    s.scores(STATIC, 1, SG1, SG, 800 * MS)
+    assert labels(hold(s, 800, 1800)) == ["SG1"]
+
+
+def test_unknown_segment_event_is_dropped_and_restarted_ids_start_over():
+    s, notices = stage()
+    s.segment_event(9, 1)
+    assert dict(s.dropped) == {"bad_event": 1}
+    for k in (1, 2, 3):
+        block(s, k, 1000 * k, final=None)
+    s.segment_event(DYNAMIC_START, 1)  # ids restarted: the segmentation restarted
+    assert notices[-1][0] == "restart"
+    s.segment_event(DYNAMIC_END, 1)
+    assert labels(s.scores(DYNAMIC, 1, [0.9, 0.05, 0.05], DG, 5000 * MS, 80, True)) == ["DG1"]
+
+
+def test_offline_pipeline_decides_through_the_stage():
+    """OnlineRecognizer's decisions are the stage's: a rejected NG block's end pose is no command offline either."""
+    from gesture_hri.online.pipeline import OnlineRecognizer
+    from gesture_hri.online.segmentation import SegmentationParams
+
+    class Models:
+        static_class_names, dynamic_class_names = SG, DG
+
+        def dynamic_start(self):
+            return None
+
+        def dynamic_step(self, state, frame):
+            return np.array([0.3, 0.3, 0.4])
+
+        def classify_full(self, sample):
+            return np.array([0.01, 0.01, 0.98])  # NG
+
+        def classify_static(self, frame):
+            return np.array(SG1)
+
+    rate = 100
+    x = np.concatenate([np.zeros(rate), np.linspace(0, 40, rate), np.full(int(0.5 * rate), 40.0),  # DG, 0.5 s still
+                        np.linspace(40, 10, rate // 2), np.full(3 * rate, 10.0)])  # a transition, then SG1 held 3 s
+    frames = np.zeros((len(x), 28))
+    frames[:, 0] = x
+    stamps = np.arange(len(x)) * 10 * MS
+    params = dict(tau_static=0.5, tau_dynamic=0.5, early_commit=False, end_pose_dwell_s=1.5)
+    rec = OnlineRecognizer(Models(), SegmentationParams(), DecisionParams(**params), min_excursion_cm=8.0)
+    run = rec.run(stamps, frames)
+    ends = [e for e in run.events if e.event == DYNAMIC_END]
+    assert len(ends) == 2, run.events
+    # Block 1 (NG) and block 2 (the transition back, 30 cm: classified, NG too) give no decision; the first
+    # end pose (0.5 s) is dropped; the SG held 3 s after block 2 is taken end_pose_dwell_s after its sample.
+    assert labels(run.decisions) == ["SG1"], run.decisions
+    assert run.decisions[0].segment_id == 2 and run.dropped == {}
+    sample = next(e for e in run.events if e.event == 2 and e.segment_id == 2)
+    assert run.decisions[0].stamp_ns - sample.stamp_ns == pytest.approx(1.5e9, abs=0.1e9)
