@@ -66,3 +66,60 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
     time.sleep(1.0)
     assert [m.label for _, m in decisions] == ["DG1", "SG1", "DG1"]
     nodes.assert_alive()
+
+
+BAD_STATIC = {  # cause -> (class names, scores, kind)
+    "length_mismatch": (["SG1", "SG2"], [0.5, 0.3, 0.2], GestureScores.STATIC),
+    "empty": ([], [], GestureScores.STATIC),
+    "not_finite": (["SG1", "SG2"], [float("nan"), 0.5], GestureScores.STATIC),
+    "unknown_label": (["SG1", "SG99"], [0.9, 0.1], GestureScores.STATIC),
+    "wrong_topic": (["DG1", "DG2"], [0.9, 0.1], GestureScores.DYNAMIC),
+}
+BAD_DYNAMIC = {
+    "length_mismatch": (["DG1"], [0.9, 0.1], False),
+    "empty": (["DG1", "DG2"], [], False),  # empty scores are only an unscored block's final
+    "not_finite": (["DG1", "DG2"], [float("inf"), 0.0], True),
+    "unknown_label": (["SG1", "SG2"], [0.9, 0.1], True),
+}
+N_BAD = 10  # of each
+
+
+def test_bad_score_messages_are_dropped_counted_and_logged_throttled_and_the_node_carries_on(nodes, probe):
+    decisions = probe.collect(GestureDecision, "/gesture/decision", qos.RELIABLE)
+    nodes.start("decision", "decision", params={"tau_static": 0.5, "tau_dynamic": 0.5, "early_commit": False})
+    static = probe.node.create_publisher(GestureScores, "/gesture/static_scores", qos.RELIABLE)
+    dynamic = probe.node.create_publisher(GestureScores, "/gesture/dynamic_scores", qos.RELIABLE)
+    events = probe.node.create_publisher(SegmentEvent, "/segment/events", qos.RELIABLE)
+    assert probe.wait_for(lambda: all(p.get_subscription_count() for p in (static, dynamic, events))
+                          and probe.node.count_publishers("/gesture/decision"), timeout=20)
+
+    def scores(pub, kind, names, values, segment, final=False):
+        msg = GestureScores(kind=kind, class_names=names, scores=values, segment_id=segment, elapsed_frames=80,
+                            final=final)
+        msg.header.stamp = from_ns(T0 + segment * 1000 * MS)
+        pub.publish(msg)
+
+    def good(static_segment, dynamic_segment):  # decided at once whatever order the two topics deliver them in
+        scores(static, GestureScores.STATIC, ["SG1", "SG2"], [0.2, 0.8], static_segment)
+        scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2", "NG"], [0.1, 0.8, 0.1], dynamic_segment, final=True)
+
+    good(5, 6)  # both topics delivered both ways before the bad messages
+    assert probe.wait_for(lambda: len(decisions) == 2, timeout=10), decisions
+    for _ in range(N_BAD):
+        for names, values, kind in BAD_STATIC.values():
+            scores(static, kind, names, values, 0)
+        for names, values, final in BAD_DYNAMIC.values():
+            scores(dynamic, GestureScores.DYNAMIC, names, values, 1, final)
+        events.publish(SegmentEvent(event=9, segment_id=1))
+    good(7, 8)  # after them on the same topics, which keep their order
+    assert probe.wait_for(lambda: len(decisions) == 4, timeout=10), decisions
+    assert [(m.label, m.segment_id) for _, m in decisions[2:]] in ([("SG2", 7), ("DG2", 8)], [("DG2", 8), ("SG2", 7)])
+    nodes.assert_alive()
+    assert nodes.stop("decision") == 0
+    log = nodes.log("decision")
+    exit_line = [line for line in log.splitlines() if "inputs dropped:" in line][-1]
+    for cause in set(BAD_STATIC) | set(BAD_DYNAMIC) | {"bad_event"}:
+        lines = [line for line in log.splitlines() if f"decision.{cause}]" in line]
+        assert 1 <= len(lines) <= 3, (cause, lines)  # throttled per cause: not one line per message
+        assert f"{cause} " in exit_line, exit_line  # counted
+    assert f"length_mismatch {2 * N_BAD}" in exit_line and f"bad_event {N_BAD}" in exit_line, exit_line

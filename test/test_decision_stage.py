@@ -202,3 +202,19 @@ def test_offline_pipeline_decides_through_the_stage():
     assert run.decisions[0].segment_id == 2 and run.dropped == {}
     sample = next(e for e in run.events if e.event == 2 and e.segment_id == 2)
     assert run.decisions[0].stamp_ns - sample.stamp_ns == pytest.approx(1.5e9, abs=0.1e9)
+
+
+def test_a_clock_tick_from_the_future_neither_completes_a_dwell_nor_stops_the_clock():
+    s, notices = stage()
+    block(s, 1, 0, final=[0.9, 0.05, 0.05])
+    s.scores(STATIC, 1, SG1, SG, 800 * MS)
+    hold(s, 800, 1000)
+    year = 365 * 24 * 3600 * 1000
+    assert s.tick((1000 + year) * MS) == [] and s.tick((1000 - year) * MS) == []  # one bad stamp each way
+    assert dict(s.dropped) == {"clock_jump": 2} and notices[-1][0] == "clock_jump"
+    assert hold(s, 1010, 1790) == []
+    assert labels(hold(s, 1800, 1800)) == ["SG1"]  # the dwell on the stream's true clock
+    # The stream really jumped (a long gap): ticks that go on from the jump reset the clock.
+    far = 100_000
+    assert [s.tick((far + 10 * i) * MS) for i in range(5)] == [[]] * 5
+    assert s.clock_ns == (far + 40) * MS and s.dropped["clock_jump"] == 6

@@ -8,7 +8,8 @@ so offline scores are the live behaviour. Inputs, in any order the topics delive
   an invalid one (names and scores of different lengths, empty, NaN or out of
   [0, 1], duplicate or unknown class names, unknown kind) is dropped and counted
   by cause, and `report(cause, message)` is called;
-- `tick`: the stream's clock (newest motion-state stamp), which times the end-pose dwell;
+- `tick`: the stream's clock (newest motion-state stamp), which times the end-pose dwell
+  (a tick that jumps more than ``MAX_CLOCK_STEP_S`` is dropped until the stream confirms it);
 - `expire`: wall-clock time, driven by the node's timer; ends the settle wait below.
 
 The settle wait: a static sample that ends block k waits for block k's outcome
@@ -36,6 +37,8 @@ from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_
 STATIC_LABELS = SG_CLASS_NAMES
 DYNAMIC_LABELS = DG_CLASS_NAMES + (NON_GESTURE,)
 PROBA_TOLERANCE = 1e-3  # float32 scores may stray this far outside [0, 1]
+MAX_CLOCK_STEP_S = 1.0  # a clock tick further than this from the clock is suspect (motion states come every 10 ms)
+RESYNC_TICKS = 5  # consecutive suspect ticks that agree with each other reset the clock
 
 
 class DecisionStage:
@@ -53,6 +56,7 @@ class DecisionStage:
         self.dropped: Counter = Counter()  # invalid inputs by cause
         self.settle_timeouts = 0
         self.clock_ns = 0  # the stream's clock: newest tick
+        self._jump: list[int] = []  # consecutive ticks far from the clock
         self._waiting: dict[int, tuple[ScoreInput, float]] = {}  # segment -> (static sample, wall-clock deadline)
         self._dwelling: dict[int, ScoreInput] = {}  # segment -> static sample waiting out the dwell
 
@@ -142,8 +146,23 @@ class DecisionStage:
         return None
 
     def tick(self, stream_ns: int) -> list:
-        """The stream's clock advanced to ``stream_ns``: decide the samples that have been held for the dwell."""
-        self.clock_ns = max(self.clock_ns, int(stream_ns))
+        """The stream's clock advanced to ``stream_ns``: decide the samples that have been held for the dwell.
+
+        A tick more than ``MAX_CLOCK_STEP_S`` away from the clock (a stamp from the future or the past) is dropped
+        (cause ``clock_jump``): it must not complete a dwell at once, nor hold every later one. ``RESYNC_TICKS``
+        consecutive ticks that go on from it (the stream really jumped: a restart, a long gap) reset the clock.
+        """
+        stream_ns = int(stream_ns)
+        if self.clock_ns and abs(stream_ns - self.clock_ns) > MAX_CLOCK_STEP_S * 1e9:
+            step = stream_ns - self._jump[-1] if self._jump else -1
+            self._jump = self._jump + [stream_ns] if 0 <= step <= MAX_CLOCK_STEP_S * 1e9 else [stream_ns]
+            if len(self._jump) < RESYNC_TICKS:
+                self.drop("clock_jump", f"clock tick {(stream_ns - self.clock_ns) * 1e-9:+.3f} s away from the "
+                                        f"stream's clock")
+                return []
+            self.clock_ns = stream_ns  # resynchronised
+        self._jump = []
+        self.clock_ns = max(self.clock_ns, stream_ns)
         decisions = []
         for k, score in list(self._dwelling.items()):
             held_s = (self.clock_ns - score.stamp_ns) * 1e-9
@@ -170,6 +189,7 @@ class DecisionStage:
         """Forget every segment (the segmentation restarted and reuses ids)."""
         self.rule.reset()
         self.gate = MotionGate()
+        self.clock_ns, self._jump = 0, []
         self._waiting.clear()
         self._dwelling.clear()
 
