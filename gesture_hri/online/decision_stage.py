@@ -157,8 +157,9 @@ class DecisionStage:
             step = stream_ns - self._jump[-1] if self._jump else -1
             self._jump = self._jump + [stream_ns] if 0 <= step <= MAX_CLOCK_STEP_S * 1e9 else [stream_ns]
             if len(self._jump) < RESYNC_TICKS:
-                self.drop("clock_jump", f"clock tick {(stream_ns - self.clock_ns) * 1e-9:+.3f} s away from the "
-                                        f"stream's clock")
+                self.drop("clock_jump", f"clock tick {(stream_ns - self.clock_ns) * 1e-9:+.3f} s from the stream's "
+                                        f"clock (a gap in the stream, or a bad stamp) until {RESYNC_TICKS} in a row "
+                                        f"confirm it")
                 return []
             self.clock_ns = stream_ns  # resynchronised
         self._jump = []
