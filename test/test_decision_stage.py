@@ -202,6 +202,13 @@ def test_offline_pipeline_decides_through_the_stage():
     assert run.decisions[0].segment_id == 2 and run.dropped == {}
     sample = next(e for e in run.events if e.event == 2 and e.segment_id == 2)
     assert run.decisions[0].stamp_ns - sample.stamp_ns == pytest.approx(1.5e9, abs=0.1e9)
+    # Decision calibration replays the recorded stage inputs: the same decisions, the dwell included.
+    from gesture_hri.online.decision_calibration import ScoreRecord, replay_decisions
+
+    record = ScoreRecord(run.scores, [], stamps, np.zeros(len(x)), run.trace)
+    assert replay_decisions(record, DecisionParams(**params)) == run.decisions
+    no_dwell = replay_decisions(record, DecisionParams(**{**params, "end_pose_dwell_s": 0.0}))
+    assert [d.segment_id for d in no_dwell] == [1, 2]  # without it the first end pose would be a command
 
 
 def test_a_clock_tick_from_the_future_neither_completes_a_dwell_nor_stops_the_clock():

@@ -1,9 +1,11 @@
 """Calibration of the decision thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames).
 
 The decision rule does not feed back into segmentation or classification, so the
-classifier outputs of a stream (`PipelineRun.scores`) are recorded once per
-calibration stream and the rule is replayed on them for every candidate
-parameter set (`replay_decisions`). `fit_decision_params` searches a grid and
+inputs of the decision stage on a stream (`PipelineRun.trace`: segment events,
+classifier outputs, clock ticks) are recorded once per calibration stream and
+replayed through a `DecisionStage` (the node's and the offline scorer's, settle
+wait and end-pose dwell included) for every candidate parameter set
+(`replay_decisions`). `fit_decision_params` searches a grid and
 keeps the set with the best pooled event F1 among those whose early commits are
 at least ``min_early_precision`` correct (a set without early commits always
 qualifies). Static and dynamic decisions are independent, so the two parts of
@@ -19,7 +21,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule
+from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams
+from gesture_hri.online.decision_stage import DecisionStage
 from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 
@@ -40,6 +43,7 @@ class ScoreRecord:
     events: list  # GestureEvent
     truth_stamps_ns: np.ndarray
     phase: np.ndarray
+    trace: list | None = None  # the stage's inputs (`PipelineRun.trace`); None: ``scores`` alone, in order
 
 
 @dataclass(frozen=True)
@@ -64,13 +68,29 @@ def record_scores(models, segmentation, stream, fused, buffer_frames: int = 64,
     """Run the pipeline on a composed ``stream`` (fused frames ``fused``) and keep its classifier outputs."""
     run = OnlineRecognizer(models, segmentation, DecisionParams(), buffer_frames, min_excursion_cm).run(
         fused.stamps_ns, fused.frames)
-    return ScoreRecord(run.scores, list(stream.events), np.asarray(stream.glove_stamps), np.asarray(stream.truth.phase))
+    return ScoreRecord(run.scores, list(stream.events), np.asarray(stream.glove_stamps), np.asarray(stream.truth.phase),
+                       run.trace)
 
 
 def replay_decisions(record: ScoreRecord, params: DecisionParams, kinds=(STATIC, DYNAMIC)) -> list:
-    """The decisions the rule with ``params`` takes on a recorded stream (only inputs of ``kinds``)."""
-    rule = DecisionRule(params)
-    return [d for d in (rule.apply(s) for s in record.scores if s.kind in kinds) if d is not None]
+    """The decisions of a `DecisionStage` with ``params`` on a recorded stream (decisions of ``kinds`` only).
+
+    Dynamic decisions depend on nothing but the dynamic scores (their motion check is in
+    the record), so a dynamic-only replay skips the rest; static decisions depend on the
+    blocks' outcomes and the stream clock (the end-pose dwell): the whole trace is replayed.
+    """
+    trace = record.trace if record.trace is not None else [("score", s) for s in record.scores]
+    if tuple(kinds) == (DYNAMIC,):
+        trace = [item for item in trace if item[0] == "score" and item[1].kind == DYNAMIC]
+    stage, decisions = DecisionStage(params), []
+    for item in trace:
+        if item[0] == "score":
+            decisions += stage.apply(item[1])
+        elif item[0] == "event":
+            decisions += stage.segment_event(item[1], item[2])
+        else:
+            decisions += stage.tick(item[1])
+    return [d for d in decisions if d.kind in kinds]
 
 
 def _counts(records, params, kinds) -> tuple[int, int, int, int]:

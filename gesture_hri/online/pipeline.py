@@ -28,6 +28,8 @@ class PipelineRun:
     states: list = field(default_factory=list)  # (stamp_ns, state) per measured frame
     scores: list = field(default_factory=list)  # ScoreInput: every valid classifier output given to the stage
     dropped: dict = field(default_factory=dict)  # invalid classifier outputs by cause (DecisionStage.dropped)
+    trace: list = field(default_factory=list)  # the stage's inputs in order: ("event", kind, segment), ("score",
+    #                                            ScoreInput), ("tick", stamp_ns): replayed by decision calibration
 
 
 class OnlineRecognizer:
@@ -61,6 +63,7 @@ class OnlineRecognizer:
         def give(kind, segment_id, proba, names, elapsed_frames, final):
             score = stage.check(kind, segment_id, proba, names, stamp_ns, elapsed_frames, final)
             if score is not None:
+                out.trace.append(("score", score))
                 if score.proba.size:  # the record of classifier outputs (decision calibration)
                     out.scores.append(score)
                 decisions.extend(stage.apply(score))
@@ -71,6 +74,7 @@ class OnlineRecognizer:
         scores = self.dynamic.add_frame(stamp_ns, frame)
         for event in result.events:
             out.events.append(event)
+            out.trace.append(("event", event.event, event.segment_id))
             decisions.extend(stage.segment_event(event.event, event.segment_id))
             if event.event == DYNAMIC_START:
                 scores = self.dynamic.start(event.segment_id, event.start_stamp_ns)
@@ -88,5 +92,6 @@ class OnlineRecognizer:
         if scores is not None:
             give(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, scores.elapsed_frames, False)
         if result.measure is not None:  # the motion state: the stream's clock, as the decision node's
+            out.trace.append(("tick", result.stamp_ns))
             decisions.extend(stage.tick(result.stamp_ns))
         return decisions
