@@ -15,12 +15,8 @@ MS = 1_000_000
 
 @pytest.fixture(scope="module")
 def data():
-    from gesture_hri.data.locate import DataNotFoundError
-
-    try:
-        return load_gesture_data()
-    except DataNotFoundError as exc:
-        pytest.skip(f"UC2017 data not available: {exc}")
+    """UC2017 static gestures, or the SYNTHETIC ones without the files (the composer's own fallback)."""
+    return load_gesture_data()
 
 
 @pytest.fixture(scope="module")
@@ -318,8 +314,13 @@ def test_composed_stream_longer_than_max_duration_stops_with_a_clear_error(data)
 
 
 def test_scenario_errors_that_need_the_data(data):
-    with pytest.raises(ScenarioError, match=r"subjects: subject 99 not in the static data"):
-        compose_dict(base_scenario(subjects=[99]), data)
+    if data[0].synthetic:  # scenario subjects are mapped onto the synthetic ones: only their number can be wrong
+        n = len(np.unique(data[0].subjects))
+        with pytest.raises(ScenarioError, match=rf"subjects: {n + 1} subjects, the synthetic static set has {n}"):
+            compose_dict(base_scenario(subjects=list(range(1, n + 2))), data)
+    else:
+        with pytest.raises(ScenarioError, match=r"subjects: subject 99 not in the static data"):
+            compose_dict(base_scenario(subjects=[99]), data)
     absent = int(max(data[1].subjects)) + 1
     with pytest.raises(ScenarioError, match=rf"dg_subjects: subject {absent} not in the dynamic data"):
         compose_dict(base_scenario(dg_subjects=[absent]), data)

@@ -274,6 +274,7 @@ def test_find_data_dir_order(tmp_path, monkeypatch):
     repo.mkdir(parents=True)
     monkeypatch.setattr(locate, "REPO_ROOT", repo)
     monkeypatch.delenv(locate.ENV_VAR, raising=False)
+    monkeypatch.delenv(locate.SEARCH_ENV_VAR, raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
 
@@ -294,6 +295,33 @@ def test_find_data_dir_order(tmp_path, monkeypatch):
     explicit = _data(tmp_path / "explicit", locate.STATIC_QUATERNION_FILE)
     assert find_data_dir(explicit) == explicit
     assert find_data_dir(str(explicit)) == explicit
+
+
+def test_data_search_off_hides_shared_folders_and_cache_but_not_explicit_dirs(tmp_path, monkeypatch):
+    repo = tmp_path / "work" / "repo"
+    monkeypatch.setattr(locate, "REPO_ROOT", repo)
+    monkeypatch.delenv(locate.ENV_VAR, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    for directory in (repo / "shared" / "data" / "uc2017", tmp_path / "work" / "shared" / "data" / "uc2017",
+                      tmp_path / "cache" / "gesture_hri" / "uc2017"):
+        _data(directory)
+    monkeypatch.setenv(locate.SEARCH_ENV_VAR, "off")
+    with pytest.raises(DataNotFoundError, match=r"not searched: \$GESTURE_HRI_DATA_SEARCH=off") as err:
+        find_data_dir()
+    assert str(tmp_path) not in str(err.value)  # none of the (data-holding) folders was tried
+    from gesture_hri.data.sources import locate_data_dir
+
+    assert locate_data_dir() is None  # compose, train and the scripts take the SYNTHETIC fallback
+    explicit = _data(tmp_path / "explicit")
+    assert find_data_dir(explicit) == explicit
+    monkeypatch.setenv(locate.ENV_VAR, str(explicit))
+    assert find_data_dir() == explicit
+    monkeypatch.delenv(locate.ENV_VAR)
+    monkeypatch.setenv(locate.SEARCH_ENV_VAR, "On")
+    assert find_data_dir() == repo / "shared" / "data" / "uc2017"
+    monkeypatch.setenv(locate.SEARCH_ENV_VAR, "nope")
+    with pytest.raises(DataNotFoundError, match="must be 'on' or 'off'"):
+        find_data_dir()
 
 
 def test_find_data_dir_explicit_and_env_must_hold_data(tmp_path, monkeypatch):

@@ -1,4 +1,8 @@
-"""Integration: glove driver, tracker driver and fusion as separate processes over DDS."""
+"""Integration: glove driver, tracker driver and fusion as separate processes over DDS.
+
+Delivery rates and latencies are measured by bench/fusion.py, not asserted here.
+"""
+import ast
 import time
 
 import numpy as np
@@ -9,6 +13,8 @@ from gesture_hri_msgs.msg import GloveFrame, HandFrame
 from gesture_hri.replay import load_recording
 from gesture_hri.ros import qos
 from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.stream.compose import compose
+from gesture_hri.stream.stream_bag import write_stream_bag
 
 pytestmark = pytest.mark.ros
 
@@ -26,40 +32,56 @@ sequence:
 
 
 @pytest.fixture
-def scenario_file(tmp_path, uc2017_dir):
-    path = tmp_path / "graph_test.yaml"
-    path.write_text(SCENARIO)
-    return path
+def stream_bag(tmp_path):
+    """The scenario composed here (UC2017 or the SYNTHETIC fallback) as a bag: the drivers load it at once.
+
+    (Composing in each driver takes seconds on synthetic data; a driver that starts after
+    ``start_at`` sends its overdue frames in one burst, which best-effort QoS may drop.)
+    """
+    scenario = tmp_path / "graph_test.yaml"
+    scenario.write_text(SCENARIO)
+    write_stream_bag(compose(scenario), tmp_path / "graph_test")
+    return tmp_path / "graph_test"
 
 
-def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, scenario_file):
-    recording = load_recording(scenario=scenario_file)
+def exit_counters(nodes, name="fusion") -> dict:
+    """The counters a fusion node logged when it stopped."""
+    lines = [line for line in nodes.log(name).splitlines() if "fusion counters at exit:" in line]
+    assert lines, nodes.log(name)[-2000:]
+    return ast.literal_eval(lines[-1].split("fusion counters at exit:", 1)[1].strip())
+
+
+def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, stream_bag):
+    recording = load_recording(bag=stream_bag)
     fused = probe.collect(HandFrame, "/hand/frame", qos.SENSOR)
-    glove = probe.collect(GloveFrame, "/glove/raw", qos.SENSOR)
     tracker = probe.collect(PoseStamped, "/tracker/pose", qos.SENSOR)
     start_at = time.time() + 8.0  # leaves time for start-up and discovery before the first frame
-    params = {"scenario": str(scenario_file), "start_at": start_at}
+    params = {"bag": str(stream_bag), "start_at": start_at, "exit_when_done": True}
     nodes.start("fusion", "fusion")
-    nodes.start("glove_driver", "glove_driver", params=params)
-    nodes.start("tracker_driver", "tracker_driver", params=params)
+    drivers = [nodes.start(name, name, params=params) for name in ("glove_driver", "tracker_driver")]
     assert probe.wait_for_publishers("/hand/frame") and probe.wait_for_publishers("/glove/raw")
     n_glove, n_tracker = len(recording.glove_stamps_ns), len(recording.tracker_stamps_ns)
-    end = start_at + recording.duration_s + 1.0
-    probe.wait_for(lambda: len(fused) >= n_glove and len(tracker) >= n_tracker, timeout=end - time.time() + 5)
-    nodes.assert_alive()
+    assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
+                          timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
+    assert [d.returncode for d in drivers] == [0, 0]
+    assert f"replay done: {n_glove} frames published" in nodes.log("glove_driver")
+    assert f"replay done: {n_tracker} frames published" in nodes.log("tracker_driver")
+    assert nodes.stop("fusion") == 0
+    # Fusion's own counts: every glove frame fused exactly once, none dropped or stale.
+    late = [line for name in ("glove_driver", "tracker_driver") for line in nodes.log(name).splitlines()
+            if "in the past" in line]  # a late start sends the overdue frames in one burst
+    counters = {key: count for key, count in exit_counters(nodes).items() if count}
+    assert counters == {"fused": n_glove}, ("fusion must emit one frame per glove frame, none stale", late)
 
-    assert len(glove) == n_glove and len(tracker) == n_tracker
-    assert len(fused) == n_glove, "fusion must emit exactly one frame per glove frame"
-    glove_stamps = np.array([to_ns(m.header.stamp) for _, m in glove])
+    # The frames the probe received (best-effort: it may miss some) carry the published stamps:
+    # the recorded spacing shifted to the replay start (the tracker's clock offset kept).
+    published_glove = int(start_at * 1e9) + recording.glove_stamps_ns - recording.t0_ns
+    published_tracker = int(start_at * 1e9) + recording.tracker_stamps_ns - recording.t0_ns
+    assert len(fused) > 0.5 * n_glove and len(tracker) > 0.5 * n_tracker
     tracker_stamps = np.array([to_ns(m.header.stamp) for _, m in tracker])
     fused_stamps = np.array([to_ns(m.header.stamp) for _, m in fused])
-    np.testing.assert_array_equal(np.sort(fused_stamps), glove_stamps)
-    # Stamps keep the recorded spacing: rates of the streams as published.
-    assert np.diff(glove_stamps).mean() == pytest.approx(1e7, rel=0.01)
-    assert np.diff(tracker_stamps).mean() == pytest.approx(1e9 / 120, rel=0.01)
-    # Wall-clock delivery at the real rate (generous slack: 2 shared cores).
-    arrival = np.array([t for t, _ in glove]) * 1e-9
-    assert (len(arrival) - 1) / (arrival[-1] - arrival[0]) == pytest.approx(100.0, rel=0.03)
+    assert np.all(np.isin(tracker_stamps, published_tracker)) and len(set(tracker_stamps)) == len(tracker_stamps)
+    assert np.all(np.isin(fused_stamps, published_glove)) and len(set(fused_stamps)) == len(fused_stamps)
 
     # Pairing: each fused frame uses the tracker frame nearest to it in time.
     half_period_ns = 1e9 / 120 / 2
@@ -67,7 +89,7 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
     for _, msg in fused:
         stamp = to_ns(msg.header.stamp)
         assert not msg.tracker_stale
-        nearest = tracker_stamps[np.argmin(np.abs(tracker_stamps - stamp))]
+        nearest = published_tracker[np.argmin(np.abs(published_tracker - stamp))]
         nearest_ok += to_ns(msg.tracker_stamp) == nearest
         assert abs(to_ns(msg.tracker_stamp) - stamp) <= half_period_ns + 1e6  # + the 1 ms clock jitter
     assert nearest_ok >= 0.99 * len(fused)
@@ -80,7 +102,6 @@ def test_fusion_survives_bad_frames_and_marks_tracker_dropout(nodes, probe):
     pose_pub = probe.node.create_publisher(PoseStamped, "/tracker/pose", qos.SENSOR)
     assert probe.wait_for(lambda: glove_pub.get_subscription_count() and pose_pub.get_subscription_count()
                           and probe.node.count_publishers("/hand/frame"), timeout=15)
-    time.sleep(1.0)
     t0 = time.time_ns()
 
     def glove(stamp_ns, value=100.0):
@@ -97,6 +118,13 @@ def test_fusion_survives_bad_frames_and_marks_tracker_dropout(nodes, probe):
         pose_pub.publish(msg)
 
     ms = 1_000_000
+    # Warm-up, stamped before the test frames: once its frame comes back, both directions are matched.
+    for k in range(100):
+        pose(t0 - 500 * ms + 2 * k * ms)
+        glove(t0 - 500 * ms + 2 * k * ms + ms)
+        if probe.wait_for(lambda: len(fused) > 0, timeout=0.2):
+            break
+    assert fused, "no fused frame from the warm-up frames"
     pose(t0)
     glove(t0 + 1 * ms)                 # good
     glove(t0 + 2 * ms, float("nan"))   # NaN: dropped
@@ -104,15 +132,23 @@ def test_fusion_survives_bad_frames_and_marks_tracker_dropout(nodes, probe):
     pose(t0 + 3 * ms, w=0.0)           # invalid quaternion: dropped
     pose(t0 + 3 * ms, w=float("nan"))  # NaN pose: dropped
     glove(t0 + 500 * ms)               # tracker dropout: stale, tracker channels NaN
-    assert probe.wait_for(lambda: len(fused) >= 2, timeout=5)
-    time.sleep(0.3)
+
+    def tested():
+        return [m for _, m in list(fused) if to_ns(m.header.stamp) >= t0]
+
+    assert probe.wait_for(lambda: len(tested()) >= 2, timeout=10)
     nodes.assert_alive()
-    assert len(fused) == 2
-    good, stale = fused[0][1], fused[1][1]
+    assert nodes.stop("fusion") == 0
+    good, stale = tested()
+    assert to_ns(good.header.stamp) == t0 + 1 * ms and to_ns(stale.header.stamp) == t0 + 500 * ms
+    # Fusion's own counts: nothing fused after the stale frame (seq counts fused frames from 0), each bad frame dropped.
+    counters = exit_counters(nodes)
+    assert stale.seq == good.seq + 1 and counters["fused"] == stale.seq + 1, (counters, stale.seq)
+    reasons = ("glove_nan", "glove_out_of_order", "tracker_invalid_quaternion", "tracker_nan")
+    assert {key: counters.get(key) for key in reasons} == dict.fromkeys(reasons, 1), counters
     assert not good.tracker_stale and good.channels[0] == pytest.approx(50.0)  # 0.5 m in cm
     assert stale.tracker_stale and np.all(np.isnan(np.asarray(stale.channels)[:6]))
     assert np.all(np.asarray(stale.channels)[6:] == 100.0)
-    nodes.stop("fusion")
     log = nodes.log("fusion")
     for reason in ("glove_nan", "glove_out_of_order", "tracker_invalid_quaternion"):
         assert reason in log

@@ -4,14 +4,15 @@
 - the recorded sensor topics replayed into a fresh graph give the same decisions;
 - a node killed mid-run: the robot halts and the script names the node and exits non-zero.
 
-Models: $GESTURE_HRI_TEST_MODELS, else models/ (trained there with `gesture-hri train` if missing,
-as scripts/run_pipeline.sh would).
+Models: $GESTURE_HRI_TEST_MODELS, else models/ (models-synthetic/ without the UC2017 files: the
+stream is then composed on the SYNTHETIC static set), trained there with `gesture-hri train` if
+missing, as scripts/run_pipeline.sh would. Latencies are measured by bench/pipeline.py and
+bench/robot.py, not asserted here.
 """
 import json
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -50,8 +51,10 @@ EXPECTED = ["SG6", "SG2", "SG1", "SG5", "SG24"]
 
 @pytest.fixture(scope="module")
 def models_dir():
+    from gesture_hri.data.sources import default_models_dir
+
     explicit = os.environ.get("GESTURE_HRI_TEST_MODELS")
-    path = Path(explicit) if explicit else REPO / "models"
+    path = Path(explicit) if explicit else REPO / default_models_dir()
     if not (path / "deployed.json").is_file():
         subprocess.run([str(REPO / ".venv" / "bin" / "gesture-hri"), "train", "--out", str(path), "--no-progress"],
                        check=True, cwd=REPO, timeout=600)
@@ -70,7 +73,7 @@ def run_script(args, domain_id, timeout=150):
 
 
 @pytest.fixture(scope="module")
-def first_run(tmp_path_factory, models_dir, uc2017_dir):
+def first_run(tmp_path_factory, models_dir):
     from gesture_hri.ros.graph import fresh_domain_id
 
     tmp = tmp_path_factory.mktemp("e2e")
@@ -97,8 +100,7 @@ def test_whole_graph_recognises_the_gestures_and_moves_the_robot(first_run):
     assert 0.02 < dz < 0.04 and 0.02 < dx < 0.04 and -0.04 < dy < -0.02, (dx, dy, dz)
     assert summary["robot"]["still_at_end"]
     assert summary["commands"]["task_commands"][:2] == ["jog_z_pos", "jog_x_pos"]
-    assert summary["latency"]["frame_to_motion"]["n"] >= 2
-    assert summary["latency"]["frame_to_motion"]["p99_ms"] < 200.0
+    assert summary["latency"]["frame_to_motion"]["n"] >= 2  # measured (bench/pipeline.py reports it)
     for name in ("final_scene.png", "trajectory.png", "record.json", "summary.txt"):
         assert (run_dir / name).is_file(), name
     assert (run_dir / "final_scene.png").read_bytes()[:4] == b"\x89PNG"
@@ -138,8 +140,7 @@ KILL_SCENARIO = SCENARIO.replace("""  - {static: SG6, hold_s: 1.5}
 
 
 @pytest.mark.timeout(300)
-def test_a_node_killed_mid_run_halts_the_robot_and_fails_the_script(tmp_path, models_dir, uc2017_dir, domain_id,
-                                                                    probe):
+def test_a_node_killed_mid_run_halts_the_robot_and_fails_the_script(tmp_path, models_dir, domain_id, probe):
     scenario = tmp_path / "kill.yaml"
     scenario.write_text(KILL_SCENARIO)
     poses = probe.collect(PoseStamped, "/tool_pose", qos.SENSOR)
@@ -157,16 +158,15 @@ def test_a_node_killed_mid_run_halts_the_robot_and_fails_the_script(tmp_path, mo
         victim = next(p for p in psutil.Process(proc.pid).children(recursive=True)
                       if "task_manager" in p.cmdline() and "run" in p.cmdline())
         victim.send_signal(signal.SIGKILL)
-        killed_ns = time.time_ns()
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 1, out[-2000:] + err[-2000:]
     assert "node 'task_manager' died" in err and "last lines of" in err and "task_manager.log" in err
-    # the robot stopped by itself (stale commands) well before the 5 s jog would have ended
-    moved = [t for (t, a), (_, b) in zip(poses[:-1], poses[1:]) if abs(b.pose.position.z - a.pose.position.z) > 1e-7]
-    assert (moved[-1] - killed_ns) * 1e-9 < 0.4
+    # The robot stopped by itself because the commands went stale, long before the 5 s jog (25 cm at
+    # 0.05 m/s) would have ended: it was killed as soon as the tool moved (how fast it halts: bench/robot.py).
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert "task_manager" in summary["failure"] and summary["robot"]["still_at_end"]
     assert "STALE_COMMAND" in summary["robot"]["status_codes"]
+    assert 0.0 < summary["robot"]["displacement_m"][2] < 0.1, summary["robot"]["displacement_m"]

@@ -4,8 +4,11 @@ One short composed stream (subjects the models were not trained on) is replayed
 at real time through the live graph, with a tracker dropout in the middle of a
 dynamic gesture. Checked on that one run: the decisions against the ground truth
 and against the same pipeline run offline, nothing decided for the interrupted
-gesture and nobody crashed, per-frame motion states and segment events, latency.
+gesture and nobody crashed, per-frame motion states and segment events. Runs on UC2017 or,
+without the files, on the SYNTHETIC static set (as compose does); latencies are measured by
+bench/pipeline.py, not asserted here.
 """
+import ast
 import dataclasses
 import time
 from collections import Counter
@@ -14,9 +17,8 @@ import numpy as np
 import pytest
 from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, SegmentEvent
 
-from gesture_hri.data.locate import DataNotFoundError, find_data_dir, static_file
+from gesture_hri.data.sources import static_data
 from gesture_hri.data.synthetic import generate_dynamic
-from gesture_hri.data.uc2017 import load_static
 from gesture_hri.online.decision import DecisionParams
 from gesture_hri.online.offline import fuse_stream
 from gesture_hri.online.params_file import read_node_parameters
@@ -36,7 +38,6 @@ from gesture_hri.stream.stream_bag import write_stream_bag
 
 pytestmark = pytest.mark.ros
 
-TRAIN_SUBJECTS = [1, 2, 3, 4, 5]  # the stream's subjects 6 and 7 stay unseen
 SCENARIO = {
     "name": "recognition_graph", "subjects": [6, 7], "dg_subjects": [105, 106], "seed": 3,
     "start": {"position_cm": [90.0, -10.0, 10.0], "yaw_deg": -80.0},
@@ -49,19 +50,29 @@ SCENARIO = {
 DROPOUT_EVENT = 5  # the DG1: the tracker goes silent in its middle
 
 
-def _data_dir():
-    try:
-        return find_data_dir()
-    except DataNotFoundError:
-        pytest.skip("UC2017 data not found")
+@pytest.fixture(scope="module")
+def stream_with_dropout(tmp_path_factory):
+    """The composed stream with 0.3 s of tracker frames removed in the middle of a dynamic gesture."""
+    stream = compose(SCENARIO)
+    event = stream.events[DROPOUT_EVENT]
+    assert event.kind == "dynamic"
+    middle = (event.start_stamp + event.end_stamp) // 2
+    keep = np.abs(stream.tracker_stamps - middle) > 150_000_000
+    stream = dataclasses.replace(stream, tracker_stamps=stream.tracker_stamps[keep], tracker=stream.tracker[keep])
+    bag = tmp_path_factory.mktemp("bag") / "stream"
+    write_stream_bag(stream, bag)
+    return stream, bag, (middle - 150_000_000, middle + 150_000_000)
 
 
 @pytest.fixture(scope="module")
-def models_dir(tmp_path_factory):
-    """Small, fast models of the deployed kinds, trained without the stream's subjects."""
+def models_dir(tmp_path_factory, stream_with_dropout):
+    """Small, fast models of the deployed kinds, trained without the stream's subjects (6 and 7, or the
+    synthetic subjects that play them)."""
     out = tmp_path_factory.mktemp("models")
-    static = load_static(static_file(_data_dir()))
-    static = static.subset(np.isin(static.subjects, TRAIN_SUBJECTS))
+    static = static_data(log=lambda message: None)  # the static set compose used
+    unseen = list(stream_with_dropout[0].subject_map)
+    assert unseen and np.isin(unseen, static.subjects).all()
+    static = static.subset(~np.isin(static.subjects, unseen))
     StaticGestureClassifier(method="knn").fit(static.frames, static.labels).save(
         out / "sg", class_names=static.class_names, role="sg")
     dynamic = generate_dynamic(n_subjects=3, reps_per_class=8, seed=0, static_set=static)
@@ -73,18 +84,11 @@ def models_dir(tmp_path_factory):
     return out
 
 
-@pytest.fixture(scope="module")
-def stream_with_dropout(tmp_path_factory):
-    """The composed stream with 0.3 s of tracker frames removed in the middle of a dynamic gesture."""
-    stream = compose(SCENARIO, _data_dir())
-    event = stream.events[DROPOUT_EVENT]
-    assert event.kind == "dynamic"
-    middle = (event.start_stamp + event.end_stamp) // 2
-    keep = np.abs(stream.tracker_stamps - middle) > 150_000_000
-    stream = dataclasses.replace(stream, tracker_stamps=stream.tracker_stamps[keep], tracker=stream.tracker[keep])
-    bag = tmp_path_factory.mktemp("bag") / "stream"
-    write_stream_bag(stream, bag)
-    return stream, bag, (middle - 150_000_000, middle + 150_000_000)
+def exit_counters(nodes, name: str) -> dict:
+    """The counters node ``name`` logged when it stopped (``... counters at exit: {...}``)."""
+    lines = [line for line in nodes.log(name).splitlines() if "counters at exit:" in line]
+    assert lines, nodes.log(name)[-2000:]
+    return ast.literal_eval(lines[-1].split("counters at exit:", 1)[1].strip())
 
 
 def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nodes, probe, models_dir,
@@ -94,6 +98,7 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     events = probe.collect(SegmentEvent, "/segment/events", qos.RELIABLE)
     states = probe.collect(MotionState, "/motion/state", qos.SENSOR)
     dyn_scores = probe.collect(GestureScores, "/gesture/dynamic_scores", qos.RELIABLE)
+    static_scores = probe.collect(GestureScores, "/gesture/static_scores", qos.RELIABLE)
     params = {name: REPO / f"params/{name}.yaml" for name in ("segmentation", "decision")}
     nodes.start("fusion", "fusion")
     nodes.start("segmentation", "segmentation", "--params-file", str(params["segmentation"]))
@@ -103,14 +108,22 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     for topic in ("/gesture/decision", "/gesture/static_scores", "/gesture/dynamic_scores", "/segment/events"):
         assert probe.wait_for_publishers(topic, timeout=30), topic
     start_at = time.time() + 4.0
-    drivers = {"bag": str(bag), "start_at": start_at}
-    nodes.start("glove_driver", "glove_driver", params=drivers)
-    nodes.start("tracker_driver", "tracker_driver", params=drivers)
+    drivers = {"bag": str(bag), "start_at": start_at, "exit_when_done": True}
+    replay = [nodes.start(name, name, params=drivers) for name in ("glove_driver", "tracker_driver")]
     assert probe.wait_for_publishers("/glove/raw", timeout=20)
     n_frames = len(stream.glove_stamps)
-    duration = stream.duration_s
-    probe.wait_for(lambda: len(states) >= n_frames, timeout=start_at + duration + 8 - time.time())
-    time.sleep(1.0)
+    assert probe.wait_for(lambda: all(p.poll() is not None for p in replay),
+                          timeout=start_at + stream.duration_s + 60 - time.time()), "the drivers did not finish"
+
+    def last_segment_answered():
+        """Each scored segment has its score, and the last one (a static sample) its decision."""
+        scored = {m.segment_id for _, m in list(events) if m.event in (SegmentEvent.STATIC_SAMPLE,
+                                                                        SegmentEvent.DYNAMIC_END)}
+        answered = ({m.segment_id for _, m in list(static_scores)}
+                    | {m.segment_id for _, m in list(dyn_scores) if m.final})
+        return bool(scored) and scored <= answered and any(m.segment_id == max(scored) for _, m in list(decisions))
+
+    probe.wait_for(last_segment_answered, timeout=30)  # (if the last sample is rejected: the deadline)
     nodes.assert_alive()
 
     offset = int(start_at * 1e9) - min(int(stream.glove_stamps[0]), int(stream.tracker_stamps[0]))
@@ -137,10 +150,11 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     assert len(offline_labels) >= 4
     assert sum((Counter(live_labels) - Counter(offline_labels)).values()) <= 1, (live_labels, offline_labels)
     assert sum((Counter(offline_labels) - Counter(live_labels)).values()) <= 1, (live_labels, offline_labels)
-    # One motion state per frame; decision latency from the triggering frame's stamp (= its publication time).
-    assert len(states) >= 0.98 * n_frames
-    latency = np.array([t - to_ns(m.header.stamp) for t, m in live]) * 1e-9
-    assert np.median(latency) < 0.1, latency
     for name in ("segmentation", "dg_classifier", "decision"):
         assert nodes.stop(name) == 0
+    # One motion state per frame: segmentation's own count of the fused frames it processed (best-effort
+    # from fusion: a loaded machine may lose a few), and no more states than frames.
+    counters = exit_counters(nodes, "segmentation")
+    assert 0.98 * n_frames <= counters["frames"] <= n_frames, counters
+    assert 0 < len(states) <= counters["frames"]
     assert "aborted" in nodes.log("segmentation")

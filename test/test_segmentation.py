@@ -1,8 +1,11 @@
-"""Segmentation core: motion measures, online/batch equivalence, reversals, dropouts, GA calibration."""
+"""Segmentation core: motion measures, online/batch equivalence, reversals, dropouts, GA calibration.
+
+The composed-stream tests run on UC2017 static gestures or, without the files, on the SYNTHETIC ones
+(compose's fallback); the dynamic gestures and transitions are synthetic in both cases.
+"""
 import numpy as np
 import pytest
 
-from gesture_hri.data.locate import DataNotFoundError, find_data_dir
 from gesture_hri.online.calibration import calibrate_segmentation, score_segmentation
 from gesture_hri.online.motion import MotionDetector, MotionThresholds, raw_measures
 from gesture_hri.online.offline import fuse_stream, scenario_variant
@@ -16,16 +19,6 @@ PARAMS = SegmentationParams(thresholds=MotionThresholds(2.0, 400.0, 60.0, 5000.0
                             min_dynamic_frames=4, min_static_frames=15, margin_frames=2)
 MS = 10_000_000  # one frame at 100 Hz in ns
 
-
-def _data_available():
-    try:
-        find_data_dir()
-        return True
-    except DataNotFoundError:
-        return False
-
-
-needs_data = pytest.mark.skipif(not _data_available(), reason="UC2017 data not found")
 
 
 def synthetic_stream(seed=0, still=100, move=80, reverse=False):
@@ -147,7 +140,6 @@ def test_parameters_are_validated_with_clear_errors():
     assert SegmentationParams.from_dict(PARAMS.as_dict()) == PARAMS
 
 
-@needs_data
 def test_calibration_improves_frame_accuracy(tmp_path):
     stream = compose(scenario_variant("short", seed=5))
     fused = fuse_stream(stream)
@@ -159,7 +151,6 @@ def test_calibration_improves_frame_accuracy(tmp_path):
         score_segmentation(segment_frames(fused.frames, fitted), stream.truth.phase).accuracy)
 
 
-@needs_data
 @pytest.mark.parametrize("rest_s, floor", [(0.0, 0.98), ((0.3, 0.6), 0.965)])
 def test_shipped_parameters_segment_unseen_subjects(rest_s, floor):
     """Without pauses after dynamic gestures (the paper's ~98 %); with them each adds two blurred boundaries."""

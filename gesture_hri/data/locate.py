@@ -1,10 +1,16 @@
-"""Where the UC2017 files are: an explicit directory, $UC2017_DIR, the shared folder, or the user cache."""
+"""Where the UC2017 files are: an explicit directory, $UC2017_DIR, the shared folder, or the user cache.
+
+``GESTURE_HRI_DATA_SEARCH=off`` turns the search of the shared folders and the user
+cache off (only an explicit directory or $UC2017_DIR is used): the way to run
+everything as on a machine without the UC2017 files.
+"""
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
 ENV_VAR = "UC2017_DIR"
+SEARCH_ENV_VAR = "GESTURE_HRI_DATA_SEARCH"
 STATIC_EULER_FILE = "SG24_dataset_euler.h5"
 STATIC_QUATERNION_FILE = "SG24_dataset.h5"
 DYNAMIC_FILES = ("DG10_dataset_euler.h5", "DG10_dataset.h5")
@@ -27,6 +33,17 @@ def _holds_data(directory: Path) -> bool:
     return directory.is_dir() and any((directory / name).is_file() for name in names)
 
 
+def search_enabled() -> bool:
+    """False when $GESTURE_HRI_DATA_SEARCH is ``off``: no search beyond --data and $UC2017_DIR.
+
+    Any value but ``on``, ``off`` or empty is a DataNotFoundError (the commands print it as one line).
+    """
+    value = os.environ.get(SEARCH_ENV_VAR, "").strip().lower() or "on"
+    if value not in ("on", "off"):
+        raise DataNotFoundError(f"${SEARCH_ENV_VAR} must be 'on' or 'off', not {os.environ[SEARCH_ENV_VAR]!r}")
+    return value == "on"
+
+
 def candidate_dirs(explicit: str | Path | None = None) -> list[tuple[str, Path]]:
     """Every (origin, directory) find_data_dir tries, in order."""
     candidates = []
@@ -34,6 +51,8 @@ def candidate_dirs(explicit: str | Path | None = None) -> list[tuple[str, Path]]
         candidates.append(("--data", Path(explicit).expanduser()))
     if os.environ.get(ENV_VAR):
         candidates.append((f"${ENV_VAR}", Path(os.environ[ENV_VAR]).expanduser()))
+    if not search_enabled():
+        return candidates
     candidates.append(("repository shared/", REPO_ROOT / "shared" / "data" / "uc2017"))
     candidates.append(("repository's parent shared/", REPO_ROOT.parent / "shared" / "data" / "uc2017"))
     candidates.append(("user cache", cache_dir()))
@@ -55,6 +74,8 @@ def find_data_dir(explicit: str | Path | None = None) -> Path:
                 f"{directory} (from {origin}) holds no UC2017 file "
                 f"({STATIC_EULER_FILE}, {STATIC_QUATERNION_FILE} or {DYNAMIC_FILES[0]})"
             )
+    if not search_enabled():
+        tried.append(f"  (shared folders and user cache not searched: ${SEARCH_ENV_VAR}=off)")
     raise DataNotFoundError(
         "no UC2017 data directory found; tried:\n" + "\n".join(tried)
         + "\nrun `gesture-hri data fetch` or pass --data DIR / set $UC2017_DIR"
