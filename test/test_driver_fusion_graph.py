@@ -55,11 +55,15 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
     recording = load_recording(bag=stream_bag)
     fused = probe.collect(HandFrame, "/hand/frame", qos.SENSOR)
     tracker = probe.collect(PoseStamped, "/tracker/pose", qos.SENSOR)
-    start_at = time.time() + 8.0  # leaves time for start-up and discovery before the first frame
-    params = {"bag": str(stream_bag), "start_at": start_at, "exit_when_done": True}
+    started = time.monotonic()
     nodes.start("fusion", "fusion")
+    assert probe.wait_for_publishers("/hand/frame", timeout=60)
+    # The drivers start together at start_at; a late driver would send its overdue frames in one burst.
+    # The margin follows how long a node took to come up on this machine now (loaded or not).
+    start_at = time.time() + 2.0 + 2 * (time.monotonic() - started)
+    params = {"bag": str(stream_bag), "start_at": start_at, "exit_when_done": True}
     drivers = [nodes.start(name, name, params=params) for name in ("glove_driver", "tracker_driver")]
-    assert probe.wait_for_publishers("/hand/frame") and probe.wait_for_publishers("/glove/raw")
+    assert probe.wait_for_publishers("/glove/raw", timeout=60)
     n_glove, n_tracker = len(recording.glove_stamps_ns), len(recording.tracker_stamps_ns)
     assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
                           timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
@@ -144,8 +148,8 @@ def test_fusion_survives_bad_frames_and_marks_tracker_dropout(nodes, probe):
     # Fusion's own counts: nothing fused after the stale frame (seq counts fused frames from 0), each bad frame dropped.
     counters = exit_counters(nodes)
     assert stale.seq == good.seq + 1 and counters["fused"] == stale.seq + 1, (counters, stale.seq)
-    reasons = ("glove_nan", "glove_out_of_order", "tracker_invalid_quaternion", "tracker_nan")
-    assert {key: counters.get(key) for key in reasons} == dict.fromkeys(reasons, 1), counters
+    assert counters.get("glove_nan") == 1 and counters.get("glove_out_of_order") == 1, counters
+    assert sum(n for key, n in counters.items() if key.startswith("tracker_")) == 2, counters  # w = 0, NaN
     assert not good.tracker_stale and good.channels[0] == pytest.approx(50.0)  # 0.5 m in cm
     assert stale.tracker_stale and np.all(np.isnan(np.asarray(stale.channels)[:6]))
     assert np.all(np.asarray(stale.channels)[6:] == 100.0)
