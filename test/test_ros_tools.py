@@ -96,8 +96,10 @@ def test_play_publishes_the_bag_with_its_timing(probe, domain_id, source_bag):
     assert 0.8 * (original[-1] - original[0]) / 2 < span_ns < original[-1] - original[0], span_ns * 1e-9
 
 
-def test_topic_tools_on_a_live_graph(nodes, domain_id, source_bag):
+def test_topic_tools_on_a_live_graph(nodes, probe, domain_id, source_bag):
+    seen = probe.collect(GloveFrame, "/glove/raw", qos.SENSOR)
     nodes.start("glove_driver", "glove_driver", params={"bag": str(source_bag), "loop": True})
+    assert probe.wait_for(lambda: len(seen) > 10, timeout=60), "the driver never published"  # the graph is up
     listing = cli(domain_id, "topic", "list", "-t", "--wait", "3")
     assert "/glove/raw [gesture_hri_msgs/msg/GloveFrame]" in listing.stdout, listing.stderr
     echo = cli(domain_id, "topic", "echo", "/glove/raw", "-n", "2", "--json", "--timeout", "20")
