@@ -1,4 +1,8 @@
-"""iiwa_sim and task_manager as separate processes (DDS on loopback, one domain per test)."""
+"""iiwa_sim and task_manager as separate processes (DDS on loopback, one domain per test).
+
+Tests wait for events (a status, the robot being still), never for fixed times; how fast the
+robot reacts (decision -> motion, stale -> halt, stop -> halt) is measured by bench/robot.py.
+"""
 import subprocess
 import sys
 import threading
@@ -11,7 +15,7 @@ from gesture_hri_msgs.msg import GestureDecision, ServoStatus, TaskState
 from gesture_hri_msgs.srv import SaveImage
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 
 from gesture_hri.robot.breakfast import BreakfastMonitor, BreakfastOperator, breakfast_script
 from gesture_hri.robot.jog_controller import JogCommand, JogController
@@ -65,16 +69,36 @@ class Robot:
         msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z = (float(v) for v in angular)
         self.twist_pub.publish(msg)
 
-    def stream(self, linear, angular, frame, duration, stamp_age=0.0, rate=50.0):
+    def stream(self, linear, angular, frame, duration, stamp_age=0.0, rate=50.0, until=None):
+        """Send the command at ``rate`` for ``duration`` s of wall time (the stimulus), or until ``until()``.
+
+        Returns whether ``until()`` became true (True without ``until``).
+        """
         end = time.monotonic() + duration
         while time.monotonic() < end:
+            if until is not None and until():
+                return True
             self.send(linear, angular, frame, time.time_ns() - int(stamp_age * 1e9))
-            time.sleep(1.0 / rate)
+            time.sleep(1.0 / rate)  # pacing of the command stream
+        return until is None or until()
 
     def decide(self, label):
         msg = GestureDecision(label=label, kind=GestureDecision.STATIC, score=1.0)
         msg.header.stamp = from_ns(time.time_ns())
         self.decision_pub.publish(msg)
+
+    def halted_since(self, t_ns, n=5, eps=1e-6):
+        """True when the last ``n`` joint states, all received after ``t_ns``, have zero velocity."""
+        recent = [m for t, m in list(self.joints) if t >= t_ns][-n:]
+        return len(recent) == n and all(np.max(np.abs(m.velocity)) <= eps for m in recent)
+
+    def wait_halted(self, t_ns, timeout=10.0):
+        return self.probe.wait_for(lambda: self.halted_since(t_ns), timeout)
+
+    def wait_task_manager(self, states):
+        """Until the task manager is up (its state published) and matched to our decision publisher."""
+        assert self.probe.wait_for(lambda: self.probe.node.count_publishers("/servo/twist_cmd") > 1, 10.0)
+        assert self.probe.wait_for(lambda: states and self.decision_pub.get_subscription_count() > 0, 20.0)
 
     def still_since(self, t_ns, eps=1e-6):
         """True when every joint state received after ``t_ns`` has zero velocity."""
@@ -99,17 +123,16 @@ def test_sim_jogs_in_base_and_tool_frame_halts_on_stale_rejects_bad_commands_and
         start = robot.position()
         robot.stream(linear, angular, frame, 0.5)
         last_sent = time.time_ns()
-        time.sleep(0.4)
+        # stale: no new command -> the robot halts, and says why (how fast: bench/robot.py)
+        assert robot.wait_halted(last_sent), f"still moving after the last command ({frame}, {linear})"
+        assert ServoCode.STALE_COMMAND in robot.codes_since(last_sent)
+        assert set(robot.codes_since(last_sent)) <= {ServoCode.NO_WARNING, ServoCode.STALE_COMMAND}
         moved = robot.position() - start
         assert moved @ expected > 0.9 * np.linalg.norm(moved) and np.linalg.norm(moved) > 0.02, (frame, moved)
-        # stale: no new command -> halted within the timeout + 100 ms (+ slack for a loaded machine)
-        last_motion = robot.last_motion_ns()
-        assert (last_motion - last_sent) * 1e-9 < 0.1 + 0.1 + 0.15
-        assert ServoCode.STALE_COMMAND in robot.codes_since(last_sent)
     # rotation about the tool z axis keeps the tool point
     start, q_start = robot.position(), Rotation.from_quat(robot.quaternion())
     robot.stream([0, 0, 0], [0, 0, 0.5], TOOL, 0.5)
-    time.sleep(0.3)
+    assert robot.wait_halted(time.time_ns())
     turned = (q_start.inv() * Rotation.from_quat(robot.quaternion())).as_rotvec()
     assert turned[2] > 0.15 and abs(turned[0]) < 0.02 and abs(turned[1]) < 0.02
     assert np.linalg.norm(robot.position() - start) < 0.005
@@ -142,26 +165,31 @@ def test_sim_reports_joint_limit_singularity_and_workspace_halts(nodes, probe):
     robot = Robot(probe)
     robot.wait_ready()
     t0 = time.time_ns()
-    robot.stream([0.25, 0, 0], [0, 0, 0], BASE, 2.0)
-    codes = robot.codes_since(t0)
-    codes = [c for c in codes if c != ServoCode.STALE_COMMAND]
-    assert ServoCode.DECELERATE_FOR_SINGULARITY in codes and codes[-1] == ServoCode.HALT_FOR_SINGULARITY
-    # Once it has settled into the halt (the status may flip once at the threshold), the robot
-    # stays still for the rest of the stream although the commands keep pushing toward the singularity.
+
+    def codes():  # STALE_COMMAND may interleave when the loaded test machine delays the command stream
+        return [c for c in robot.codes_since(t0) if c != ServoCode.STALE_COMMAND]
+
+    assert robot.stream([0.25, 0, 0], [0, 0, 0], BASE, 20.0, until=lambda: ServoCode.HALT_FOR_SINGULARITY in codes())
+    assert ServoCode.DECELERATE_FOR_SINGULARITY in codes()
+    # Once it has settled into the halt (the status may flip once at the threshold), the robot stays still
+    # although the commands keep pushing toward the singularity (for 1 s more of streaming).
+    robot.stream([0.25, 0, 0], [0, 0, 0], BASE, 1.0)
+    assert codes()[-1] == ServoCode.HALT_FOR_SINGULARITY
     statuses = [(t, m.code) for t, m in list(robot.status) if t >= t0 and m.code != ServoCode.STALE_COMMAND]
     halted_at = max(t for (t, code), (_, before) in zip(statuses[1:], statuses)
                     if code == ServoCode.HALT_FOR_SINGULARITY and before != code)
-    assert time.time_ns() - halted_at > int(0.5e9), "halted too late to check that it stays halted"
+    assert [m for t, m in list(robot.joints) if t > halted_at + int(0.05e9)], "no joint state after the halt"
     assert robot.still_since(halted_at + int(0.05e9))
     t0 = time.time_ns()
-    robot.stream([-0.1, 0, -0.25], [0, 0, 0], BASE, 2.5)
-    # (a STALE_COMMAND may interleave when the loaded test machine delays the command stream)
-    assert [c for c in robot.codes_since(t0) if c != ServoCode.STALE_COMMAND][-1] == ServoCode.HALT_FOR_WORKSPACE
+    assert robot.stream([-0.1, 0, -0.25], [0, 0, 0], BASE, 20.0,
+                        until=lambda: ServoCode.HALT_FOR_WORKSPACE in codes())
+    robot.stream([-0.1, 0, -0.25], [0, 0, 0], BASE, 0.5)  # pushing on at the boundary keeps it there
+    assert codes()[-1] == ServoCode.HALT_FOR_WORKSPACE
     assert 0.03 - 1e-6 <= robot.position()[2] < 0.04
     t0 = time.time_ns()
-    robot.stream([0, 0, 0], [0, 0, 1.0], TOOL, 1.0)
-    codes = robot.codes_since(t0)
-    assert ServoCode.DECELERATE_FOR_JOINT_LIMIT in codes and ServoCode.HALT_FOR_JOINT_LIMIT in codes
+    assert robot.stream([0, 0, 0], [0, 0, 1.0], TOOL, 20.0, until=lambda: ServoCode.HALT_FOR_JOINT_LIMIT in codes())
+    assert ServoCode.DECELERATE_FOR_JOINT_LIMIT in codes()
+    assert robot.wait_halted(time.time_ns())
     assert robot.joints[-1][1].position[6] <= 3.05432619099 - 0.05 + 1e-6
     nodes.assert_alive()
 
@@ -298,36 +326,37 @@ def test_task_manager_confirms_the_grasp_jogs_with_the_object_and_stops(nodes, p
     box = BREAKFAST.object("cereal_box")
     q = reach(model, np.asarray(box.position) + np.asarray(box.grasp_point))
     nodes.start("iiwa_sim", "iiwa_sim", params={"initial_positions": "[" + ",".join(map(str, q)) + "]"})
-    nodes.start("task_manager", "task_manager", params=FAST_TASK)
+    hold = 3.0  # long, so that a halt before it ends is the stop's doing
+    nodes.start("task_manager", "task_manager", params={**FAST_TASK, "jog_hold_time": hold})
     states = probe.collect(TaskState, "/task/state", qos.LATCHED)
     box_poses = probe.collect(PoseStamped, "/scene/cereal_box/pose", qos.SENSOR)
+    gripper = probe.collect(Bool, "/gripper/command", qos.RELIABLE)
     robot = Robot(probe)
     robot.wait_ready(("/servo/twist_cmd", "/gesture/decision", "/gripper/command"))
-    assert probe.wait_for(lambda: probe.node.count_publishers("/servo/twist_cmd") > 1, 10.0)
-    time.sleep(0.5)
-    # gripper close without confirmation does nothing; the confirm gesture executes it
+    robot.wait_task_manager(states)
+    # gripper close without confirmation only asks for it; the confirm gesture executes it (one command)
     robot.decide(LABEL["gripper_close"])
     assert probe.wait_for(lambda: states and states[-1][1].pending == "gripper_close", 5.0)
-    time.sleep(0.5)
-    assert robot.grasped[-1][1].data == ""
+    assert probe.wait_for(lambda: robot.grasped, 5.0) and robot.grasped[-1][1].data == "" and not gripper
+    t_confirm = time.time_ns()
     robot.decide(LABEL["confirm"])
     assert probe.wait_for(lambda: robot.grasped[-1][1].data == "cereal_box", 5.0)
-    # jog up: the robot starts moving soon after the decision, the box follows
+    assert [m.data for _, m in gripper] == [True] and gripper[0][0] > t_confirm
+    # jog up: the robot moves, the box follows; stop halts it while the jog would still be held
     box_z0, start = box_poses[-1][1].pose.position.z, robot.position()
     t_decision = time.time_ns()
     robot.decide(LABEL["jog_z_pos"])
-    assert probe.wait_for(lambda: robot.last_motion_ns() and robot.last_motion_ns() > t_decision, 2.0)
-    moving = [t for t, m in list(robot.joints) if t > t_decision and np.max(np.abs(m.velocity)) > 1e-9]
-    assert (moving[0] - t_decision) * 1e-9 < 0.3
-    time.sleep(0.3)
+    assert probe.wait_for(lambda: robot.position()[2] - start[2] > 0.06, 10.0), "the jog did not lift the tool"
     t_stop = time.time_ns()
     robot.decide(LABEL["stop"])
-    time.sleep(0.4)
+    assert robot.wait_halted(t_stop)
+    assert probe.wait_for(lambda: states[-1][1].last_command == "stop", 5.0)
+    assert states[-1][1].mode == "IDLE"
     moved = robot.position() - start
-    assert moved[2] > 0.03 and abs(moved[0]) < 0.005 and abs(moved[1]) < 0.005
-    assert (robot.last_motion_ns() - t_stop) * 1e-9 < 0.25         # stop halts before the hold time ends
-    assert box_poses[-1][1].pose.position.z - box_z0 > 0.03
-    assert states[-1][1].mode == "IDLE" and states[-1][1].last_command == "stop"
+    assert moved[2] > 0.06 and abs(moved[0]) < 0.005 and abs(moved[1]) < 0.005
+    assert (robot.last_motion_ns() - t_decision) * 1e-9 < hold, "halted by the end of the hold, not by stop"
+    assert probe.wait_for(lambda: box_poses[-1][1].pose.position.z - box_z0 > 0.03, 5.0), (
+        box_poses[-1][1].pose.position.z - box_z0, moved)
     nodes.assert_alive()
 
 
@@ -336,9 +365,9 @@ def test_breakfast_scenario_over_ros(nodes, probe):
     nodes.start("task_manager", "task_manager", params=FAST_TASK)
     robot = Robot(probe)
     objects = {o.name: probe.collect(PoseStamped, f"/scene/{o.name}/pose", qos.SENSOR) for o in BREAKFAST.objects}
+    states = probe.collect(TaskState, "/task/state", qos.LATCHED)
     robot.wait_ready(("/servo/twist_cmd", "/gesture/decision", "/gripper/command"))
-    assert probe.wait_for(lambda: probe.node.count_publishers("/servo/twist_cmd") > 1, 10.0)
-    time.sleep(0.5)
+    robot.wait_task_manager(states)
     config = TaskConfig(**FAST_TASK)
     operator = BreakfastOperator(config, breakfast_script(), gripper_wait=0.6)
     monitor = BreakfastMonitor()
@@ -357,10 +386,14 @@ def test_breakfast_scenario_over_ros(nodes, probe):
         for label in operator.decide(time.monotonic(), robot.position(), robot.quaternion()):
             robot.decide(label)
         monitor.observe(object_poses())
-        time.sleep(0.01)
+        time.sleep(0.01)  # the operator's reaction period
     assert operator.done, f"scenario stuck at step {operator.index}: {operator.script[operator.index]}"
-    time.sleep(1.0)
-    monitor.observe(object_poses())
+
+    def passed():  # once the released box has settled
+        monitor.observe(object_poses())
+        return monitor.report(robot.grasped[-1][1].data or None).passed
+
+    probe.wait_for(passed, 10.0)
     report = monitor.report(robot.grasped[-1][1].data or None)
     assert report.passed, (report.checks, report.values)
     assert ServoCode.INVALID_COMMAND not in robot.codes_since(0)
