@@ -337,7 +337,7 @@ def test_bag_record_killed_with_sigkill_keeps_every_flushed_message(probe, domai
         n = 50
         for k in range(n):
             publisher.publish(GloveFrame(sensors=np.full(22, float(k))))
-            time.sleep(0.01)
+            time.sleep(0.01)  # a 100 Hz stream (the stimulus); the wait below is for the event
 
         def flushed():
             try:

@@ -3,7 +3,6 @@ import json
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +14,7 @@ from gesture_hri.cli.main import main as cli_main
 from gesture_hri.nodes import NODES
 from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
 from gesture_hri.pipeline.summary import DecisionRecord, RunRecord, format_summary, summarize
+from gesture_hri.ros.graph import wait_until
 from gesture_hri.stream.compose import DYNAMIC, IDLE, STATIC
 
 REPO = Path(__file__).resolve().parents[1]
@@ -183,12 +183,10 @@ def _start_robot_only(tmp_path, domain_id, *args):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen([str(SCRIPT), "--pipeline", str(pipeline), "--run-dir", str(run_dir), "--no-image",
                              *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.monotonic() + 80
-    while not (run_dir / "ready.json").exists():
-        if proc.poll() is not None or time.monotonic() > deadline:
-            proc.kill()
-            pytest.fail(f"graph did not come up: {proc.communicate()[0]}")
-        time.sleep(0.2)
+    wait_until(lambda: (run_dir / "ready.json").exists() or proc.poll() is not None, timeout=80, interval=0.2)
+    if not (run_dir / "ready.json").exists():
+        proc.kill()
+        pytest.fail(f"graph did not come up: {proc.communicate()[0]}")
     return proc, run_dir
 
 

@@ -25,6 +25,19 @@ def fresh_domain_id() -> int:
     return 120 + (os.getpid() * 13 + next(_counter) * 7) % 100
 
 
+def wait_until(predicate, timeout: float, interval: float = 0.05) -> bool:
+    """Poll ``predicate`` until it is true or ``timeout`` s have passed; its last value.
+
+    For tests and benchmarks: wait for the event itself, never for a fixed time.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return bool(predicate())
+
+
 def ros_env(domain_id: int) -> dict:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
@@ -109,12 +122,8 @@ class Probe:
         return received
 
     def wait_for(self, predicate, timeout: float, interval: float = 0.05) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(interval)
-        return predicate()
+        """:func:`wait_until` while this probe's subscriptions keep filling in the background."""
+        return wait_until(predicate, timeout, interval)
 
     def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 15.0) -> bool:
         return self.wait_for(lambda: self.node.count_publishers(topic) >= count, timeout)
