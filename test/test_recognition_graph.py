@@ -100,14 +100,18 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     dyn_scores = probe.collect(GestureScores, "/gesture/dynamic_scores", qos.RELIABLE)
     static_scores = probe.collect(GestureScores, "/gesture/static_scores", qos.RELIABLE)
     params = {name: REPO / f"params/{name}.yaml" for name in ("segmentation", "decision")}
+    started = time.monotonic()
     nodes.start("fusion", "fusion")
+    assert probe.wait_for_publishers("/hand/frame", timeout=60)
+    startup_s = time.monotonic() - started  # how long a light node takes to come up on this machine now
     nodes.start("segmentation", "segmentation", "--params-file", str(params["segmentation"]))
     nodes.start("sg_classifier", "sg_classifier", params={"models_dir": models_dir})
     nodes.start("dg_classifier", "dg_classifier", params={"models_dir": models_dir})
     nodes.start("decision", "decision", "--params-file", str(params["decision"]))
     for topic in ("/gesture/decision", "/gesture/static_scores", "/gesture/dynamic_scores", "/segment/events"):
         assert probe.wait_for_publishers(topic, timeout=30), topic
-    start_at = time.time() + 4.0
+    # Both drivers start at start_at; a late one would send its overdue frames in one burst.
+    start_at = time.time() + 2.0 + 2 * startup_s
     drivers = {"bag": str(bag), "start_at": start_at, "exit_when_done": True}
     replay = [nodes.start(name, name, params=drivers) for name in ("glove_driver", "tracker_driver")]
     assert probe.wait_for_publishers("/glove/raw", timeout=20)
@@ -124,7 +128,8 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
         return bool(scored) and scored <= answered and any(m.segment_id == max(scored) for _, m in list(decisions))
 
     probe.wait_for(last_segment_answered, timeout=30)  # (if the last sample is rejected: the deadline)
-    nodes.assert_alive()
+    for name in ("fusion", "segmentation", "sg_classifier", "dg_classifier", "decision"):
+        assert nodes.procs[name][0].poll() is None, f"{name} died:\n{nodes.log(name)[-3000:]}"
 
     offset = int(start_at * 1e9) - min(int(stream.glove_stamps[0]), int(stream.tracker_stamps[0]))
     live = [(t, m) for t, m in decisions]
