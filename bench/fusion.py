@@ -94,11 +94,13 @@ def main():
     print()
     print(f"{'rate':>6} {'glove frames':>12} {'fused':>7} {'lost':>5} {'fused frames/s':>15} "
           f"{'latency p50 ms':>15} {'p99 ms':>8}")
+    real_time = None
     with tempfile.TemporaryDirectory() as tmp:
         bag = str(Path(tmp) / "bench_bag")
         write_stream_bag(compose(args.scenario), bag)
         for rate in args.rates:
             r = run_graph(bag, rate, Path(tmp))
+            real_time = r if rate == 1 else real_time
             lat = r["latency_ms"]
             p50, p99 = (np.percentile(lat, 50), np.percentile(lat, 99)) if rate == 1 else (np.nan, np.nan)
             print(f"{rate:>6g} {r['glove_frames']:>12} {r['fused']:>7} {r['lost']:>5} "
@@ -106,6 +108,11 @@ def main():
                   flush=True)
     print("\nlatency = arrival of /hand/frame at a subscriber - glove stamp (real time only); "
           "includes the fusion's wait for the tracker frame after the glove frame (a few ms).")
+    if real_time is not None:
+        fps = real_time["frames_per_s"]
+        print(f"at real time: fused frames delivered at {fps:.1f} /s (target 100 /s +- 3 %: "
+              f"{'OK' if abs(fps - 100) <= 3 else 'MISSED'}), lost {real_time['lost']} (target 0: "
+              f"{'OK' if real_time['lost'] == 0 else 'MISSED'})")
 
 
 if __name__ == "__main__":

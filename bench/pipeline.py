@@ -37,7 +37,7 @@ sequence:
   - {static: SG24}
   - {idle: 1.0}
 """
-TARGETS = {"latency_p99_ms": 50.0, "dropped_at_real_time": 0, "rate_held": 5.0}
+TARGETS = {"latency_p99_ms": 50.0, "decision_p50_ms": 100.0, "dropped_at_real_time": 0, "rate_held": 5.0}
 
 
 def node_name(cmdline) -> str | None:
@@ -119,6 +119,9 @@ def main(argv=None) -> int:
     print("\nagainst the targets (rate %gx is the reference):" % results[0]["rate"])
     print(f"  triggering frame -> robot motion p99 at real time: {p99 if p99 is None else round(p99, 1)} ms "
           f"(target <= {TARGETS['latency_p99_ms']:g} ms; paper ~300 ms)")
+    p50 = real["latency"]["frame_to_decision"]["p50_ms"]
+    print(f"  triggering frame -> decision p50 at real time: {p50 if p50 is None else round(p50, 1)} ms "
+          f"(target <= {TARGETS['decision_p50_ms']:g} ms)")
     print(f"  dropped frames at real time: {real['frames'].get('dropped_frames')} "
           f"(target {TARGETS['dropped_at_real_time']})")
     print(f"  rates held (no drop, same decisions as real time): {held}; fastest {max(held) if held else None}x "

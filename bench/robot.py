@@ -7,7 +7,8 @@
 3. violations (joint position, joint velocity, workspace) over N random / adversarial commands;
 4. halt time after the command goes stale (no command, or an old stamp);
 5. tracking error of commanded versus achieved tool velocity (forward kinematics);
-6. decision -> robot starts moving, over ROS (iiwa_sim + task_manager as processes).
+6. decision -> robot starts moving, stop decision -> robot still, and no command -> robot still
+   (stale halt), over ROS (iiwa_sim + task_manager as processes).
 """
 import argparse
 import os
@@ -169,12 +170,20 @@ def bench_tracking(model):
          worst <= 0.05)
 
 
+def _halt_ms(moving, t_ns) -> float:
+    """ms from ``t_ns`` to the last joint state after it that still moved (0 if none did)."""
+    after = [t for t, v in moving if t > t_ns and v > 1e-9]
+    return (after[-1] - t_ns) * 1e-6 if after else 0.0
+
+
 def bench_decision_latency(domain, repeats=10):
     import rclpy
+    from geometry_msgs.msg import TwistStamped
     from gesture_hri_msgs.msg import GestureDecision
     from sensor_msgs.msg import JointState
 
     from gesture_hri.ros import qos
+    from gesture_hri.ros.time import from_ns
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     procs = [subprocess.Popen([sys.executable, "-m", "gesture_hri.cli.main", "run", name], env=env,
@@ -191,7 +200,7 @@ def bench_decision_latency(domain, repeats=10):
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and (pub.get_subscription_count() == 0 or len(moving) < 50):
             rclpy.spin_once(node, timeout_sec=0.05)
-        latencies = []
+        latencies, stop_halts = [], []
         for i in range(repeats):
             label = ("SG2", "SG3")[i % 2]
             t0 = time.time_ns()
@@ -203,14 +212,39 @@ def bench_decision_latency(domain, repeats=10):
                 if started:
                     latencies.append((started[0] - t0) * 1e-6)
                     break
+            t_stop = time.time_ns()
             pub.publish(GestureDecision(label="SG1"))
-            end = time.monotonic() + 0.6
+            end = time.monotonic() + 0.6  # the jog would last jog_hold_time (0.6 s): a later halt is not the stop's
             while time.monotonic() < end:
                 rclpy.spin_once(node, timeout_sec=0.01)
+            stop_halts.append(_halt_ms(moving, t_stop))
         lat = np.asarray(latencies)
         line("decision -> robot moving (ROS, 2 processes), median / max",
              f"{np.median(lat):.1f} / {lat.max():.1f} ms ({len(lat)}/{repeats})", "<= 20 ms",
              len(lat) == repeats and np.median(lat) <= 20)
+        halts = np.asarray(stop_halts)
+        line("stop decision -> robot still (ROS), median / max", f"{np.median(halts):.1f} / {halts.max():.1f} ms",
+             "<= 100 ms", halts.max() <= 100)
+        # Stale halt: commands straight to iiwa_sim (task_manager is silent after its stop messages).
+        twist_pub = node.create_publisher(TwistStamped, "/servo/twist_cmd", qos.RELIABLE)
+        stale_halts = []
+        for i in range(repeats):
+            twist = TwistStamped()
+            twist.header.frame_id = BASE
+            twist.twist.linear.y = 0.05 if i % 2 == 0 else -0.05
+            end = time.monotonic() + 0.3
+            while time.monotonic() < end:
+                twist.header.stamp = from_ns(time.time_ns())
+                twist_pub.publish(twist)
+                rclpy.spin_once(node, timeout_sec=0.02)
+            last_sent = time.time_ns()
+            end = time.monotonic() + 0.6
+            while time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.01)
+            stale_halts.append(_halt_ms(moving, last_sent))
+        halts = np.asarray(stale_halts)
+        line("no command -> robot still (ROS, stale halt), median / max",
+             f"{np.median(halts):.1f} / {halts.max():.1f} ms", "<= 150 ms", halts.max() <= 150)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from gesture_hri.data.locate import (
-    ENV_VAR, STATIC_EULER_FILE, DataNotFoundError, candidate_dirs, find_data_dir, static_file,
+    ENV_VAR, SEARCH_ENV_VAR, STATIC_EULER_FILE, DataNotFoundError, candidate_dirs, find_data_dir, static_file,
 )
 from gesture_hri.data.synthetic_static import generate_static
 from gesture_hri.data.uc2017 import StaticSet, load_static
@@ -52,7 +52,7 @@ def real_static_file(data_dir=None) -> Path | None:
 
 
 def _tried() -> str:
-    return ", ".join(str(directory) for _, directory in candidate_dirs())
+    return ", ".join(str(directory) for _, directory in candidate_dirs()) or f"none: ${SEARCH_ENV_VAR}=off"
 
 
 def static_data(data_dir=None, allow_synthetic: bool = True, seed: int = 0, log=None) -> StaticSet:
