@@ -2,7 +2,6 @@
 
 Delivery rates and latencies are measured by bench/fusion.py, not asserted here.
 """
-import ast
 import time
 
 import numpy as np
@@ -44,38 +43,38 @@ def stream_bag(tmp_path):
     return tmp_path / "graph_test"
 
 
-def exit_counters(nodes, name="fusion") -> dict:
-    """The counters a fusion node logged when it stopped."""
-    lines = [line for line in nodes.log(name).splitlines() if "fusion counters at exit:" in line]
-    assert lines, nodes.log(name)[-2000:]
-    return ast.literal_eval(lines[-1].split("fusion counters at exit:", 1)[1].strip())
-
-
 def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, stream_bag):
     recording = load_recording(bag=stream_bag)
-    fused = probe.collect(HandFrame, "/hand/frame", qos.SENSOR)
-    tracker = probe.collect(PoseStamped, "/tracker/pose", qos.SENSOR)
+    n_glove, n_tracker = len(recording.glove_stamps_ns), len(recording.tracker_stamps_ns)
     started = time.monotonic()
     nodes.start("fusion", "fusion")
     assert probe.wait_for_publishers("/hand/frame", timeout=60)
-    # The drivers start together at start_at; a late driver would send its overdue frames in one burst.
-    # The margin follows how long a node took to come up on this machine now (loaded or not).
-    start_at = time.time() + 2.0 + 2 * (time.monotonic() - started)
-    params = {"bag": str(stream_bag), "start_at": start_at, "exit_when_done": True}
-    drivers = [nodes.start(name, name, params=params) for name in ("glove_driver", "tracker_driver")]
-    assert probe.wait_for_publishers("/glove/raw", timeout=60)
-    n_glove, n_tracker = len(recording.glove_stamps_ns), len(recording.tracker_stamps_ns)
-    assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
-                          timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
+    # The drivers start together at start_at; a driver up after it would send its overdue frames in one
+    # burst (which best-effort QoS may drop). The margin follows how long a node took to come up on this
+    # machine now; a run whose drivers still started late is not this test's case: again, with twice the margin.
+    margin_s = 2.0 + 2 * (time.monotonic() - started)
+    for _ in range(3):
+        fused = probe.collect(HandFrame, "/hand/frame", qos.SENSOR)
+        tracker = probe.collect(PoseStamped, "/tracker/pose", qos.SENSOR)
+        start_at = time.time() + margin_s
+        params = {"bag": str(stream_bag), "start_at": start_at, "exit_when_done": True}
+        drivers = [nodes.start(name, name, params=params) for name in ("glove_driver", "tracker_driver")]
+        assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
+                              timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
+        assert nodes.stop("fusion") == 0
+        if not any("in the past" in nodes.log(name) for name in ("glove_driver", "tracker_driver")):
+            break
+        margin_s *= 2
+        nodes.start("fusion", "fusion")
+        assert probe.wait_for_publishers("/hand/frame", timeout=60)
+    else:
+        pytest.fail("the drivers started late three times: machine overloaded")
     assert [d.returncode for d in drivers] == [0, 0]
     assert f"replay done: {n_glove} frames published" in nodes.log("glove_driver")
     assert f"replay done: {n_tracker} frames published" in nodes.log("tracker_driver")
-    assert nodes.stop("fusion") == 0
     # Fusion's own counts: every glove frame fused exactly once, none dropped or stale.
-    late = [line for name in ("glove_driver", "tracker_driver") for line in nodes.log(name).splitlines()
-            if "in the past" in line]  # a late start sends the overdue frames in one burst
-    counters = {key: count for key, count in exit_counters(nodes).items() if count}
-    assert counters == {"fused": n_glove}, ("fusion must emit one frame per glove frame, none stale", late)
+    counters = {key: count for key, count in nodes.exit_counters("fusion").items() if count}
+    assert counters == {"fused": n_glove}, "fusion must emit one frame per glove frame, none stale"
 
     # The frames the probe received (best-effort: it may miss some) carry the published stamps:
     # the recorded spacing shifted to the replay start (the tracker's clock offset kept).
@@ -146,7 +145,7 @@ def test_fusion_survives_bad_frames_and_marks_tracker_dropout(nodes, probe):
     good, stale = tested()
     assert to_ns(good.header.stamp) == t0 + 1 * ms and to_ns(stale.header.stamp) == t0 + 500 * ms
     # Fusion's own counts: nothing fused after the stale frame (seq counts fused frames from 0), each bad frame dropped.
-    counters = exit_counters(nodes)
+    counters = nodes.exit_counters("fusion")
     assert stale.seq == good.seq + 1 and counters["fused"] == stale.seq + 1, (counters, stale.seq)
     assert counters.get("glove_nan") == 1 and counters.get("glove_out_of_order") == 1, counters
     assert sum(n for key, n in counters.items() if key.startswith("tracker_")) == 2, counters  # w = 0, NaN

@@ -8,7 +8,6 @@ gesture and nobody crashed, per-frame motion states and segment events. Runs on 
 without the files, on the SYNTHETIC static set (as compose does); latencies are measured by
 bench/pipeline.py, not asserted here.
 """
-import ast
 import dataclasses
 import time
 from collections import Counter
@@ -84,13 +83,6 @@ def models_dir(tmp_path_factory, stream_with_dropout):
     return out
 
 
-def exit_counters(nodes, name: str) -> dict:
-    """The counters node ``name`` logged when it stopped (``... counters at exit: {...}``)."""
-    lines = [line for line in nodes.log(name).splitlines() if "counters at exit:" in line]
-    assert lines, nodes.log(name)[-2000:]
-    return ast.literal_eval(lines[-1].split("counters at exit:", 1)[1].strip())
-
-
 def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nodes, probe, models_dir,
                                                                           stream_with_dropout):
     stream, bag, (gap_start, gap_end) = stream_with_dropout
@@ -159,7 +151,7 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
         assert nodes.stop(name) == 0
     # One motion state per frame: segmentation's own count of the fused frames it processed (best-effort
     # from fusion: a loaded machine may lose a few), and no more states than frames.
-    counters = exit_counters(nodes, "segmentation")
+    counters = nodes.exit_counters("segmentation")
     assert 0.98 * n_frames <= counters["frames"] <= n_frames, counters
     assert 0 < len(states) <= counters["frames"]
     assert "aborted" in nodes.log("segmentation")

@@ -4,6 +4,7 @@ Each test gets its own ROS_DOMAIN_ID so that parallel runs cannot cross-talk, an
 discovery stays on loopback. A test-side rclpy context (``Probe``) subscribes or
 publishes on the same domain.
 """
+import ast
 import itertools
 import os
 import signal
@@ -69,6 +70,13 @@ class NodeProcesses:
 
     def log(self, name: str) -> str:
         return (self.log_dir / f"{name}.log").read_text()
+
+    def exit_counters(self, name: str) -> dict:
+        """The counters node ``name`` logged when it stopped (its ``... counters at exit: {...}`` line)."""
+        lines = [line for line in self.log(name).splitlines() if "counters at exit:" in line]
+        if not lines:
+            raise AssertionError(f"node {name} logged no counters at exit:\n{self.log(name)[-2000:]}")
+        return ast.literal_eval(lines[-1].split("counters at exit:", 1)[1].strip())
 
     def assert_alive(self):
         for name, (proc, _) in self.procs.items():
