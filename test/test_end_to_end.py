@@ -47,6 +47,9 @@ sequence:
   - {static: SG24, hold_s: 1.0}
 """
 EXPECTED = ["SG6", "SG2", "SG1", "SG5", "SG24"]
+# Graph up -> first frame. The drivers start then; a driver not up by the first frame loses the opening
+# gestures, which these tests need (the script's default of 5 s is short for a heavily loaded machine).
+START_DELAY = ["--start-delay", "10"]
 
 
 @pytest.fixture(scope="module")
@@ -66,10 +69,9 @@ def run_env(domain_id):
                 PYTHONUNBUFFERED="1")
 
 
-def run_script(args, domain_id, timeout=150):
-    result = subprocess.run([str(SCRIPT), *args], env=run_env(domain_id), capture_output=True, text=True,
-                            timeout=timeout)
-    return result
+def run_script(args, domain_id, timeout=200):
+    return subprocess.run([str(SCRIPT), *args, *START_DELAY], env=run_env(domain_id), capture_output=True,
+                          text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -146,7 +148,7 @@ def test_a_node_killed_mid_run_halts_the_robot_and_fails_the_script(tmp_path, mo
     poses = probe.collect(PoseStamped, "/tool_pose", qos.SENSOR)
     proc = subprocess.Popen([str(SCRIPT), "--scenario", str(scenario), "--models", str(models_dir),
                              "--run-dir", str(tmp_path / "run"), "--no-image",
-                             "--set", "task_manager:jog_hold_time:=5.0"],
+                             "--set", "task_manager:jog_hold_time:=5.0", *START_DELAY],
                             env=run_env(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def moving():
