@@ -4,6 +4,7 @@ Each test gets its own ROS_DOMAIN_ID so that parallel runs cannot cross-talk, an
 discovery stays on loopback. A test-side rclpy context (``Probe``) subscribes or
 publishes on the same domain.
 """
+import ast
 import itertools
 import os
 import signal
@@ -23,6 +24,19 @@ _counter = itertools.count()
 def fresh_domain_id() -> int:
     """A domain id in 120..219, unique within this process and unlikely to collide across processes."""
     return 120 + (os.getpid() * 13 + next(_counter) * 7) % 100
+
+
+def wait_until(predicate, timeout: float, interval: float = 0.05) -> bool:
+    """Poll ``predicate`` until it is true or ``timeout`` s have passed; its last value.
+
+    For tests and benchmarks: wait for the event itself, never for a fixed time.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return bool(predicate())
 
 
 def ros_env(domain_id: int) -> dict:
@@ -56,6 +70,13 @@ class NodeProcesses:
 
     def log(self, name: str) -> str:
         return (self.log_dir / f"{name}.log").read_text()
+
+    def exit_counters(self, name: str) -> dict:
+        """The counters node ``name`` logged when it stopped (its ``... counters at exit: {...}`` line)."""
+        lines = [line for line in self.log(name).splitlines() if "counters at exit:" in line]
+        if not lines:
+            raise AssertionError(f"node {name} logged no counters at exit:\n{self.log(name)[-2000:]}")
+        return ast.literal_eval(lines[-1].split("counters at exit:", 1)[1].strip())
 
     def assert_alive(self):
         for name, (proc, _) in self.procs.items():
@@ -109,12 +130,8 @@ class Probe:
         return received
 
     def wait_for(self, predicate, timeout: float, interval: float = 0.05) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(interval)
-        return predicate()
+        """:func:`wait_until` while this probe's subscriptions keep filling in the background."""
+        return wait_until(predicate, timeout, interval)
 
     def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 15.0) -> bool:
         return self.wait_for(lambda: self.node.count_publishers(topic) >= count, timeout)
