@@ -20,7 +20,7 @@ from gesture_hri.online.decision import DecisionParams
 from gesture_hri.online.offline import fuse_stream
 from gesture_hri.online.params_file import read_node_parameters
 from gesture_hri.online.pipeline import OnlineRecognizer
-from gesture_hri.online.scoring import ScoredDecision, score_stream
+from gesture_hri.online.scoring import ScoredDecision, score_stream, stream_blocks
 from gesture_hri.online.segmentation import SegmentationParams, segment_frames
 from gesture_hri.stream.stream_bag import read_stream_bag
 
@@ -45,23 +45,26 @@ def run(args) -> int:
     fused = fuse_stream(stream)
     results = {"bag": str(args.bag), "duration_s": stream.duration_s, "mode": "offline" if args.offline else "live",
                "segmentation": score_segmentation(segment_frames(fused.frames, seg), stream.truth.phase).as_dict()}
+    blocks = None
     if args.offline:
-        decisions, extra = offline_decisions(args.models, seg, dec, fused)
+        decisions, extra, segment_events = offline_decisions(args.models, seg, dec, fused)
+        blocks = stream_blocks(segment_events, fused.stamps_ns, stream.glove_stamps, stream.truth)
     else:
         decisions, extra = live_decisions(args, stream)
-    score = score_stream(decisions, stream.events, stream.glove_stamps, stream.truth.phase, args.tolerance)
+    score = score_stream(decisions, stream.events, stream.glove_stamps, stream.truth.phase, args.tolerance, blocks)
     results.update(score.summary(), **extra)
     print(json.dumps(results, indent=1) if args.json else format_results(results))
     return 0
 
 
 def offline_decisions(models_dir, seg, dec, fused):
-    """Decisions of the in-process pipeline; latency = compute time of the triggering frame."""
+    """Decisions of the in-process pipeline (latency = compute time of the triggering frame), extras, segment events."""
     from gesture_hri.recognition.deployed import load_deployed
 
     out = OnlineRecognizer(load_deployed(models_dir), seg, dec).run(fused.stamps_ns, fused.frames)
-    decisions = [ScoredDecision(d.stamp_ns, d.label, d.early, t) for d, t in zip(out.decisions, out.processing_s)]
-    return decisions, {"frames_in": len(fused), "frames_dropped": 0}
+    decisions = [ScoredDecision(d.stamp_ns, d.label, d.early, t, d.segment_id)
+                 for d, t in zip(out.decisions, out.processing_s)]
+    return decisions, {"frames_in": len(fused), "frames_dropped": 0}, out.events
 
 
 def live_decisions(args, stream):
@@ -117,6 +120,9 @@ def format_results(r) -> str:
         f"{r['precision']:.3f}, recall {r['recall']:.3f}, F1 {r['f1']:.3f}",
         f"false activations {r['false_activations']} in {r['idle_transition_min']:.2f} min of idle+transitions "
         f"({r['false_activations_per_10min']:.2f} per 10 min)",
+        f"dynamic gestures decided correctly {r['dynamic_correct']} of {r['dynamic_events']}; non-gesture blocks "
+        f"accepted as gestures {r['non_gesture_accepted']} of {r['non_gesture_blocks']}"
+        + ("" if r["mode"] == "offline" else " (counted offline only)"),
         f"early commits {r['early_commits']} ({100 * r['early_correct_fraction']:.0f} % correct), median completion "
         f"at decision {100 * r['earliness_median']:.0f} % of the gesture",
         f"latency frame in -> decision out: p50 {r['latency_ms_p50']:.1f} ms, p99 {r['latency_ms_p99']:.1f} ms",

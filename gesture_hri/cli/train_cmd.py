@@ -1,10 +1,19 @@
 """`gesture-hri train`: train and save the deployable SG and DG models."""
+import argparse
 import json
 import sys
 
 from gesture_hri.data.locate import DataNotFoundError
 from gesture_hri.data.sources import REAL_MODELS_DIR, SYNTHETIC_MODELS_DIR, default_models_dir
+from gesture_hri.recognition.segmented_samples import DEFAULT_STREAMS
 from gesture_hri.recognition.training import ONLINE_CHOICES, train_deployable
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
 
 
 def register(subparsers):
@@ -16,6 +25,11 @@ def register(subparsers):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--online-model", choices=ONLINE_CHOICES, default="lstm",
                    help="online DG model family (default: lstm, the best on the benchmark)")
+    p.add_argument("--no-segmented", action="store_true",
+                   help="train on the clean samples only: no samples cut by the live segmentation from composed "
+                        "streams of the training subjects, no non-gesture (NG) class")
+    p.add_argument("--segmented-streams", type=_positive_int, default=DEFAULT_STREAMS, metavar="N",
+                   help=f"composed training streams to cut samples from (default {DEFAULT_STREAMS})")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -24,7 +38,8 @@ def run(args) -> int:
     try:
         out = args.out if args.out is not None else default_models_dir(args.data)
         summary = train_deployable(args.data, out, seed=args.seed, online=args.online_model,
-                                   progress=not args.no_progress)
+                                   progress=not args.no_progress, segmented=not args.no_segmented,
+                                   segmented_streams=args.segmented_streams)
     except DataNotFoundError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from gesture_hri.data.uc2017 import NON_GESTURE
+
 STATIC, DYNAMIC = 0, 1  # values of GestureScores.kind / GestureDecision.kind
 
 
@@ -156,6 +158,8 @@ class DecisionRule:
         if key in self._decided:
             return None
         best, score = _top(proba)
+        if class_names[best] == NON_GESTURE:
+            score = 0.0  # a non-gesture is never accepted (a rejected block)
         p = self.params
         if final:
             self._streak.pop(int(segment_id), None)

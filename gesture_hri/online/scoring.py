@@ -10,6 +10,13 @@ right label is a true positive; any other decision is a false positive — insid
 gesture's span it is a confusion, outside every span (idle, transitions) a
 *false activation*. Earliness of a dynamic decision is the fraction of the
 gesture elapsed at its triggering frame.
+
+Dynamic blocks of the segmentation can be scored too (`block_truth`): a block that
+covers at least ``DG_COVERAGE`` of a dynamic gesture's frames is that gesture; one
+that covers less than ``NG_COVERAGE`` of every dynamic gesture is a non-gesture
+(a transition, the return after a dynamic gesture, an adjustment); others (a
+gesture split in two, two merged) are ambiguous. A non-gesture block with a dynamic
+decision is a *transition accepted as a gesture*.
 """
 from __future__ import annotations
 
@@ -18,9 +25,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gesture_hri.stream.compose import IDLE, TRANSITION
+from gesture_hri.data.uc2017 import NON_GESTURE
+from gesture_hri.stream.compose import DYNAMIC, IDLE, TRANSITION
 
 NONE = "none"  # confusion label: no decision for a gesture
+DG_COVERAGE = 0.5  # a block covering at least this fraction of a dynamic gesture's frames is that gesture
+NG_COVERAGE = 0.2  # a block covering less than this of every dynamic gesture is a non-gesture
 
 
 @dataclass(frozen=True)
@@ -31,6 +41,7 @@ class ScoredDecision:
     label: str
     early: bool = False
     latency_s: float = float("nan")
+    segment_id: int = -1  # the segment it was decided for (-1: unknown)
 
 
 @dataclass
@@ -48,6 +59,10 @@ class StreamScore:
     early_correct: int = 0
     after_end_s: list = field(default_factory=list)  # decision stamp - gesture end, correct decisions (s)
     latency_s: list = field(default_factory=list)
+    dynamic_events: int = 0
+    dynamic_correct: int = 0  # dynamic gestures with a correct decision
+    non_gesture_blocks: int = 0  # dynamic blocks that are no gesture (only when blocks were given)
+    non_gesture_accepted: int = 0  # ... of them with a dynamic decision
 
     @property
     def precision(self) -> float:
@@ -77,6 +92,12 @@ class StreamScore:
             "false_activations": self.false_activations, "idle_transition_min": self.idle_transition_s / 60.0,
             "false_activations_per_10min": 10 * self.false_activations_per_min,
             "early_commits": self.early_commits,
+            "dynamic_events": self.dynamic_events, "dynamic_correct": self.dynamic_correct,
+            "dynamic_correct_fraction": self.dynamic_correct / self.dynamic_events if self.dynamic_events
+            else float("nan"),
+            "non_gesture_blocks": self.non_gesture_blocks, "non_gesture_accepted": self.non_gesture_accepted,
+            "non_gesture_accepted_fraction": self.non_gesture_accepted / self.non_gesture_blocks
+            if self.non_gesture_blocks else float("nan"),
             "early_correct_fraction": self.early_correct / self.early_commits if self.early_commits else float("nan"),
             "earliness_median": pct(self.earliness, 50),
             "after_end_s_median": pct(self.after_end_s, 50),
@@ -88,7 +109,8 @@ class StreamScore:
         """Pool two streams' results."""
         out = StreamScore()
         for name in ("events", "decisions", "true_positives", "false_activations", "idle_transition_s",
-                     "early_commits", "early_correct"):
+                     "early_commits", "early_correct", "dynamic_events", "dynamic_correct", "non_gesture_blocks",
+                     "non_gesture_accepted"):
             setattr(out, name, getattr(self, name) + getattr(other, name))
         out.confusion = self.confusion + other.confusion
         for name in ("earliness", "after_end_s", "latency_s"):
@@ -107,8 +129,48 @@ def idle_transition_seconds(truth_stamps_ns, phase) -> float:
     return float(np.sum(dt[(phase == IDLE) | (phase == TRANSITION)]))
 
 
-def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float = 1.0) -> StreamScore:
-    """Match ``decisions`` (ScoredDecision) with ``events`` (GestureEvent) and score them."""
+def block_truth(gesture_index, phase, label, block: slice) -> str | None:
+    """Ground truth of the frames ``block`` of a stream: a DG label, `NON_GESTURE`, or None if ambiguous.
+
+    ``gesture_index``, ``phase``, ``label``: the per-frame truth (`FrameTruth` fields) of the stream's frames.
+    """
+    gesture_index, phase = np.asarray(gesture_index), np.asarray(phase)
+    dynamic = phase == DYNAMIC
+    coverage = sorted(((np.sum(dynamic[block] & (gesture_index[block] == g)) / np.sum(dynamic & (gesture_index == g)),
+                        int(g)) for g in np.unique(gesture_index[dynamic])), reverse=True)
+    if not coverage or coverage[0][0] < NG_COVERAGE:
+        return NON_GESTURE
+    if coverage[0][0] < DG_COVERAGE or (len(coverage) > 1 and coverage[1][0] >= NG_COVERAGE):
+        return None
+    return str(label[np.flatnonzero(dynamic & (gesture_index == coverage[0][1]))[0]])
+
+
+def stream_blocks(segment_events, frame_stamps_ns, truth_stamps_ns, truth) -> list[tuple[int, str | None]]:
+    """(segment id, `block_truth`) of every ended dynamic block among ``segment_events`` (SegmentEventData).
+
+    ``frame_stamps_ns``: the stamps of the frames the segmentation was given (fused frames);
+    ``truth``: the stream's `FrameTruth`, one entry per ``truth_stamps_ns``.
+    """
+    from gesture_hri.online.segmentation import DYNAMIC_END
+
+    frames = np.asarray(frame_stamps_ns, dtype=np.int64)
+    truth_of = np.clip(np.searchsorted(np.asarray(truth_stamps_ns, dtype=np.int64), frames), 0,
+                       len(truth_stamps_ns) - 1)
+    gi, ph, lab = truth.gesture_index[truth_of], truth.phase[truth_of], truth.label[truth_of]
+    out = []
+    for e in segment_events:
+        if e.event == DYNAMIC_END:
+            first = int(np.searchsorted(frames, e.start_stamp_ns))
+            out.append((e.segment_id, block_truth(gi, ph, lab, slice(first, first + e.length))))
+    return out
+
+
+def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float = 1.0, blocks=None) -> StreamScore:
+    """Match ``decisions`` (ScoredDecision) with ``events`` (GestureEvent) and score them.
+
+    With ``blocks`` (`stream_blocks`) and the decisions' segment ids, the non-gesture
+    blocks and those accepted as a dynamic gesture are counted too.
+    """
     events = sorted(events, key=lambda e: e.start_stamp)
     tol = int(tolerance_s * 1e9)
     starts = np.array([e.start_stamp for e in events], dtype=np.int64)
@@ -143,4 +205,12 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
     for event, ok in zip(events, matched):
         if not ok:
             score.confusion[(event.label, NONE)] += 1
+        if event.kind == "dynamic":
+            score.dynamic_events += 1
+            score.dynamic_correct += int(ok)
+    if blocks is not None:
+        decided = {d.segment_id for d in decisions if not d.label.startswith("SG")}  # dynamic decisions
+        non_gesture = [sid for sid, truth in blocks if truth == NON_GESTURE]
+        score.non_gesture_blocks = len(non_gesture)
+        score.non_gesture_accepted = sum(sid in decided for sid in non_gesture)
     return score

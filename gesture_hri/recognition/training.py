@@ -17,6 +17,7 @@ from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.persistence import data_hash
+from gesture_hri.recognition.segmented_samples import DEFAULT_STREAMS, SegmentedSamples, segmented_samples
 from gesture_hri.recognition.static_models import StaticGestureClassifier
 
 ROLES = ("sg", "dg_online", "dg_full")
@@ -28,6 +29,9 @@ HOLDOUT_FRACTION = 0.15
 # subjects and the validation split of the paper protocol (docs/recognition.md).
 DG_AUGMENT = 3
 LSTM_AUGMENT = 2
+# Copies of each sample cut from the segmented training streams added to the clean
+# training data (docs/recognition.md, "Training on segmented streams").
+SEGMENTED_COPIES = 1
 
 
 def make_deployable(role: str, seed: int = 0, online: str = "lstm"):
@@ -64,6 +68,36 @@ def dynamic_training_set(data_dir, seed: int = 0, log=print, static_set=None):
     return generate_dynamic(seed=seed, static_set=static_set)
 
 
+def segmented_training_samples(static, dynamic, seed: int = 0, n_streams: int = DEFAULT_STREAMS,
+                               log=print) -> SegmentedSamples:
+    """Samples cut by the live segmentation from streams composed of ``static`` and ``dynamic`` (training data)."""
+    t0 = time.perf_counter()
+    seg = segmented_samples(static, dynamic, n_streams=n_streams, seed=seed)
+    c = seg.counts()
+    log(f"segmented training streams: {c['streams']} streams, {c['dg_blocks']} DG blocks, {c['ng_blocks']} "
+        f"non-gesture blocks, {c['static_samples']} static samples ({time.perf_counter() - t0:.1f} s)")
+    return seg
+
+
+def role_training_data(role: str, X, y, class_names, segmented: SegmentedSamples | None = None,
+                       copies: int = SEGMENTED_COPIES):
+    """(samples, labels, class names) of ``role``: the clean data plus ``copies`` of each segmented sample.
+
+    The DG roles get the non-gesture class when the segmented samples hold any.
+    """
+    if segmented is None or copies == 0:
+        return X, y, tuple(class_names)
+    if role == "sg":
+        extra_X, extra_y = segmented.static_frames, segmented.static_labels
+        return (np.concatenate([X] + [extra_X] * copies), np.concatenate([y] + [extra_y] * copies),
+                tuple(class_names))
+    extra_X = segmented.online if role == "dg_online" else segmented.full
+    names = tuple(class_names)
+    if np.any(segmented.dynamic_labels == segmented.ng_label):
+        names = segmented.dynamic_class_names
+    return list(X) + list(extra_X) * copies, np.concatenate([y] + [segmented.dynamic_labels] * copies), names
+
+
 def _holdout_metrics(model, X, y):
     if model.online:
         proba = online_probas(model, X, COMPLETIONS)
@@ -73,11 +107,15 @@ def _holdout_metrics(model, X, y):
 
 
 def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str = "lstm",
-                     progress: bool = True, log=print) -> dict:
+                     progress: bool = True, log=print, segmented: bool = True,
+                     segmented_streams: int = DEFAULT_STREAMS) -> dict:
     """Train and save the three deployable models under ``out_dir``; returns a summary per role.
 
     Each model is fitted on a stratified 85 % of its data; the other 15 % gives the
-    recorded hold-out metrics. Torch uses 2 threads. Without UC2017 static files the
+    recorded hold-out metrics. With ``segmented`` (default) the training part also gets
+    the samples the live segmentation cuts from ``segmented_streams`` composed streams of
+    that training part (`segmented_samples`; the DG models then have a non-gesture
+    class). Torch uses 2 threads. Without UC2017 static files the
     SG model is trained on the SYNTHETIC static set (see gesture_hri.data.sources;
     its metadata records ``synthetic: true``); an explicit ``data_dir`` must hold them.
     """
@@ -87,32 +125,45 @@ def train_deployable(data_dir=None, out_dir="models", seed: int = 0, online: str
     out_dir = Path(out_dir)
     dynamic = dynamic_training_set(data_dir, seed=seed, log=log, static_set=static)
     sources = {"sg": static, "dg_online": dynamic, "dg_full": dynamic}
+    splits = {role: train_test_split(np.arange(len(data)), test_size=HOLDOUT_FRACTION, stratify=data.labels,
+                                     random_state=seed) for role, data in sources.items()}
+    seg = None
+    if segmented:
+        seg = segmented_training_samples(static.subset(splits["sg"][0]), dynamic.subset(splits["dg_full"][0]),
+                                         seed, segmented_streams, log)
     summary = {}
     bar = tqdm(ROLES, desc="training", unit="model", disable=not progress)
     for role in bar:
         data = sources[role]
         X_all = data.frames if role == "sg" else data.samples
-        tr, ho = train_test_split(np.arange(len(data)), test_size=HOLDOUT_FRACTION, stratify=data.labels,
-                                  random_state=seed)
+        tr, ho = splits[role]
         model = make_deployable(role, seed, online)
         bar.set_postfix_str(f"{role}: {type(model).__name__}")
         X_tr = data.frames[tr] if role == "sg" else [X_all[i] for i in tr]
         X_ho = data.frames[ho] if role == "sg" else [X_all[i] for i in ho]
+        X_tr, y_tr, class_names = role_training_data(role, X_tr, data.labels[tr], data.class_names, seg)
         t0 = time.perf_counter()
-        model.fit(X_tr, data.labels[tr])
+        model.fit(X_tr, y_tr)
         train_s = time.perf_counter() - t0
         metrics = {"train_s": round(train_s, 3), **_holdout_metrics(model, X_ho, data.labels[ho])}
         synthetic = bool(getattr(data, "synthetic", False))
-        model.save(out_dir / role, class_names=data.class_names, role=role,
+        model.save(out_dir / role, class_names=class_names, role=role,
                    data_source=str(data.source) if data.source else "generated",
                    data_hash=data_hash(X_all if role != "sg" else data.frames, data.labels, data.subjects),
                    synthetic=synthetic, description=getattr(data, "description", ""), seed=seed,
-                   metrics=metrics)
+                   metrics=metrics, segmented_streams=_segmented_metadata(seg))
         summary[role] = {"model": type(model).__name__, "params": model.get_params(), "synthetic": synthetic,
                          **metrics}
     bar.close()
     write_index(out_dir)
     return summary
+
+
+def _segmented_metadata(seg: SegmentedSamples | None) -> dict | None:
+    """What the models' metadata record about the segmented training streams (None: trained without)."""
+    if seg is None:
+        return None
+    return {"copies": SEGMENTED_COPIES, **seg.provenance()}
 
 
 def write_index(out_dir) -> Path:
