@@ -159,11 +159,12 @@ def test_cut_static_samples_are_the_segmenters_and_carry_the_held_gesture(cut_ti
 def test_segmented_samples_are_deterministic_and_counted(tiny_data):
     static, dynamic = tiny_data
     a = ss.segmented_samples(static, dynamic, n_streams=2, scenario=TINY_SCENARIO)
-    b = ss.segmented_samples(static, dynamic, n_streams=2, scenario=TINY_SCENARIO)
+    b = ss.segmented_samples(static, dynamic, n_streams=2, scenario=TINY_SCENARIO, n_jobs=1)
     c = a.counts()
     assert c["ng_blocks"] >= 1 and c["dg_blocks"] >= 10 and c["static_samples"] == len(a.static_labels)
     assert len(a.online) == len(a.full) == len(a.dynamic_labels) == c["ng_blocks"] + c["dg_blocks"]
     assert [s["seed"] for s in a.streams] == [ss.STREAM_SEED_BASE, ss.STREAM_SEED_BASE + 1]
+    assert [s["transition_move_cm"] for s in a.streams] == [[1.0, 5.0], [3.0, 15.0]]
     np.testing.assert_array_equal(a.dynamic_labels, b.dynamic_labels)
     np.testing.assert_array_equal(a.static_frames, b.static_frames)
     assert all(np.array_equal(x, y) for x, y in zip(a.online, b.online))
@@ -194,7 +195,7 @@ def trained(tiny_data, tmp_path_factory):
         for name, segmented in (("plain", False), ("segmented", True)):
             out[name] = tmp_path_factory.mktemp(name)
             training.train_deployable(None, out[name], progress=False, log=lambda msg: None, segmented=segmented,
-                                      segmented_streams=1)
+                                      segmented_streams=2)
     finally:
         mp.undo()
     return out

@@ -47,7 +47,7 @@ def models_dir(data_dir, tmp_path_factory):
         from contextlib import redirect_stdout
         buf = io.StringIO()
         with redirect_stdout(buf):
-            assert main(["train", "--data", str(data_dir), "--out", str(out), "--no-progress"]) == 0
+            assert main(["train", "--data", str(data_dir), "--out", str(out), "--no-progress", "--no-segmented"]) == 0
     finally:
         mp.undo()
     return out, buf.getvalue()

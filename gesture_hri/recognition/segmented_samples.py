@@ -86,13 +86,13 @@ class SegmentedSamples:
 
     def counts(self) -> dict:
         dg = int(np.sum(self.dynamic_labels != self.ng_label)) if len(self.dynamic_labels) else 0
-        return {"streams": len(self.streams), "dg_blocks": dg, "ng_blocks": len(self.dynamic_labels) - dg,
+        return {"n_streams": len(self.streams), "dg_blocks": dg, "ng_blocks": len(self.dynamic_labels) - dg,
                 "static_samples": len(self.static_labels), "skipped_blocks": self.skipped_blocks,
                 "unscored_blocks": self.unscored_blocks, "skipped_static": self.skipped_static}
 
     def provenance(self) -> dict:
         """What to record in the models' metadata."""
-        return {"streams": self.streams, **self.counts()}
+        return {**self.counts(), "streams": self.streams}
 
 
 @dataclass(frozen=True)

@@ -74,7 +74,7 @@ def segmented_training_samples(static, dynamic, seed: int = 0, n_streams: int = 
     t0 = time.perf_counter()
     seg = segmented_samples(static, dynamic, n_streams=n_streams, seed=seed)
     c = seg.counts()
-    log(f"segmented training streams: {c['streams']} streams, {c['dg_blocks']} DG blocks, {c['ng_blocks']} "
+    log(f"segmented training streams: {c['n_streams']} streams, {c['dg_blocks']} DG blocks, {c['ng_blocks']} "
         f"non-gesture blocks, {c['static_samples']} static samples ({time.perf_counter() - t0:.1f} s)")
     return seg
 
