@@ -127,7 +127,8 @@ def main() -> int:
             ("earliness", f"median {100 * np.median(earliness):.0f} % over {pool['early']} early commits"
              if earliness else "no early commits"),
             ("early commits correct", f"{100 * np.mean(early_ok):.0f} %" if early_ok else "-"),
-            ("DG decided correctly", f"{pool['dg_ok']} of {pool['dg']} = {100 * pool['dg_ok'] / max(pool['dg'], 1):.1f} %"),
+            ("DG decided correctly",
+             f"{pool['dg_ok']} of {pool['dg']} = {100 * pool['dg_ok'] / max(pool['dg'], 1):.1f} %"),
             ("transitions accepted", f"{pool['ng_accepted']} of {pool['ng']} non-gesture blocks = "
                                      f"{100 * pool['ng_accepted'] / max(pool['ng'], 1):.1f} %")]
     if args.json:
