@@ -163,6 +163,8 @@ def test_train_records_what_re_derives_its_data(setup):
     data_dir, base, _, _ = setup
     meta = json.loads((base / "sg" / "model.json").read_text())
     assert meta["training_data"] == {"data_dir": str(data_dir.resolve()), "seed": 0,
-                                     "exclude_subjects": [EXCLUDED_STATIC], "synthetic_static": False}
-    sources, _ = training_sets(**meta["training_data"])
+                                     "exclude_subjects": [EXCLUDED_STATIC], "synthetic_static": False,
+                                     "segmented_streams": 4}
+    recipe = {k: v for k, v in meta["training_data"].items() if k != "segmented_streams"}
+    sources, _ = training_sets(**recipe)
     assert sorted(set(sources["sg"].subjects)) == TRAIN_STATIC  # what every enrolment here re-derived

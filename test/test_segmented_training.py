@@ -85,7 +85,7 @@ def test_decision_rule_never_accepts_the_non_gesture_class():
     for k in range(60):
         assert rule.dynamic_scores(1, ng, names, k, k + 20, False) is None
     assert rule.dynamic_scores(1, ng, names, 99, 80, True) is None
-    assert not rule.needs_dwell(1)  # a rejected block: the static sample after it is decided at once
+    assert rule.needs_dwell(1)  # a rejected block: its end pose is no command unless held for the dwell
     dg = np.roll(ng, -8)  # DG3 at 0.99
     assert rule.dynamic_scores(2, dg, names, 100, 80, True).label == "DG3"
 

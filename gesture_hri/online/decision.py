@@ -165,10 +165,8 @@ class DecisionRule:
         if key in self._decided:
             return None
         best, score = _top(proba)
-        if class_names[best] == NON_GESTURE:
-            score = 0.0  # a non-gesture is never accepted (a rejected block)
         p = self.params
-        gesture = class_names[best] != NON_GESTURE
+        gesture = class_names[best] != NON_GESTURE  # a non-gesture is never accepted (a rejected block)
         if final:
             self._streak.pop(int(segment_id), None)
             self._decided.add(key)
