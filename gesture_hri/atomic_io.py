@@ -1,13 +1,15 @@
 """Outputs written atomically: into a temporary sibling, renamed into place when complete.
 
 A crash, Ctrl-C or kill while writing leaves the old output (or nothing) and at
-most a hidden ``.NAME.tmp-*`` sibling; two writers of the same output never mix:
+most a hidden ``.NAME.tmp-PID-*`` sibling, removed by the next write of the same
+output once process PID is gone (`remove_stale_siblings`); two writers of the same output never mix:
 each writes its own sibling and the last rename wins whole. An existing output is
 only replaced when ``is_ours`` recognises it as something this tool wrote.
 """
 import contextlib
 import errno
 import os
+import re
 import secrets
 import shutil
 from pathlib import Path
@@ -42,6 +44,40 @@ def check_replaceable(path, is_ours: Callable[[Path], bool], overwrite: bool, wh
                              f"not replacing it: remove it or choose another path")
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_siblings(path) -> list:
+    """Remove the temporary siblings of ``path`` left by writers that were killed (their PID is gone).
+
+    Only names this module makes (``.NAME.tmp-PID-HEX``) are touched; a backup of the old
+    output (``.NAME.old-*``) is never removed. Returns the removed paths.
+    """
+    path = Path(path)
+    pattern = re.compile(rf"\.{re.escape(path.name)}\.tmp-(\d+)-[0-9a-f]{{8}}")
+    removed = []
+    if not path.parent.is_dir():
+        return removed
+    for entry in path.parent.iterdir():
+        m = pattern.fullmatch(entry.name)
+        if m is None or int(m.group(1)) == os.getpid() or _pid_alive(int(m.group(1))):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                entry.unlink()
+        removed.append(entry)
+    return removed
+
+
 def temporary_sibling(path, kind: str) -> Path:
     """A new, empty, uniquely named hidden directory next to ``path`` (same file system)."""
     path = Path(path)
@@ -68,6 +104,7 @@ def atomic_output_dir(path, *, is_ours: Callable[[Path], bool], overwrite: bool 
     """
     path = Path(path)
     check_replaceable(path, is_ours, overwrite, what)
+    remove_stale_siblings(path)
     stage = temporary_sibling(path, "tmp")
     try:
         yield stage / path.name

@@ -76,6 +76,26 @@ def test_replace_retries_when_another_writer_renames_in_between(tmp_path, monkey
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+def test_a_killed_writers_temporary_sibling_is_removed_by_the_next_write(tmp_path):
+    import subprocess
+    import sys
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True)
+    dead_pid = int(dead.stdout)  # a process that has exited (a writer killed with -9 leaves the same)
+    out = tmp_path / "bag"
+    stale = tmp_path / f".bag.tmp-{dead_pid}-0123abcd"
+    live = tmp_path / f".bag.tmp-{os.getppid()}-89abcdef"  # a writer still running: not ours to remove
+    backup = tmp_path / f".bag.old-{dead_pid}-0123abcd"  # the old output moved aside: never removed
+    other = tmp_path / f".bags.tmp-{dead_pid}-0123abcd"  # another output's
+    for d in (stale, live, backup, other):
+        (d / "bag").mkdir(parents=True)
+    with atomic_output_dir(out, is_ours=lambda p: True) as staged:
+        staged.mkdir()
+    assert out.is_dir() and not stale.exists()
+    assert live.exists() and backup.exists() and other.exists()
+
+
 def test_write_text_atomic_replaces_the_file_whole(tmp_path):
     path = tmp_path / "summary.txt"
     path.write_text("old")

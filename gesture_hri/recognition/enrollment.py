@@ -23,9 +23,7 @@ See docs/recognition.md, "Enrolment".
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -34,6 +32,7 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
+from gesture_hri.atomic_io import atomic_output_dir
 from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUATERNION_FILE
 from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic,
                                     load_static)
@@ -286,11 +285,11 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
     base = rederive_training_data(base_dir, metadata)
     derive_s = time.perf_counter() - t0
     user_hash = user.hash()
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".part", dir=out_dir.parent))
     record = {"format_version": 1, "base": str(base_dir.resolve()), "user_data_hash": user_hash,
               "user_source": user.source, "user_samples": user.counts(), "params": asdict(params),
               "base_agreement": agreement, "adapted": [], "kept": [], "holdout_accuracy_training_subjects": {}, "warnings": []}
-    try:
+    with atomic_output_dir(out_dir, is_ours=is_enrolled_dir, overwrite=True, what="enrolled models directory") as tmp:
+        tmp.mkdir()
         compute_s, compute_cpu_s, per_role = 0.0, 0.0, {}
         for role in ROLES:
             user_data = user.static if KIND_OF_ROLE[role] == "static" else user.dynamic
@@ -334,10 +333,6 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
         (tmp / ENROLLMENT_FILE).write_text(json.dumps(record, indent=2) + "\n")
         if report is not None:
             (tmp / REPORT_FILE).write_text(json.dumps(report, indent=2) + "\n")
-        _replace_dir(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     for warning in record["warnings"]:
         log(f"warning: {warning}")
     return record
@@ -352,17 +347,11 @@ def check_out_dir(out_dir: Path, base_dir: Path, overwrite: bool) -> None:
     if out_dir.exists():
         if not overwrite:
             raise EnrollmentError(f"{out_dir}: exists; pass --overwrite to replace an enrolled models directory")
-        if not (out_dir / ENROLLMENT_FILE).is_file():
+        if not is_enrolled_dir(out_dir):
             raise EnrollmentError(f"{out_dir}: exists and is not an enrolled models directory (no {ENROLLMENT_FILE}); "
                                   f"not replacing it")
 
 
-def _replace_dir(new: Path, target: Path) -> None:
-    """Move ``new`` to ``target``; an existing ``target`` (checked by check_out_dir) is replaced."""
-    if not target.exists():
-        os.rename(new, target)
-        return
-    old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
-    os.rename(target, old / target.name)
-    os.rename(new, target)
-    shutil.rmtree(old, ignore_errors=True)
+def is_enrolled_dir(path) -> bool:
+    """True for a models directory that ``enroll`` wrote."""
+    return (Path(path) / ENROLLMENT_FILE).is_file()
