@@ -15,6 +15,8 @@ import shutil
 from pathlib import Path
 from typing import Callable, Iterator
 
+from gesture_hri.processes import process_alive
+
 _RENAME_ATTEMPTS = 20
 
 
@@ -44,16 +46,6 @@ def check_replaceable(path, is_ours: Callable[[Path], bool], overwrite: bool, wh
                              f"not replacing it: remove it or choose another path")
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def remove_stale_siblings(path) -> list:
     """Remove the temporary siblings of ``path`` left by writers that were killed (their PID is gone).
 
@@ -67,7 +59,7 @@ def remove_stale_siblings(path) -> list:
         return removed
     for entry in path.parent.iterdir():
         m = pattern.fullmatch(entry.name)
-        if m is None or int(m.group(1)) == os.getpid() or _pid_alive(int(m.group(1))):
+        if m is None or int(m.group(1)) == os.getpid() or process_alive(int(m.group(1))):
             continue
         if entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry, ignore_errors=True)

@@ -13,6 +13,8 @@ import signal
 import threading
 import time
 
+from gesture_hri.processes import process_alive
+
 ENV_VAR = "GESTURE_HRI_PARENT_PID"
 POLL_S = 0.2
 GRACE_S = 10.0
@@ -36,21 +38,8 @@ def parent_alive(pid: int, started_as_child: bool) -> bool:
     """True while process ``pid`` runs (and is still our parent, when it was at the start)."""
     if started_as_child and os.getppid() != pid:
         return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return not _is_zombie(pid)
+    return process_alive(pid)
 
-
-def _is_zombie(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
-    except (OSError, IndexError):
-        return False
 
 
 def start_parent_watch(pid: int | None = None, log=None) -> threading.Thread | None:
