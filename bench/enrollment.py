@@ -46,6 +46,30 @@ def picks(labels, classes, per_class, rng):
     return np.concatenate([order[labels[order] == c][:per_class] for c in classes])
 
 
+def unseen_users(data_dir, seed: int, users):
+    """(static set of every subject, SYNTHETIC DG set with unseen performers, [(user, DG performer)]).
+
+    Each UC2017 user is paired with a synthetic DG performer after the training ones
+    (same generator seed as the training set, so the training performers are the same).
+    """
+    sources, _ = training_sets(data_dir, seed, log=lambda *_: None)
+    static_all, dynamic_train = sources["sg"], sources["dg_online"]
+    trained = set(np.unique(dynamic_train.subjects))
+    unseen_dg = generate_dynamic(n_subjects=len(trained) + len(users), seed=seed, static_set=static_all)
+    dg_ids = sorted(set(np.unique(unseen_dg.subjects)) - trained)
+    return static_all, unseen_dg, [(int(u), int(d)) for u, d in zip(users, dg_ids)]
+
+
+def enrolment_picks(static, dynamic, per_class, seed: int, user: int, dg_user: int):
+    """({k: indices}, {k: indices}): the user's enrolment samples, static and dynamic, for each k per class.
+
+    Seeded per user; the k=1 samples are among the k=2 ones.
+    """
+    order_s = {k: picks(static.labels, range(1, 25), k, np.random.default_rng([seed, user])) for k in per_class}
+    order_d = {k: picks(dynamic.labels, range(1, 11), k, np.random.default_rng([seed, dg_user])) for k in per_class}
+    return order_s, order_d
+
+
 def measure(models, static, dynamic) -> dict:
     sg = float(np.mean(models.sg.predict(static.frames) == static.labels))
     full = float(np.mean(models.dg_full.predict(dynamic.samples) == dynamic.labels))
@@ -63,13 +87,9 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", help="also write the results here")
     args = parser.parse_args()
-    sources, _ = training_sets(args.data, args.seed, log=lambda *_: None)
-    static_all, dynamic_train = sources["sg"], sources["dg_online"]
-    n_dg = len(np.unique(dynamic_train.subjects))
-    unseen_dg = generate_dynamic(n_subjects=n_dg + len(args.users), seed=args.seed, static_set=static_all)
-    dg_ids = sorted(set(np.unique(unseen_dg.subjects)) - set(np.unique(dynamic_train.subjects)))
+    static_all, unseen_dg, pairs = unseen_users(args.data, args.seed, args.users)
     rows, root = [], Path(tempfile.mkdtemp(prefix="bench_enroll_"))
-    for user, dg_user in zip(args.users, dg_ids):
+    for user, dg_user in pairs:
         base = root / f"base_{user}"
         t0 = time.perf_counter()
         with threadpool_limits(1, user_api="blas"):
@@ -78,10 +98,7 @@ def main() -> int:
         print(f"user {user} / DG {dg_user}: base models trained in {time.perf_counter() - t0:.0f} s", flush=True)
         st = static_all.subset(static_all.subjects == user)
         dg = unseen_dg.subset(unseen_dg.subjects == dg_user)
-        order_s = {k: picks(st.labels, range(1, 25), k, np.random.default_rng([args.seed, user]))
-                   for k in args.per_class}
-        order_d = {k: picks(dg.labels, range(1, 11), k, np.random.default_rng([args.seed, dg_user]))
-                   for k in args.per_class}
+        order_s, order_d = enrolment_picks(st, dg, args.per_class, args.seed, user, dg_user)
         kmax = max(args.per_class)
         eval_s = st.subset(np.setdiff1d(np.arange(len(st)), order_s[kmax]))
         eval_d = dg.subset(np.setdiff1d(np.arange(len(dg)), order_d[kmax]))

@@ -6,31 +6,61 @@ are trained on the seed-0 set), scores them offline through the pipeline, and on
 of them live through the node graph at real time (`gesture-hri score-stream`).
 Prints the results next to the issue's targets.
 
+Enrolment section (issue 9, ``--sections enrolment``): UC2017 static subjects left
+out of training (default 5, 6, 7), each paired with an unseen SYNTHETIC DG performer
+(`bench/enrollment.py`: `unseen_users`), one base models directory trained without
+all of them (`train_deployable(exclude_subjects=...)`, as `gesture-hri train
+--exclude-subjects`). Per user, composed streams of the scenario (the same seeds)
+from the user's samples that are not enrolment samples, scored as `gesture-hri
+score-stream --offline` does, with the base models and after `enroll` from 1 and 2
+samples per class. The enrolment data are guided sessions (mode b, `enroll --bag
+--prompts`): the enrolment scenario with every class once, composed as performed by
+the user from the j-th enrolment sample of each class; k samples per class = the
+first k sessions, cut by the live segmentation and matched to the prompts by the
+code of `enroll --bag`.
+
 Models: ``--models DIR``, or (default) deployable models trained here with the
 static subjects 6 and 7 held out (`make_deployable`, as `gesture-hri train`).
 
 Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33] [--no-live] [--domain-id N]
+       [--sections streams enrolment] [--users 5 6 7] [--per-class 1 2] [--enrol-base DIR] [--quick]
+       [--json OUT]
 
 params/decision.yaml must be calibrated for models of this configuration
 (`gesture-hri calibrate --decision --models DIR`).
 """
-import argparse
-import json
 import os
-import subprocess
-import sys
-import tempfile
-import time
-from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch loads (see gesture_hri/cli/enroll_cmd.py)
+
+import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import io  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections import Counter  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
+from enrollment import enrolment_picks, measure, unseen_users  # noqa: E402 (bench/enrollment.py)
+
+from gesture_hri.cli.enroll_cmd import session_user  # noqa: E402
+from gesture_hri.cli.main import main as cli_main  # noqa: E402
 from gesture_hri.data.locate import find_data_dir, static_file  # noqa: E402
+from gesture_hri.data.uc2017 import DynamicSet, StaticSet  # noqa: E402
+from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
+from gesture_hri.recognition.enrollment import UserSamples, enroll  # noqa: E402
 from gesture_hri.data.uc2017 import load_static  # noqa: E402
 from gesture_hri.online.offline import scenario_variant  # noqa: E402
-from gesture_hri.recognition.training import dynamic_training_set, make_deployable, write_index  # noqa: E402
+from gesture_hri.recognition.training import (dynamic_training_set, make_deployable, train_deployable,  # noqa: E402
+                                              write_index)
 from gesture_hri.stream.compose import compose  # noqa: E402
 from gesture_hri.stream.stream_bag import write_stream_bag  # noqa: E402
 
@@ -59,11 +89,19 @@ def train_held_out(out: Path) -> Path:
 
 
 def score(bag: Path, models: Path, offline: bool, domain_id: int = 58) -> dict:
-    cmd = [sys.executable, "-m", "gesture_hri.cli.main", "score-stream", "--bag", str(bag), "--models", str(models),
-           "--segmentation", str(REPO / "params/segmentation.yaml"), "--decision", str(REPO / "params/decision.yaml"),
-           "--domain-id", str(domain_id), "--json"] + (["--offline"] if offline else [])
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, check=True)
-    return json.loads(out.stdout[out.stdout.index("{"):])
+    """`gesture-hri score-stream --json` of ``bag``: offline in this process, live in a subprocess."""
+    args = ["score-stream", "--bag", str(bag), "--models", str(models),
+            "--segmentation", str(REPO / "params/segmentation.yaml"), "--decision", str(REPO / "params/decision.yaml"),
+            "--domain-id", str(domain_id), "--json"] + (["--offline"] if offline else [])
+    if offline:
+        with contextlib.redirect_stdout(io.StringIO()) as buf:
+            if cli_main(args) != 0:
+                raise RuntimeError(f"score-stream failed on {bag}")
+        text = buf.getvalue()
+    else:
+        text = subprocess.run([sys.executable, "-m", "gesture_hri.cli.main", *args], capture_output=True, text=True,
+                              cwd=REPO, check=True).stdout
+    return json.loads(text[text.index("{"):])
 
 
 def pooled(results) -> dict:
@@ -88,8 +126,25 @@ def main() -> int:
     ap.add_argument("--scenario", default="default", help="scenario name or file (default: default)")
     ap.add_argument("--no-live", action="store_true", help="skip the live (real-time) run")
     ap.add_argument("--domain-id", type=int, default=58, help="ROS_DOMAIN_ID of the live run (default 58)")
+    ap.add_argument("--sections", nargs="+", choices=("streams", "enrolment"), default=["streams", "enrolment"],
+                    help="streams: the models' own unseen-subject streams (+ live run); enrolment: unseen users "
+                         "without and with enrolment (default: both)")
+    ap.add_argument("--users", type=int, nargs="+", default=[5, 6, 7], help="enrolment: UC2017 users left out")
+    ap.add_argument("--per-class", type=int, nargs="+", default=[1, 2], help="enrolment: samples per class")
+    ap.add_argument("--enrol-base", default=None,
+                    help="enrolment: base models trained without the users (default: train them here)")
+    ap.add_argument("--quick", action="store_true", help="one stream per user (the first seed), no live run")
+    ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args()
+    if args.quick:
+        args.seeds, args.no_live = args.seeds[:1], True
     work = Path(tempfile.mkdtemp(prefix="bench_online_"))
+    results = {}
+    if "enrolment" in args.sections:
+        results["enrolment"] = enrolment_section(args, work)
+    if "streams" not in args.sections:
+        write_json(args.json, results)
+        return 0
     models = Path(args.models) if args.models else train_held_out(work / "models")
     bags = []
     for seed in args.seeds:
@@ -123,7 +178,168 @@ def main() -> int:
     print(f"\n{'metric':<24}{'target':<18}measured")
     for name, value in rows:
         print(f"{name:<24}{TARGETS[name]:<18}{value}")
+    results["streams"] = {"pooled": pool, "streams": offline, "rows": dict(rows)}
+    write_json(args.json, results)
     return 0
+
+
+def write_json(path, results) -> None:
+    if path:
+        Path(path).write_text(json.dumps(results, indent=1, default=float) + "\n")
+
+
+# -- enrolment (issue 9) -------------------------------------------------------------------------------------------
+
+ENROL_TARGETS = {"event F1": ">= 0.93 / >= 0.97 (2 per class)", "DG decided correctly": ">= 90 % / >= 95 %",
+                 "false activations": "<= 1 / 10 min", "transitions accepted": "<= 1 %",
+                 "SG, user's other samples": "- / >= 98 % (2 per class)", "adaptation compute": "<= 30 s on 2 cores",
+                 "forgetting (max drop)": "<= 1 point"}
+
+
+def session_once(user: int, dg_user: int, seed: int) -> dict:
+    """The enrolment scenario with every class once (prompts shuffled by ``seed``), performed by the user.
+
+    It opens with an SG24 pose (as breakfast.yaml does): the live segmentation takes no static
+    sample before the hand first moves, so the first prompt of a session is never matched, and
+    with every class once its class would have no sample.
+    """
+    variant = scenario_variant("enrollment", subjects=[user], dg_subjects=[dg_user], seed=seed)
+    once = [{**e, "repeat": 1} if "repeat" in e else e for e in variant["sequence"]]
+    variant["sequence"] = [once[0], {"static": "SG24"}, *once[1:]]
+    return variant
+
+
+def merged(parts, source: str) -> UserSamples:
+    """The samples of several sessions as one user's samples."""
+    static = [p.static for p in parts if p.static is not None]
+    dynamic = [p.dynamic for p in parts if p.dynamic is not None]
+    return UserSamples(
+        StaticSet(np.concatenate([d.frames for d in static]), np.concatenate([d.labels for d in static]),
+                  np.concatenate([d.subjects for d in static]), None) if static else None,
+        DynamicSet([x for d in dynamic for x in d.samples], np.concatenate([d.labels for d in dynamic]),
+                   np.concatenate([d.subjects for d in dynamic]), None) if dynamic else None, source)
+
+
+def train_base(out: Path, users) -> Path:
+    t0 = time.perf_counter()
+    with threadpool_limits(1, user_api="blas"):
+        train_deployable(None, out, seed=0, progress=False, log=lambda *_: None, exclude_subjects=list(users))
+    print(f"base models without subjects {list(users)} trained in {time.perf_counter() - t0:.0f} s", flush=True)
+    return out
+
+
+def enrolment_section(args, work: Path) -> dict:
+    """Unseen users: their streams scored with the base models and after enrolment from k samples per class."""
+    static_all, unseen_dg, pairs = unseen_users(None, 0, args.users)
+    base = Path(args.enrol_base) if args.enrol_base else train_base(work / "base", args.users)
+    ks = sorted(set(args.per_class))
+    seg = REPO / "params/segmentation.yaml"
+    streams = {0: [], **{k: [] for k in ks}}  # condition -> score-stream results of every user's streams
+    users = []
+    for user, dg_user in pairs:
+        st = static_all.subset(static_all.subjects == user)
+        dg = unseen_dg.subset(unseen_dg.subjects == dg_user)
+        order_s, order_d = enrolment_picks(st, dg, range(max(ks) + 1), 0, user, dg_user)
+        rest_s = st.subset(np.setdiff1d(np.arange(len(st)), order_s[max(ks)]))
+        rest_d = dg.subset(np.setdiff1d(np.arange(len(dg)), order_d[max(ks)]))
+        bags = []
+        for seed in args.seeds:
+            stream = compose(scenario_variant(args.scenario, subjects=[user], dg_subjects=[dg_user], seed=seed),
+                             static_set=rest_s, dynamic_set=rest_d)
+            bags.append(work / f"user{user}_stream_{seed}")
+            write_stream_bag(stream, bags[-1])
+        sessions = []
+        for j in range(1, max(ks) + 1):  # session j: the j-th enrolment sample of each class
+            pick_s, pick_d = np.setdiff1d(order_s[j], order_s[j - 1]), np.setdiff1d(order_d[j], order_d[j - 1])
+            prompts = session_once(user, dg_user, seed=j)
+            bag = work / f"user{user}_session_{j}"
+            write_stream_bag(compose(prompts, static_set=st.subset(pick_s), dynamic_set=dg.subset(pick_d)), bag)
+            with contextlib.redirect_stderr(io.StringIO()) as log:
+                samples, report = session_user(bag, prompts, seg)
+            sessions.append((samples, report))
+            print(f"user {user} / DG {dg_user}: session {j}: {log.getvalue().splitlines()[0]}", flush=True)
+        record = {"user": user, "dg_user": dg_user, "streams": len(bags), "conditions": {}}
+        for k in [0] + ks:
+            if k == 0:
+                models, enrolled = base, None
+            else:
+                models = work / f"enrolled_{user}_{k}"
+                user_samples = merged([s for s, _ in sessions[:k]], f"user {user} / DG {dg_user}, {k} sessions")
+                enrolled = enroll(base, user_samples, models, log=lambda *_: None)
+            scores = [score(b, models, offline=True) for b in bags]
+            streams[k] += scores
+            entry = {"per_sample": measure(load_deployed(models), rest_s, rest_d), "pooled": pooled(scores)}
+            if enrolled is not None:
+                entry.update(compute_s=enrolled["compute_s"], compute_cpu_s=enrolled["compute_cpu_s"],
+                             rederive_s=enrolled["rederive_s"], user_samples=enrolled["user_samples"],
+                             training_holdout=enrolled["holdout_accuracy_training_subjects"],
+                             session_matched=[f"{r['matched']}/{r['prompts']}" for _, r in sessions[:k]])
+            record["conditions"][k] = entry
+            print(f"user {user}, {k} per class: F1 {entry['pooled']['f1']:.3f}, SG other samples "
+                  f"{100 * entry['per_sample']['sg']:.1f} %" + (f", compute {entry['compute_s']:.1f} s"
+                                                               if k else ""), flush=True)
+        users.append(record)
+    summary = {k: enrolment_summary(streams[k], [u["conditions"][k] for u in users]) for k in [0] + ks}
+    print_enrolment(summary, pairs, base, args)
+    return {"base": str(base), "base_excludes": list(args.users), "seeds": args.seeds, "enrolment_data": "mode b",
+            "summary": summary, "users": users}
+
+
+def enrolment_summary(scores, entries) -> dict:
+    """One condition pooled over the users' streams (event metrics) and averaged over users (the rest)."""
+    pool = pooled(scores)
+    confusion = Counter()
+    for r in scores:
+        confusion.update({k: v for k, v in r["confusion"].items() if k.split("->")[0] != k.split("->")[1]})
+    out = {**pool, "fa_per_10min": 10 * pool["fa"] / max(pool["idle_min"], 1e-9),
+           "dg_correct": sum(r.get("dynamic_correct", 0) for r in scores),
+           "dg_events": sum(r.get("dynamic_events", 0) for r in scores),
+           "ng_blocks": sum(r.get("non_gesture_blocks", 0) for r in scores),
+           "ng_accepted": sum(r.get("non_gesture_accepted", 0) for r in scores),
+           "top_confusions": confusion.most_common(8),
+           "sg_other_samples": float(np.mean([e["per_sample"]["sg"] for e in entries])),
+           "dg_full_other_samples": float(np.mean([e["per_sample"]["dg_full"] for e in entries]))}
+    if "compute_s" in entries[0]:
+        out.update(compute_s_max=max(e["compute_s"] for e in entries),
+                   compute_cpu_s_max=max(e["compute_cpu_s"] for e in entries),
+                   rederive_s_max=max(e["rederive_s"] for e in entries),
+                   holdout={role: {"base": float(np.mean([e["training_holdout"][role]["base"] for e in entries])),
+                                   "enrolled": float(np.mean([e["training_holdout"][role]["enrolled"]
+                                                              for e in entries])),
+                                   "max_drop": max(e["training_holdout"][role]["base"]
+                                                   - e["training_holdout"][role]["enrolled"] for e in entries)}
+                            for role in entries[0]["training_holdout"]})
+    return out
+
+
+def print_enrolment(summary, pairs, base, args) -> None:
+    def pct(a, b):
+        return f"{100 * a / b:.1f} % ({a}/{b})" if b else "-"
+
+    rows = {
+        "event F1": lambda s: f"{s['f1']:.3f} (P {s['precision']:.3f}, R {s['recall']:.3f})",
+        "DG decided correctly": lambda s: pct(s["dg_correct"], s["dg_events"]),
+        "false activations": lambda s: f"{s['fa']} = {s['fa_per_10min']:.2f} / 10 min",
+        "transitions accepted": lambda s: pct(s["ng_accepted"], s["ng_blocks"]),
+        "SG, user's other samples": lambda s: f"{100 * s['sg_other_samples']:.1f} %",
+        "adaptation compute": lambda s: (f"{s['compute_s_max']:.1f} s (CPU {s['compute_cpu_s_max']:.1f}; "
+                                         f"+{s['rederive_s_max']:.0f} s data)" if "compute_s_max" in s else "-"),
+        "forgetting (max drop)": lambda s: (" ".join(f"{r} {100 * h['max_drop']:+.1f}" for r, h in s["holdout"].items())
+                                            if "holdout" in s else "-"),
+    }
+    names = {k: ("no enrolment" if k == 0 else f"{k} per class") for k in summary}
+    print(f"
+ENROLMENT: users (UC2017 static / SYNTHETIC DG) {pairs}, {len(args.seeds)} stream(s) each "
+          f"(scenario {args.scenario}, seeds {args.seeds}); one base without all of them: {base}; enrolment data: "
+          f"guided sessions (mode b, enroll --bag --prompts), one per sample per class")
+    print(f"{'metric':<26}{'target':<34}" + "".join(f"{names[k]:<34}" for k in summary))
+    for name, fmt in rows.items():
+        print(f"{name:<26}{ENROL_TARGETS[name]:<34}" + "".join(f"{fmt(s):<34}" for s in summary.values()))
+    for k, s in summary.items():
+        print(f"top confusions, {names[k]}: " + (", ".join(f"{c} x{n}" for c, n in s["top_confusions"]) or "none"))
+        if "holdout" in s:
+            print(f"training subjects' hold-out, {names[k]} (mean base -> enrolled): " + ", ".join(
+                f"{r} {100 * h['base']:.1f} -> {100 * h['enrolled']:.1f} %" for r, h in s["holdout"].items()))
 
 
 if __name__ == "__main__":

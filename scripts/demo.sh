@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# The main job: set up if needed, train the models if none are present, then run the
-# whole graph on the breakfast scenario (params/scenarios/breakfast.yaml) at real time.
+# The main job: set up if needed, train the models if none are present, enrol the demo's
+# operator (scripts/enroll_operator.sh: a guided enrolment session, params/scenarios/enrollment.yaml,
+# composed as performed by the breakfast scenario's subjects, then `gesture-hri enroll --bag
+# --prompts` into $MODELS-enrolled-<subjects>, reused while up to date), then run the whole graph
+# on the breakfast scenario (params/scenarios/breakfast.yaml) at real time with the enrolled models.
 # Without the UC2017 static files (and no network to fetch them) it says so and runs on
 # SYNTHETIC static gestures, with its models in models-synthetic/ instead of models/.
 # Leaves in the run directory (runs/<timestamp>/): final_scene.png (iiwa_sim's camera),
@@ -41,9 +44,26 @@ if [ "$MODELS" = models-synthetic ]; then
   fi
 fi
 
-# scripts/run_pipeline.sh trains the models into $MODELS if there are none (or if they were
-# trained on SYNTHETIC static data while the UC2017 files are here).
+# Base models: trained into $MODELS if there are none, or if they were trained on SYNTHETIC
+# static data while the UC2017 files are here (as scripts/run_pipeline.sh does).
+base_synthetic() {
+  "$VENV/bin/python" -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1])).get("synthetic") else 1)' \
+    "$MODELS/sg/model.json" 2>/dev/null
+}
+if [ ! -f "$MODELS/deployed.json" ] || { [ "$MODELS" = models ] && base_synthetic; }; then
+  echo "[demo] training the base models (gesture-hri train --out $MODELS)"
+  "$VENV/bin/gesture-hri" train --out "$MODELS"
+fi
+
+# The operator enrols first: the breakfast's performers do the guided enrolment session.
+SUBJECTS="$("$VENV/bin/python" -c 'import sys, yaml
+print("-".join(map(str, yaml.safe_load(open(sys.argv[1]))["subjects"])))' params/scenarios/breakfast.yaml)"
+ENROLLED="$MODELS-enrolled-$SUBJECTS"
+echo "[demo] enrolling the operator (breakfast subjects $SUBJECTS) into $ENROLLED"
+scripts/enroll_operator.sh --models "$MODELS" --scenario breakfast --out "$ENROLLED" || exit 1
+echo "[demo] running the breakfast scenario with the enrolled models $ENROLLED"
+
 # Each jog gesture moves the tool 3 cm / turns it 17 deg (see params/scenarios/breakfast.yaml).
-exec scripts/run_pipeline.sh --scenario breakfast --models "$MODELS" \
+exec scripts/run_pipeline.sh --scenario breakfast --models "$ENROLLED" \
   --set task_manager:linear_speed:=0.03 --set task_manager:angular_speed:=0.3 \
   --set task_manager:jog_hold_time:=1.0 "$@"
