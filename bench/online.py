@@ -328,8 +328,7 @@ def print_enrolment(summary, pairs, base, args) -> None:
                                             if "holdout" in s else "-"),
     }
     names = {k: ("no enrolment" if k == 0 else f"{k} per class") for k in summary}
-    print(f"
-ENROLMENT: users (UC2017 static / SYNTHETIC DG) {pairs}, {len(args.seeds)} stream(s) each "
+    print(f"\nENROLMENT: users (UC2017 static / SYNTHETIC DG) {pairs}, {len(args.seeds)} stream(s) each "
           f"(scenario {args.scenario}, seeds {args.seeds}); one base without all of them: {base}; enrolment data: "
           f"guided sessions (mode b, enroll --bag --prompts), one per sample per class")
     print(f"{'metric':<26}{'target':<34}" + "".join(f"{names[k]:<34}" for k in summary))
