@@ -193,7 +193,10 @@ def write_json(path, results) -> None:
 ENROL_TARGETS = {"event F1": ">= 0.93 / >= 0.97 (2 per class)", "DG decided correctly": ">= 90 % / >= 95 %",
                  "false activations": "<= 1 / 10 min", "transitions accepted": "<= 1 %",
                  "SG, user's other samples": "- / >= 98 % (2 per class)", "adaptation compute": "<= 30 s on 2 cores",
-                 "forgetting (max drop)": "<= 1 point"}
+                 "forgetting (max drop)": "<= 1 point (+ = worse)"}
+
+
+SHORT = {"sg": "sg", "dg_online": "dgo", "dg_full": "dgf"}
 
 
 def session_once(user: int, dg_user: int, seed: int) -> dict:
@@ -324,7 +327,8 @@ def print_enrolment(summary, pairs, base, args) -> None:
         "SG, user's other samples": lambda s: f"{100 * s['sg_other_samples']:.1f} %",
         "adaptation compute": lambda s: (f"{s['compute_s_max']:.1f} s (CPU {s['compute_cpu_s_max']:.1f}; "
                                          f"+{s['rederive_s_max']:.0f} s data)" if "compute_s_max" in s else "-"),
-        "forgetting (max drop)": lambda s: (" ".join(f"{r} {100 * h['max_drop']:+.1f}" for r, h in s["holdout"].items())
+        "forgetting (max drop)": lambda s: (" ".join(f"{SHORT[r]} {100 * h['max_drop']:+.1f}"
+                                                     for r, h in s["holdout"].items()) + " pt"
                                             if "holdout" in s else "-"),
     }
     names = {k: ("no enrolment" if k == 0 else f"{k} per class") for k in summary}
