@@ -52,7 +52,8 @@ base_synthetic() {
 }
 if [ ! -f "$MODELS/deployed.json" ] || { [ "$MODELS" = models ] && base_synthetic; }; then
   echo "[demo] training the base models (gesture-hri train --out $MODELS)"
-  "$VENV/bin/gesture-hri" train --out "$MODELS"
+  # passive OpenMP waits: spinning threads slow torch training several-fold on a busy machine (see enroll_cmd.py)
+  OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" "$VENV/bin/gesture-hri" train --out "$MODELS"
 fi
 
 # The operator enrols first: the breakfast's performers do the guided enrolment session.

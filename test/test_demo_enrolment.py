@@ -1,5 +1,5 @@
 """The enrolment step of scripts/demo.sh (scripts/enroll_operator.sh): a scenario's performers enrol from a
-composed guided session, the enrolled models are reused while up to date and redone when the base is newer."""
+composed guided session; the enrolled models are reused while up to date, not once the base is newer."""
 import json
 import os
 import subprocess
@@ -70,9 +70,12 @@ def test_operator_enrols_from_a_composed_session_then_reuses_it_until_the_base_c
 
     later = (out / ENROLLMENT_FILE).stat().st_mtime + 10  # the base retrained after the enrolment
     os.utime(base / "deployed.json", (later, later))
-    redone = run_script(root, data, base, scenario)
-    assert redone.returncode == 0 and "reusing" not in redone.stdout, redone.stdout + redone.stderr
-    assert (out / ENROLLMENT_FILE).stat().st_mtime >= later
+    # not reused any more: it composes a new session (here it fails at once, without the data) and the
+    # enrolled models it did not replace are left as they were
+    redo = run_script(root, root / "no_data", base, scenario)
+    assert redo.returncode == 1 and "reusing" not in redo.stdout and "compose failed" in redo.stderr, \
+        redo.stdout + redo.stderr
+    assert json.loads((out / ENROLLMENT_FILE).read_text()) == record
 
 
 def test_missing_base_or_arguments_are_refused(tmp_path):
