@@ -20,11 +20,12 @@ first k sessions, cut by the live segmentation and matched to the prompts by the
 code of `enroll --bag`.
 
 Models: ``--models DIR``, or (default) deployable models trained here with the
-static subjects 6 and 7 held out (`make_deployable`, as `gesture-hri train`).
+static subjects 6 and 7 held out (`make_deployable`, as `gesture-hri train`: with the
+samples cut from segmented streams of the training subjects, unless ``--no-segmented``).
 
-Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33] [--no-live] [--domain-id N]
-       [--sections streams enrolment] [--users 5 6 7] [--per-class 1 2] [--enrol-base DIR] [--quick]
-       [--json OUT]
+Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33] [--no-live] [--no-segmented]
+       [--domain-id N] [--sections streams enrolment] [--users 5 6 7] [--per-class 1 2] [--enrol-base DIR]
+       [--quick] [--json OUT]
 
 params/decision.yaml must be calibrated for models of this configuration
 (`gesture-hri calibrate --decision --models DIR`).
@@ -54,13 +55,12 @@ from enrollment import enrolment_picks, measure, unseen_users  # noqa: E402 (ben
 from gesture_hri.cli.enroll_cmd import session_user  # noqa: E402
 from gesture_hri.cli.main import main as cli_main  # noqa: E402
 from gesture_hri.data.locate import find_data_dir, static_file  # noqa: E402
-from gesture_hri.data.uc2017 import DynamicSet, StaticSet  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
 from gesture_hri.recognition.enrollment import UserSamples, enroll  # noqa: E402
-from gesture_hri.data.uc2017 import load_static  # noqa: E402
+from gesture_hri.data.uc2017 import DynamicSet, StaticSet, load_static  # noqa: E402
 from gesture_hri.online.offline import scenario_variant  # noqa: E402
-from gesture_hri.recognition.training import (dynamic_training_set, make_deployable, train_deployable,  # noqa: E402
-                                              write_index)
+from gesture_hri.recognition.training import (dynamic_training_set, make_deployable, role_training_data,  # noqa: E402
+                                              segmented_training_samples, train_deployable, write_index)
 from gesture_hri.stream.compose import compose  # noqa: E402
 from gesture_hri.stream.stream_bag import write_stream_bag  # noqa: E402
 
@@ -68,21 +68,24 @@ REPO = Path(__file__).resolve().parents[1]
 TEST_SUBJECTS, TEST_DG_SUBJECTS = [6, 7], [105, 106]
 TARGETS = {"segmentation accuracy": ">= 98 %", "event F1": ">= 0.97", "false activations": "<= 1 / 10 min",
            "earliness": "median <= 60 %", "early commits correct": ">= 95 %", "latency p99": "<= 10 ms",
-           "dropped frames": "0"}
+           "dropped frames": "0", "DG decided correctly": ">= 90 %", "transitions accepted": "<= 1 %"}
 
 
-def train_held_out(out: Path) -> Path:
-    """Deployable models with the test subjects' static data held out."""
+def train_held_out(out: Path, segmented: bool = True) -> Path:
+    """Deployable models with the test subjects' static data held out (and never in the segmented streams)."""
     data_dir = find_data_dir()
     static = load_static(static_file(data_dir))
     static = static.subset(~np.isin(static.subjects, TEST_SUBJECTS))
     dynamic = dynamic_training_set(data_dir, seed=0)
+    seg = segmented_training_samples(static, dynamic) if segmented else None
     for role, data in (("sg", static), ("dg_online", dynamic), ("dg_full", dynamic)):
         t0 = time.perf_counter()
         model = make_deployable(role)
-        model.fit(data.frames if role == "sg" else data.samples, data.labels)
-        model.save(out / role, class_names=data.class_names, role=role,
-                   synthetic=bool(getattr(data, "synthetic", False)))
+        X, y, names = role_training_data(role, data.frames if role == "sg" else data.samples, data.labels,
+                                         data.class_names, seg)
+        model.fit(X, y)
+        model.save(out / role, class_names=names, role=role, synthetic=bool(getattr(data, "synthetic", False)),
+                   segmented_streams=seg.provenance() if seg else None)
         print(f"trained {role} ({type(model).__name__}) in {time.perf_counter() - t0:.0f} s")
     write_index(out)
     return out
@@ -115,6 +118,9 @@ def pooled(results) -> dict:
             "over": sum(r["segmentation"]["over_segmentation"] * r["segmentation"]["frames"] for r in results) / frames,
             "under": sum(r["segmentation"]["under_segmentation"] * r["segmentation"]["frames"] for r in results) / frames,
             "fa": sum(r["false_activations"] for r in results),
+            "dg": sum(r["dynamic_events"] for r in results), "dg_ok": sum(r["dynamic_correct"] for r in results),
+            "ng": sum(r["non_gesture_blocks"] for r in results),
+            "ng_accepted": sum(r["non_gesture_accepted"] for r in results),
             "idle_min": sum(r["idle_transition_min"] for r in results),
             "early": sum(r["early_commits"] for r in results)}
 
@@ -125,6 +131,9 @@ def main() -> int:
     ap.add_argument("--seeds", nargs="+", type=int, default=[31, 32, 33])
     ap.add_argument("--scenario", default="default", help="scenario name or file (default: default)")
     ap.add_argument("--no-live", action="store_true", help="skip the live (real-time) run")
+    ap.add_argument("--no-segmented", action="store_true",
+                    help="train the held-out models and the enrolment base on clean samples only (no segmented "
+                         "streams, no NG class)")
     ap.add_argument("--domain-id", type=int, default=58, help="ROS_DOMAIN_ID of the live run (default 58)")
     ap.add_argument("--sections", nargs="+", choices=("streams", "enrolment"), default=["streams", "enrolment"],
                     help="streams: the models' own unseen-subject streams (+ live run); enrolment: unseen users "
@@ -145,7 +154,7 @@ def main() -> int:
     if "streams" not in args.sections:
         write_json(args.json, results)
         return 0
-    models = Path(args.models) if args.models else train_held_out(work / "models")
+    models = Path(args.models) if args.models else train_held_out(work / "models", not args.no_segmented)
     bags = []
     for seed in args.seeds:
         stream = compose(scenario_variant(args.scenario, subjects=TEST_SUBJECTS, dg_subjects=TEST_DG_SUBJECTS,
@@ -169,7 +178,11 @@ def main() -> int:
                                   f"{10 * pool['fa'] / max(pool['idle_min'], 1e-9):.2f} / 10 min"),
             ("earliness", f"median {100 * np.median(earliness):.0f} % over {pool['early']} early commits"
              if earliness else "no early commits"),
-            ("early commits correct", f"{100 * np.mean(early_ok):.0f} %" if early_ok else "-")]
+            ("early commits correct", f"{100 * np.mean(early_ok):.0f} %" if early_ok else "-"),
+            ("DG decided correctly",
+             f"{pool['dg_ok']} of {pool['dg']} = {100 * pool['dg_ok'] / max(pool['dg'], 1):.1f} %"),
+            ("transitions accepted", f"{pool['ng_accepted']} of {pool['ng']} non-gesture blocks = "
+                                     f"{100 * pool['ng_accepted'] / max(pool['ng'], 1):.1f} %")]
     if not args.no_live:
         live = score(bags[0], models, offline=False, domain_id=args.domain_id)
         rows += [("latency p99", f"{live['latency_ms_p99']:.1f} ms (p50 {live['latency_ms_p50']:.1f} ms), live, "
@@ -223,10 +236,11 @@ def merged(parts, source: str) -> UserSamples:
                    np.concatenate([d.subjects for d in dynamic]), None) if dynamic else None, source)
 
 
-def train_base(out: Path, users) -> Path:
+def train_base(out: Path, users, segmented: bool = True) -> Path:
     t0 = time.perf_counter()
     with threadpool_limits(1, user_api="blas"):
-        train_deployable(None, out, seed=0, progress=False, log=lambda *_: None, exclude_subjects=list(users))
+        train_deployable(None, out, seed=0, progress=False, log=lambda *_: None, exclude_subjects=list(users),
+                         segmented=segmented)
     print(f"base models without subjects {list(users)} trained in {time.perf_counter() - t0:.0f} s", flush=True)
     return out
 
@@ -234,7 +248,7 @@ def train_base(out: Path, users) -> Path:
 def enrolment_section(args, work: Path) -> dict:
     """Unseen users: their streams scored with the base models and after enrolment from k samples per class."""
     static_all, unseen_dg, pairs = unseen_users(None, 0, args.users)
-    base = Path(args.enrol_base) if args.enrol_base else train_base(work / "base", args.users)
+    base = Path(args.enrol_base) if args.enrol_base else train_base(work / "base", args.users, not args.no_segmented)
     ks = sorted(set(args.per_class))
     seg = REPO / "params/segmentation.yaml"
     streams = {0: [], **{k: [] for k in ks}}  # condition -> score-stream results of every user's streams
@@ -295,10 +309,6 @@ def enrolment_summary(scores, entries) -> dict:
     for r in scores:
         confusion.update({k: v for k, v in r["confusion"].items() if k.split("->")[0] != k.split("->")[1]})
     out = {**pool, "fa_per_10min": 10 * pool["fa"] / max(pool["idle_min"], 1e-9),
-           "dg_correct": sum(r.get("dynamic_correct", 0) for r in scores),
-           "dg_events": sum(r.get("dynamic_events", 0) for r in scores),
-           "ng_blocks": sum(r.get("non_gesture_blocks", 0) for r in scores),
-           "ng_accepted": sum(r.get("non_gesture_accepted", 0) for r in scores),
            "top_confusions": confusion.most_common(8),
            "sg_other_samples": float(np.mean([e["per_sample"]["sg"] for e in entries])),
            "dg_full_other_samples": float(np.mean([e["per_sample"]["dg_full"] for e in entries]))}
@@ -321,9 +331,9 @@ def print_enrolment(summary, pairs, base, args) -> None:
 
     rows = {
         "event F1": lambda s: f"{s['f1']:.3f} (P {s['precision']:.3f}, R {s['recall']:.3f})",
-        "DG decided correctly": lambda s: pct(s["dg_correct"], s["dg_events"]),
+        "DG decided correctly": lambda s: pct(s["dg_ok"], s["dg"]),
         "false activations": lambda s: f"{s['fa']} = {s['fa_per_10min']:.2f} / 10 min",
-        "transitions accepted": lambda s: pct(s["ng_accepted"], s["ng_blocks"]),
+        "transitions accepted": lambda s: pct(s["ng_accepted"], s["ng"]),
         "SG, user's other samples": lambda s: f"{100 * s['sg_other_samples']:.1f} %",
         "adaptation compute": lambda s: (f"{s['compute_s_max']:.1f} s (CPU {s['compute_cpu_s_max']:.1f}; "
                                          f"+{s['rederive_s_max']:.0f} s data)" if "compute_s_max" in s else "-"),

@@ -46,7 +46,7 @@ def models_dir(data_dir, tmp_path_factory):
         buf = io.StringIO()
         with redirect_stdout(buf):
             data = ["--data", str(data_dir)] if data_dir is not None else []
-            assert main(["train", *data, "--out", str(out), "--no-progress"]) == 0
+            assert main(["train", *data, "--out", str(out), "--no-progress", "--no-segmented"]) == 0
     finally:
         mp.undo()
     return out, buf.getvalue()

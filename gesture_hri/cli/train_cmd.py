@@ -1,11 +1,20 @@
 """`gesture-hri train`: train and save the deployable SG and DG models."""
+import argparse
 import json
 import sys
 
 from gesture_hri.atomic_io import OutputInTheWay
 from gesture_hri.data.locate import DataNotFoundError
 from gesture_hri.data.sources import REAL_MODELS_DIR, SYNTHETIC_MODELS_DIR, default_models_dir
+from gesture_hri.recognition.segmented_samples import DEFAULT_STREAMS
 from gesture_hri.recognition.training import ONLINE_CHOICES, train_deployable
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
 
 
 def register(subparsers):
@@ -19,6 +28,11 @@ def register(subparsers):
                    help="online DG model family (default: lstm, the best on the benchmark)")
     p.add_argument("--exclude-subjects", type=int, nargs="+", default=[], metavar="ID",
                    help="leave these subjects out of training (e.g. to measure enrolment on unseen users)")
+    p.add_argument("--no-segmented", action="store_true",
+                   help="train on the clean samples only: no samples cut by the live segmentation from composed "
+                        "streams of the training subjects, no non-gesture (NG) class")
+    p.add_argument("--segmented-streams", type=_positive_int, default=DEFAULT_STREAMS, metavar="N",
+                   help=f"composed training streams to cut samples from (default {DEFAULT_STREAMS})")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -27,8 +41,8 @@ def run(args) -> int:
     try:
         out = args.out if args.out is not None else default_models_dir(args.data)
         summary = train_deployable(args.data, out, seed=args.seed, online=args.online_model,
-                                   progress=not args.no_progress,
-                                   exclude_subjects=args.exclude_subjects)
+                                   progress=not args.no_progress, exclude_subjects=args.exclude_subjects,
+                                   segmented=not args.no_segmented, segmented_streams=args.segmented_streams)
     except (DataNotFoundError, OutputInTheWay, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -38,8 +38,8 @@ from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUA
 from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic,
                                     load_static)
 from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
-from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, training_sets,
-                                             write_index)
+from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, role_training_data,
+                                              segmented_training_samples, training_sets, write_index)
 
 ENROLLMENT_FILE = "enrollment.json"
 REPORT_FILE = "enrollment_report.json"
@@ -154,6 +154,7 @@ class BaseModels:
     metadata: dict
     data: dict  # role -> StaticSet / DynamicSet
     split: dict  # role -> (train indices, hold-out indices)
+    segmented: object = None  # SegmentedSamples the DG models were also trained on (None: trained without)
 
 
 def read_base(base_dir) -> dict:
@@ -190,7 +191,12 @@ def rederive_training_data(base_dir, metadata: dict) -> BaseModels:
                 f"(seed {recipe['seed']}) differ from those the model was trained on (data_hash); "
                 f"the base models' data are not available here")
         split[role] = holdout_split(data, metadata[role].get("seed", recipe["seed"]))
-    return BaseModels(Path(base_dir), metadata, sources, split)
+    segmented = None
+    if recipe.get("segmented_streams", 0):  # as `train_deployable` cut them from its training part
+        segmented = segmented_training_samples(sources["sg"].subset(split["sg"][0]),
+                                               sources["dg_full"].subset(split["dg_full"][0]), recipe["seed"],
+                                               recipe["segmented_streams"], log=lambda *_: None)
+    return BaseModels(Path(base_dir), metadata, sources, split, segmented)
 
 
 def _rows(X, idx):
@@ -300,8 +306,11 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             before = training_subjects_accuracy(base_model, *held_out)
             log(f"enrolling {role}: {len(user_data)} user samples + {len(tr)} training samples")
             t1, c1 = time.perf_counter(), time.process_time()
-            model = _adapt(role, base_model, meta, (_rows(X, tr), data.labels[tr], data.subjects[tr]), user_X,
-                           user_data.labels, params)
+            train = (_rows(X, tr), data.labels[tr], data.subjects[tr])
+            if role != "sg":  # the DG models keep the segmented blocks (and their NG class) they were trained on;
+                # the SG model's per-subject calibration needs one subject per sample: its clean samples only
+                train = (*role_training_data(role, train[0], train[1], data.class_names, base.segmented)[:2], None)
+            model = _adapt(role, base_model, meta, train, user_X, user_data.labels, params)
             per_role[role] = round(time.perf_counter() - t1, 3)
             compute_s += per_role[role]
             compute_cpu_s += time.process_time() - c1
