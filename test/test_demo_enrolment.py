@@ -7,12 +7,14 @@ from pathlib import Path
 
 import pytest
 import yaml
-from enroll_fixtures import EXCLUDED_STATIC, make_base, make_data_dir
+from enroll_fixtures import EXCLUDED_STATIC, make_data_dir, small_models
+from threadpoolctl import threadpool_limits
 
 from gesture_hri.online.enrollment_session import prompt_schedule
 from gesture_hri.online.offline import scenario_variant
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.recognition.enrollment import ENROLLMENT_FILE
+from gesture_hri.recognition.training import train_deployable
 from gesture_hri.stream.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
@@ -28,10 +30,13 @@ def test_the_prompts_as_performed_by_the_breakfast_subjects_keep_the_prompt_sche
 
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
-    """Small base models without subject EXCLUDED_STATIC, its data, a scenario it performs, short prompts."""
+    """Small base models without subject EXCLUDED_STATIC, their data, a scenario it performs, short prompts."""
     root = tmp_path_factory.mktemp("demo_enrol")
     data = make_data_dir(root / "data")
-    base = make_base(root / "base", data)
+    base = root / "base"
+    with threadpool_limits(1, user_api="blas"):  # small models on clean samples only: this tests the script
+        train_deployable(data, base, seed=0, progress=False, log=lambda *_: None, make_model=small_models,
+                         exclude_subjects=[EXCLUDED_STATIC], segmented=False)
     scenario = root / "operator.yaml"
     scenario.write_text(yaml.safe_dump({**scenario_variant("short"), "subjects": [EXCLUDED_STATIC]}))
     # every class once (a shorter session), after an opening pose: the segmentation takes no static
