@@ -56,8 +56,8 @@ from gesture_hri.cli.enroll_cmd import session_user  # noqa: E402
 from gesture_hri.cli.main import main as cli_main  # noqa: E402
 from gesture_hri.data.locate import find_data_dir, static_file  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
-from gesture_hri.recognition.enrollment import UserSamples, enroll  # noqa: E402
-from gesture_hri.data.uc2017 import DynamicSet, StaticSet, load_static  # noqa: E402
+from gesture_hri.recognition.enrollment import EnrollmentParams, UserSamples, enroll  # noqa: E402
+from gesture_hri.data.uc2017 import DG_CLASS_NAMES, SG_CLASS_NAMES, DynamicSet, StaticSet, load_static  # noqa: E402
 from gesture_hri.online.offline import scenario_variant  # noqa: E402
 from gesture_hri.recognition.training import (dynamic_training_set, make_deployable, role_training_data,  # noqa: E402
                                               segmented_training_samples, train_deployable, write_index)
@@ -225,6 +225,13 @@ def session_once(user: int, dg_user: int, seed: int) -> dict:
     return variant
 
 
+def missing_classes(user: UserSamples) -> list[str]:
+    """The classes the user's samples lack."""
+    counts = user.counts()
+    return [c for kind, names in (("static", SG_CLASS_NAMES), ("dynamic", DG_CLASS_NAMES)) for c in names
+            if c not in counts.get(kind, {})]
+
+
 def merged(parts, source: str) -> UserSamples:
     """The samples of several sessions as one user's samples."""
     static = [p.static for p in parts if p.static is not None]
@@ -282,18 +289,23 @@ def enrolment_section(args, work: Path) -> dict:
             else:
                 models = work / f"enrolled_{user}_{k}"
                 user_samples = merged([s for s, _ in sessions[:k]], f"user {user} / DG {dg_user}, {k} sessions")
-                enrolled = enroll(base, user_samples, models, log=lambda *_: None)
+                # prompts the session did not match leave classes without a sample: those keep the base's data
+                # (as `enroll --allow-missing-classes`), and the bench says which
+                enrolled = enroll(base, user_samples, models, EnrollmentParams(min_per_class=0), log=lambda *_: None)
             scores = [score(b, models, offline=True) for b in bags]
             streams[k] += scores
-            entry = {"per_sample": measure(load_deployed(models), rest_s, rest_d), "pooled": pooled(scores)}
+            entry = {"user": user, "per_sample": measure(load_deployed(models), rest_s, rest_d),
+                     "pooled": pooled(scores)}
             if enrolled is not None:
                 entry.update(compute_s=enrolled["compute_s"], compute_cpu_s=enrolled["compute_cpu_s"],
                              rederive_s=enrolled["rederive_s"], user_samples=enrolled["user_samples"],
                              training_holdout=enrolled["holdout_accuracy_training_subjects"],
-                             session_matched=[f"{r['matched']}/{r['prompts']}" for _, r in sessions[:k]])
+                             session_matched=[f"{r['matched']}/{r['prompts']}" for _, r in sessions[:k]],
+                             classes_without_sample=missing_classes(user_samples))
             record["conditions"][k] = entry
             print(f"user {user}, {k} per class: F1 {entry['pooled']['f1']:.3f}, SG other samples "
-                  f"{100 * entry['per_sample']['sg']:.1f} %" + (f", compute {entry['compute_s']:.1f} s"
+                  f"{100 * entry['per_sample']['sg']:.1f} %" + (f", compute {entry['compute_s']:.1f} s, classes "
+                                                               f"without a sample {entry['classes_without_sample']}"
                                                                if k else ""), flush=True)
         users.append(record)
     summary = {k: enrolment_summary(streams[k], [u["conditions"][k] for u in users]) for k in [0] + ks}
@@ -313,7 +325,8 @@ def enrolment_summary(scores, entries) -> dict:
            "sg_other_samples": float(np.mean([e["per_sample"]["sg"] for e in entries])),
            "dg_full_other_samples": float(np.mean([e["per_sample"]["dg_full"] for e in entries]))}
     if "compute_s" in entries[0]:
-        out.update(compute_s_max=max(e["compute_s"] for e in entries),
+        out.update(classes_without_sample={e["user"]: e["classes_without_sample"] for e in entries},
+                   compute_s_max=max(e["compute_s"] for e in entries),
                    compute_cpu_s_max=max(e["compute_cpu_s"] for e in entries),
                    rederive_s_max=max(e["rederive_s"] for e in entries),
                    holdout={role: {"base": float(np.mean([e["training_holdout"][role]["base"] for e in entries])),
@@ -351,6 +364,8 @@ def print_enrolment(summary, pairs, base, args) -> None:
     for k, s in summary.items():
         print(f"top confusions, {names[k]}: " + (", ".join(f"{c} x{n}" for c, n in s["top_confusions"]) or "none"))
         if "holdout" in s:
+            print(f"classes without an enrolment sample (prompts the session missed), {names[k]}: "
+                  + "; ".join(f"user {u}: {', '.join(c) or 'none'}" for u, c in s["classes_without_sample"].items()))
             print(f"training subjects' hold-out, {names[k]} (mean base -> enrolled): " + ", ".join(
                 f"{r} {100 * h['base']:.1f} -> {100 * h['enrolled']:.1f} %" for r, h in s["holdout"].items()))
 

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The main job: set up if needed, train the models if none are present, enrol the demo's
-# operator (scripts/enroll_operator.sh: a guided enrolment session, params/scenarios/enrollment.yaml,
-# composed as performed by the breakfast scenario's subjects, then `gesture-hri enroll --bag
-# --prompts` into $MODELS-enrolled-<subjects>, reused while up to date), then run the whole graph
-# on the breakfast scenario (params/scenarios/breakfast.yaml) at real time with the enrolled models.
+# operator (the breakfast scenario's first subject; scripts/enroll_operator.sh: the guided
+# enrolment session params/scenarios/enrollment.yaml composed as performed by the operator, then
+# `gesture-hri enroll --bag --prompts` into $MODELS-enrolled-<subject>, reused while up to date),
+# then run the whole graph at real time on the breakfast scenario (params/scenarios/breakfast.yaml)
+# performed by the operator, with the enrolled models.
 # Without the UC2017 static files (and no network to fetch them) it says so and runs on
 # SYNTHETIC static gestures, with its models in models-synthetic/ instead of models/.
 # Leaves in the run directory (runs/<timestamp>/): final_scene.png (iiwa_sim's camera),
@@ -56,15 +57,28 @@ if [ ! -f "$MODELS/deployed.json" ] || { [ "$MODELS" = models ] && base_syntheti
   OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-PASSIVE}" "$VENV/bin/gesture-hri" train --out "$MODELS"
 fi
 
-# The operator enrols first: the breakfast's performers do the guided enrolment session.
-SUBJECTS="$("$VENV/bin/python" -c 'import sys, yaml
-print("-".join(map(str, yaml.safe_load(open(sys.argv[1]))["subjects"])))' params/scenarios/breakfast.yaml)"
-ENROLLED="$MODELS-enrolled-$SUBJECTS"
-echo "[demo] enrolling the operator (breakfast subjects $SUBJECTS) into $ENROLLED"
-scripts/enroll_operator.sh --models "$MODELS" --scenario breakfast --out "$ENROLLED" || exit 1
-echo "[demo] running the breakfast scenario with the enrolled models $ENROLLED"
+# The operator enrols first. Enrolment adapts the models to one person (the glove is standardised
+# per user), so the operator is the breakfast scenario's first subject, who then performs the whole
+# breakfast (OPERATOR_SCENARIO: breakfast.yaml with that subject alone), after the guided session.
+OPERATOR="$("$VENV/bin/python" -c 'import sys, yaml
+print(yaml.safe_load(open(sys.argv[1]))["subjects"][0])' params/scenarios/breakfast.yaml)"
+ENROLLED="$MODELS-enrolled-$OPERATOR"
+OPERATOR_SCENARIO="$ENROLLED-breakfast.yaml"
+"$VENV/bin/python" - "$OPERATOR" "$OPERATOR_SCENARIO" <<'EOF'
+import os, sys, yaml
+from gesture_hri.online.offline import scenario_variant
+subject, target = int(sys.argv[1]), sys.argv[2]
+text = "# params/scenarios/breakfast.yaml performed by its operator alone (scripts/demo.sh)\n" + \
+    yaml.safe_dump(scenario_variant("breakfast", subjects=[subject]), sort_keys=False)
+with open(f"{target}.tmp", "w") as f:
+    f.write(text)
+os.replace(f"{target}.tmp", target)
+EOF
+echo "[demo] enrolling the operator (subject $OPERATOR of the breakfast scenario) into $ENROLLED"
+scripts/enroll_operator.sh --models "$MODELS" --scenario "$OPERATOR_SCENARIO" --out "$ENROLLED" || exit 1
+echo "[demo] running the breakfast scenario, performed by the operator, with the enrolled models $ENROLLED"
 
 # Each jog gesture moves the tool 3 cm / turns it 17 deg (see params/scenarios/breakfast.yaml).
-exec scripts/run_pipeline.sh --scenario breakfast --models "$ENROLLED" \
+exec scripts/run_pipeline.sh --scenario "$OPERATOR_SCENARIO" --models "$ENROLLED" \
   --set task_manager:linear_speed:=0.03 --set task_manager:angular_speed:=0.3 \
   --set task_manager:jog_hold_time:=1.0 "$@"
