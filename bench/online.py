@@ -56,11 +56,14 @@ from gesture_hri.cli.enroll_cmd import session_user  # noqa: E402
 from gesture_hri.cli.main import main as cli_main  # noqa: E402
 from gesture_hri.data.locate import find_data_dir, static_file  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
-from gesture_hri.recognition.enrollment import EnrollmentParams, UserSamples, enroll  # noqa: E402
+from gesture_hri.recognition.enrollment import (EnrollmentError, EnrollmentParams, UserSamples,  # noqa: E402
+                                                check_agreement, enroll)
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, SG_CLASS_NAMES, DynamicSet, StaticSet, load_static  # noqa: E402
+from gesture_hri.online.enrollment_session import SessionError  # noqa: E402
 from gesture_hri.online.offline import scenario_variant  # noqa: E402
 from gesture_hri.recognition.training import (dynamic_training_set, make_deployable, role_training_data,  # noqa: E402
-                                              segmented_training_samples, train_deployable, write_index)
+                                              segmented_training_samples, train_deployable, write_index,
+                                              INDEX_FILE)
 from gesture_hri.stream.compose import compose  # noqa: E402
 from gesture_hri.stream.stream_bag import write_stream_bag  # noqa: E402
 
@@ -225,6 +228,32 @@ def session_once(user: int, dg_user: int, seed: int) -> dict:
     return variant
 
 
+def guided_session(base, user, dg_user, j, static, dynamic, work, seg, tries: int = 3):
+    """(samples, report) of guided session ``j`` performed by the user from ``static`` / ``dynamic`` samples.
+
+    A session that `enroll` would refuse (too few prompts matched, labels the base models
+    find unlikely: the blocks matched to the wrong prompts) is performed again, with
+    another prompt order, as a user would be asked to; the report counts the retakes.
+    """
+    index = json.loads((Path(base) / INDEX_FILE).read_text())
+    for attempt in range(tries):
+        prompts = session_once(user, dg_user, seed=j + 100 * attempt)
+        bag = work / f"user{user}_session_{j}_{attempt}"
+        write_stream_bag(compose(prompts, static_set=static, dynamic_set=dynamic), bag)
+        with contextlib.redirect_stderr(io.StringIO()) as log:
+            try:
+                samples, report = session_user(bag, prompts, seg)
+                check_agreement(base, index, samples, EnrollmentParams(min_per_class=0))
+            except (EnrollmentError, SessionError) as exc:
+                print(f"user {user} / DG {dg_user}: session {j}, take {attempt + 1} refused ({exc}): performed "
+                      f"again", flush=True)
+                continue
+        print(f"user {user} / DG {dg_user}: session {j}, take {attempt + 1}: {log.getvalue().splitlines()[0]}",
+              flush=True)
+        return samples, {**report, "retakes": attempt}
+    raise RuntimeError(f"user {user}: session {j} refused {tries} times")
+
+
 def missing_classes(user: UserSamples) -> list[str]:
     """The classes the user's samples lack."""
     counts = user.counts()
@@ -275,13 +304,7 @@ def enrolment_section(args, work: Path) -> dict:
         sessions = []
         for j in range(1, max(ks) + 1):  # session j: the j-th enrolment sample of each class
             pick_s, pick_d = np.setdiff1d(order_s[j], order_s[j - 1]), np.setdiff1d(order_d[j], order_d[j - 1])
-            prompts = session_once(user, dg_user, seed=j)
-            bag = work / f"user{user}_session_{j}"
-            write_stream_bag(compose(prompts, static_set=st.subset(pick_s), dynamic_set=dg.subset(pick_d)), bag)
-            with contextlib.redirect_stderr(io.StringIO()) as log:
-                samples, report = session_user(bag, prompts, seg)
-            sessions.append((samples, report))
-            print(f"user {user} / DG {dg_user}: session {j}: {log.getvalue().splitlines()[0]}", flush=True)
+            sessions.append(guided_session(base, user, dg_user, j, st.subset(pick_s), dg.subset(pick_d), work, seg))
         record = {"user": user, "dg_user": dg_user, "streams": len(bags), "conditions": {}}
         for k in [0] + ks:
             if k == 0:
@@ -301,6 +324,7 @@ def enrolment_section(args, work: Path) -> dict:
                              rederive_s=enrolled["rederive_s"], user_samples=enrolled["user_samples"],
                              training_holdout=enrolled["holdout_accuracy_training_subjects"],
                              session_matched=[f"{r['matched']}/{r['prompts']}" for _, r in sessions[:k]],
+                             session_retakes=sum(r["retakes"] for _, r in sessions[:k]),
                              classes_without_sample=missing_classes(user_samples))
             record["conditions"][k] = entry
             print(f"user {user}, {k} per class: F1 {entry['pooled']['f1']:.3f}, SG other samples "
@@ -326,6 +350,7 @@ def enrolment_summary(scores, entries) -> dict:
            "dg_full_other_samples": float(np.mean([e["per_sample"]["dg_full"] for e in entries]))}
     if "compute_s" in entries[0]:
         out.update(classes_without_sample={e["user"]: e["classes_without_sample"] for e in entries},
+                   session_retakes={e["user"]: e["session_retakes"] for e in entries},
                    compute_s_max=max(e["compute_s"] for e in entries),
                    compute_cpu_s_max=max(e["compute_cpu_s"] for e in entries),
                    rederive_s_max=max(e["rederive_s"] for e in entries),
@@ -364,6 +389,8 @@ def print_enrolment(summary, pairs, base, args) -> None:
     for k, s in summary.items():
         print(f"top confusions, {names[k]}: " + (", ".join(f"{c} x{n}" for c, n in s["top_confusions"]) or "none"))
         if "holdout" in s:
+            print(f"sessions performed again (refused by the enrolment checks), {names[k]}: "
+                  + "; ".join(f"user {u}: {n}" for u, n in s["session_retakes"].items()))
             print(f"classes without an enrolment sample (prompts the session missed), {names[k]}: "
                   + "; ".join(f"user {u}: {', '.join(c) or 'none'}" for u, c in s["classes_without_sample"].items()))
             print(f"training subjects' hold-out, {names[k]} (mean base -> enrolled): " + ", ".join(
