@@ -17,7 +17,9 @@ samples per class. The enrolment data are guided sessions (mode b, `enroll --bag
 --prompts`): the enrolment scenario with every class once, composed as performed by
 the user from the j-th enrolment sample of each class; k samples per class = the
 first k sessions, cut by the live segmentation and matched to the prompts by the
-code of `enroll --bag`.
+code of `enroll --bag`. A session the enrolment's checks refuse is performed again
+(another prompt order; counted); classes a session missed keep the base's data (listed).
+Results of a run: docs/online.md, "Enrolment results".
 
 Models: ``--models DIR``, or (default) deployable models trained here with the
 static subjects 6 and 7 held out (`make_deployable`, as `gesture-hri train`: with the
