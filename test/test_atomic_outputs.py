@@ -112,7 +112,8 @@ def small_training(monkeypatch):
 
 
 def _train(out, seed):
-    return training.train_deployable(None, out, seed=seed, online="rocket", progress=False, log=lambda *a: None)
+    return training.train_deployable(None, out, seed=seed, online="rocket", progress=False, log=lambda *a: None,
+                                     segmented=False)
 
 
 def test_train_interrupted_keeps_the_old_models_whole(tmp_path, monkeypatch, small_training):

@@ -135,7 +135,7 @@ def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_
 
     import yaml
 
-    from gesture_hri.ros.graph import REPO, ros_env
+    from gesture_hri.ros.graph import REPO, ros_env, wait_until
     from gesture_hri.stream.bag import bag_info
 
     base, _, _ = session
@@ -143,19 +143,25 @@ def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_
     prompts.write_text(yaml.safe_dump(scenario_variant("enrollment", subjects=[USER_STATIC],
                                                        dg_subjects=[USER_DYNAMIC], sequence=LIVE_SEQUENCE)))
     stream = compose_bag(load_scenario(prompts), tmp_path / "performed")
-    start_at = time.time() + 20.0  # the drivers load the bag, enroll starts and subscribes, on a busy machine too
-    for driver in ("glove_driver", "tracker_driver"):
-        nodes.start(driver, driver, params={"bag": str(tmp_path / "performed"), "start_at": start_at})
     out, recorded = tmp_path / "enrolled", tmp_path / "recorded"
     cmd = [sys.executable, "-m", "gesture_hri.cli.main", "enroll", "--live", "--prompts", str(prompts),
-           "--models", str(base), "--out", str(out), "--record", str(recorded), "--allow-missing-classes"]
-    with open(tmp_path / "enroll.log", "w") as log:
+           "--models", str(base), "--out", str(out), "--record", str(recorded), "--allow-missing-classes",
+           "--sensor-timeout", "120"]
+    log_path = tmp_path / "enroll.log"
+    with open(log_path, "w") as log:
         proc = subprocess.Popen(cmd, env=ros_env(domain_id), cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
         try:
+            # enroll has started (imports done) and waits for the sensor topics: only then the drivers, so that
+            # the replay's start leaves time for the drivers to load the bag and enroll to subscribe, not more
+            assert wait_until(lambda: "guided enrolment:" in log_path.read_text() or proc.poll() is not None,
+                              timeout=180), log_path.read_text()
+            start_at = time.time() + 15.0
+            for driver in ("glove_driver", "tracker_driver"):
+                nodes.start(driver, driver, params={"bag": str(tmp_path / "performed"), "start_at": start_at})
             subscribed = probe.wait_for(lambda: probe.node.count_subscribers("/glove/raw") >= 1
                                         and probe.node.count_subscribers("/tracker/pose") >= 1,
                                         timeout=start_at - time.time() - 0.5)
-            assert subscribed, "enroll did not subscribe before the replay started: " + (tmp_path / "enroll.log").read_text()
+            assert subscribed, "enroll did not subscribe before the replay started: " + log_path.read_text()
             code = proc.wait(timeout=start_at - time.time() + stream.duration_s + 120)
         finally:
             if proc.poll() is None:

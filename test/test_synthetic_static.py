@@ -256,7 +256,7 @@ def test_train_cli_on_synthetic_data_writes_models_marked_synthetic(no_data, mon
     monkeypatch.setattr(training, "generate_dynamic",
                         functools.partial(generate_dynamic, n_subjects=2, reps_per_class=4))
     monkeypatch.chdir(no_data)
-    assert main(["train", "--online-model", "rocket", "--no-progress"]) == 0
+    assert main(["train", "--online-model", "rocket", "--no-progress", "--no-segmented"]) == 0
     out = capsys.readouterr().out
     assert "models written to models-synthetic" in out and "(SYNTHETIC data)" in out
     models = no_data / sources.SYNTHETIC_MODELS_DIR

@@ -43,7 +43,7 @@ def run(args) -> int:
         summary = train_deployable(args.data, out, seed=args.seed, online=args.online_model,
                                    progress=not args.no_progress, exclude_subjects=args.exclude_subjects,
                                    segmented=not args.no_segmented, segmented_streams=args.segmented_streams)
-    except (DataNotFoundError, OutputInTheWay, ValueError) as exc:
+    except (DataNotFoundError, OutputInTheWay) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for role, info in summary.items():
