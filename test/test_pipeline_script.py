@@ -191,9 +191,17 @@ def _start_robot_only(tmp_path, domain_id, *args):
 
 
 def _run_processes(proc) -> list:
-    """The processes the script started (every node of ROBOT_ONLY and the monitor among them)."""
-    children = psutil.Process(proc.pid).children(recursive=True)
-    names = " ".join(" ".join(c.cmdline()) for c in children)
+    """The long-lived processes the script started: every node of ROBOT_ONLY and the monitor (the script's own
+    short-lived helpers, which may exit while we look, are left out)."""
+    children, names = [], ""
+    for child in psutil.Process(proc.pid).children(recursive=True):
+        try:
+            cmdline = " ".join(child.cmdline())
+        except psutil.NoSuchProcess:
+            continue
+        if "gesture" in cmdline:
+            children.append(child)
+            names += " " + cmdline
     for node in ("iiwa_sim", "task_manager", "fusion", "pipeline monitor"):
         assert node in names
     return children
@@ -231,9 +239,8 @@ def test_term_shuts_every_process_of_the_run_down(tmp_path, domain_id):
 @pytest.mark.timeout(150)
 def test_sigkill_of_the_script_leaves_no_node_running(tmp_path, domain_id):
     proc, run_dir = _start_robot_only(tmp_path, domain_id, "--live")
-    children = psutil.Process(proc.pid).children(recursive=True)
+    children = _run_processes(proc)
     try:
-        assert _run_processes(proc) == children
         assert all(c.environ().get("ROS_DOMAIN_ID") == str(domain_id) for c in children)
         proc.send_signal(signal.SIGKILL)  # the script cannot stop its children: they must notice by themselves
         proc.wait(timeout=10)
