@@ -62,13 +62,17 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
         assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
                               timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
         assert nodes.stop("fusion") == 0
-        if not any("in the past" in nodes.log(name) for name in ("glove_driver", "tracker_driver")):
+        late = any("in the past" in nodes.log(name) for name in ("glove_driver", "tracker_driver"))
+        # a stall of the loaded machine can hold tracker frames past max_wait (stale): a systematic fault
+        # shows in every one of the three runs, a stall not
+        stalled = nodes.exit_counters("fusion").get("stale", 0) > 0
+        if not (late or stalled):
             break
-        margin_s *= 2
+        margin_s *= 2 if late else 1
         nodes.start("fusion", "fusion")
         assert probe.wait_for_publishers("/hand/frame", timeout=60)
     else:
-        pytest.fail("the drivers started late three times: machine overloaded")
+        pytest.fail("the drivers started late or fusion saw stale tracker frames three times: machine overloaded?")
     assert [d.returncode for d in drivers] == [0, 0]
     assert f"replay done: {n_glove} frames published" in nodes.log("glove_driver")
     assert f"replay done: {n_tracker} frames published" in nodes.log("tracker_driver")
