@@ -193,7 +193,7 @@ def test_offline_pipeline_decides_through_the_stage():
     stamps = np.arange(len(x)) * 10 * MS
     params = dict(tau_static=0.5, tau_dynamic=0.5, early_commit=False, end_pose_dwell_s=1.5)
     rec = OnlineRecognizer(Models(), SegmentationParams(), DecisionParams(**params), min_excursion_cm=8.0)
-    run = rec.run(stamps, frames)
+    run = rec.run(stamps, frames, record_trace=True)
     ends = [e for e in run.events if e.event == DYNAMIC_END]
     assert len(ends) == 2, run.events
     # Block 1 (NG) and block 2 (the transition back, 30 cm: classified, NG too) give no decision; the first

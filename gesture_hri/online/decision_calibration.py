@@ -67,7 +67,7 @@ def record_scores(models, segmentation, stream, fused, buffer_frames: int = 64,
                   min_excursion_cm: float = 8.0) -> ScoreRecord:
     """Run the pipeline on a composed ``stream`` (fused frames ``fused``) and keep its classifier outputs."""
     run = OnlineRecognizer(models, segmentation, DecisionParams(), buffer_frames, min_excursion_cm).run(
-        fused.stamps_ns, fused.frames)
+        fused.stamps_ns, fused.frames, record_trace=True)
     return ScoreRecord(run.scores, list(stream.events), np.asarray(stream.glove_stamps), np.asarray(stream.truth.phase),
                        run.trace)
 

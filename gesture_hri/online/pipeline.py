@@ -28,8 +28,8 @@ class PipelineRun:
     states: list = field(default_factory=list)  # (stamp_ns, state) per measured frame
     scores: list = field(default_factory=list)  # ScoreInput: every valid classifier output given to the stage
     dropped: dict = field(default_factory=dict)  # invalid classifier outputs by cause (DecisionStage.dropped)
-    trace: list = field(default_factory=list)  # the stage's inputs in order: ("event", kind, segment), ("score",
-    #                                            ScoreInput), ("tick", stamp_ns): replayed by decision calibration
+    trace: list = field(default_factory=list)  # with run(record_trace=True): the stage's inputs in order,
+    #       ("event", kind, segment), ("score", ScoreInput), ("tick", stamp_ns): replayed by decision calibration
 
 
 class OnlineRecognizer:
@@ -41,10 +41,12 @@ class OnlineRecognizer:
         self.segmenter = Segmenter(segmentation)
         self.dynamic = DynamicBlockClassifier(models, buffer_frames, min_excursion_cm)
         self.stage = DecisionStage(decision)
+        self._trace = _ignore  # where `step` puts the stage's inputs (`run(record_trace=True)`: PipelineRun.trace)
 
-    def run(self, stamps_ns, frames) -> PipelineRun:
+    def run(self, stamps_ns, frames, record_trace: bool = False) -> PipelineRun:
         """Process every frame in order; see `PipelineRun`."""
         out = PipelineRun()
+        self._trace = out.trace.append if record_trace else _ignore
         for stamp, frame in zip(np.asarray(stamps_ns, dtype=np.int64), np.asarray(frames, dtype=np.float64)):
             t0 = time.perf_counter()
             decisions = self.step(int(stamp), frame, out)
@@ -63,7 +65,7 @@ class OnlineRecognizer:
         def give(kind, segment_id, proba, names, elapsed_frames, final):
             score = stage.check(kind, segment_id, proba, names, stamp_ns, elapsed_frames, final)
             if score is not None:
-                out.trace.append(("score", score))
+                self._trace(("score", score))
                 if score.proba.size:  # the record of classifier outputs (decision calibration)
                     out.scores.append(score)
                 decisions.extend(stage.apply(score))
@@ -74,7 +76,7 @@ class OnlineRecognizer:
         scores = self.dynamic.add_frame(stamp_ns, frame)
         for event in result.events:
             out.events.append(event)
-            out.trace.append(("event", event.event, event.segment_id))
+            self._trace(("event", event.event, event.segment_id))
             decisions.extend(stage.segment_event(event.event, event.segment_id))
             if event.event == DYNAMIC_START:
                 scores = self.dynamic.start(event.segment_id, event.start_stamp_ns)
@@ -92,6 +94,10 @@ class OnlineRecognizer:
         if scores is not None:
             give(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, scores.elapsed_frames, False)
         if result.measure is not None:  # the motion state: the stream's clock, as the decision node's
-            out.trace.append(("tick", result.stamp_ns))
+            self._trace(("tick", result.stamp_ns))
             decisions.extend(stage.tick(result.stamp_ns))
         return decisions
+
+
+def _ignore(item) -> None:
+    """What `OnlineRecognizer.run` does with the stage's inputs when no trace is recorded."""

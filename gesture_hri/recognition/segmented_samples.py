@@ -15,9 +15,7 @@ samples taken in idle pauses (the end pose after a dynamic gesture) are left out
 """
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -25,12 +23,11 @@ from joblib import Parallel, delayed
 from gesture_hri.data.uc2017 import NON_GESTURE, DynamicSet, StaticSet
 from gesture_hri.online.decision import DecisionParams
 from gesture_hri.online.offline import fuse_stream, scenario_variant
-from gesture_hri.online.params_file import read_node_parameters
+from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import stream_blocks
 from gesture_hri.online.segmentation import DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE, SegmentationParams
 from gesture_hri.stream.compose import DYNAMIC, IDLE, STATIC, compose
-from gesture_hri.stream.scenario import SCENARIO_DIR
 
 STREAM_SEED_BASE = 7000  # training streams' seeds: far from the benchmark's (31-33) and calibration's (10-14)
 DEFAULT_STREAMS = 4
@@ -38,14 +35,6 @@ DEFAULT_SCENARIO = "default"
 # Transition moves (cm) of the training streams, in turn: the scenario's own, and wider ones, which
 # give most of the non-gesture blocks that move min_excursion_cm (returns, larger adjustments).
 TRANSITION_MOVES_CM = (None, (3.0, 15.0))
-
-
-def params_file(name: str) -> Path:
-    """A shipped parameter file (params/NAME in the repository, or the installed share directory)."""
-    for directory in (SCENARIO_DIR.parent, Path(sys.prefix) / "share" / "gesture_hri" / "params"):
-        if (directory / name).is_file():
-            return directory / name
-    raise FileNotFoundError(f"no shipped parameter file {name}")
 
 
 @dataclass(frozen=True)
@@ -59,7 +48,7 @@ class LiveSettings:
     @classmethod
     def shipped(cls) -> "LiveSettings":
         """params/segmentation.yaml and params/dg_classifier.yaml."""
-        seg_path, dg_path = params_file("segmentation.yaml"), params_file("dg_classifier.yaml")
+        seg_path, dg_path = shipped_params_file("segmentation.yaml"), shipped_params_file("dg_classifier.yaml")
         seg = SegmentationParams.from_dict(read_node_parameters(seg_path, "segmentation"), str(seg_path))
         dg = read_node_parameters(dg_path, "dg_classifier")
         return cls(seg, int(dg.get("buffer_frames", 64)), float(dg.get("min_excursion_cm", 8.0)))
