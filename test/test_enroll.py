@@ -168,3 +168,16 @@ def test_train_records_what_re_derives_its_data(setup):
     recipe = {k: v for k, v in meta["training_data"].items() if k != "segmented_streams"}
     sources, _ = training_sets(**recipe)
     assert sorted(set(sources["sg"].subjects)) == TRAIN_STATIC  # what every enrolment here re-derived
+
+
+def test_debug_flag_of_gesture_hri_reaches_enroll(tmp_path, capsys, monkeypatch):
+    from gesture_hri.errors import DEBUG_ENV
+
+    monkeypatch.delenv(DEBUG_ENV, raising=False)
+    args = ["enroll", "--models", str(tmp_path / "no_models"), "--data", str(tmp_path), "--out", str(tmp_path / "o")]
+    assert main(args) == 2
+    assert "Traceback" not in capsys.readouterr().err
+    monkeypatch.setenv(DEBUG_ENV, "")  # restored afterwards: --debug sets it in this process
+    assert main(["--debug", *args]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "error: " in err

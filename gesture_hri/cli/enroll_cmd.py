@@ -5,6 +5,8 @@ import sys
 import time
 from pathlib import Path
 
+from gesture_hri.errors import debug_enabled
+from gesture_hri.online.params_file import shipped_params_file
 from gesture_hri.stream.topics import GLOVE_TOPIC, TRACKER_TOPIC
 
 SENSOR_TOPICS = (GLOVE_TOPIC, TRACKER_TOPIC)
@@ -21,12 +23,12 @@ def register(subparsers):
     src.add_argument("--live", action="store_true", help="run the guided session now, recording the sensors")
     p.add_argument("--prompts", help="prompt schedule of the session: a scenario file or name (e.g. enrollment)")
     p.add_argument("--record", help="--live: bag to record the session to (default: OUT-session)")
-    p.add_argument("--segmentation", default="params/segmentation.yaml", help="segmentation parameter file")
+    p.add_argument("--segmentation", default=None,
+                   help="segmentation parameter file (default: the shipped params/segmentation.yaml)")
     p.add_argument("--sensor-timeout", type=float, default=30.0, help="--live: s to wait for the sensor topics")
     p.add_argument("--allow-missing-classes", action="store_true",
                    help="adapt even when some classes of a kind have no sample (default: refuse)")
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it is an enrolled models directory")
-    p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.set_defaults(func=run)
 
 
@@ -47,19 +49,21 @@ def run(args) -> int:
             user = load_user_data(args.data)
         else:
             bag = args.bag or record_session(args)
-            user, report = session_user(bag, args.prompts, args.segmentation)
+            segmentation = args.segmentation or shipped_params_file("segmentation.yaml")
+            user, report = session_user(bag, args.prompts, segmentation)
         return finish(args, user, params, report)
     except SessionError as exc:
         write_failure_report(args.out, exc.report)
-        return fail(exc, args.debug)
+        return fail(exc)
     except (EnrollmentError, ValueError, OSError, RuntimeError) as exc:
         if report is not None:
             write_failure_report(args.out, report)
-        return fail(exc, args.debug)
+        return fail(exc)
 
 
-def fail(exc, debug: bool) -> int:
-    if debug:
+def fail(exc) -> int:
+    """One line (the traceback first with `gesture-hri --debug` / GESTURE_HRI_DEBUG=1); exit status 2."""
+    if debug_enabled():
         import traceback
 
         traceback.print_exc()
