@@ -134,13 +134,17 @@ def test_a_new_configuration_applies_to_the_next_twist_and_decision():
     assert logic.mode == IDLE
 
 
-def test_defaults_of_frames_and_limits_are_the_servos():
-    from gesture_hri.robot.servo_interface import DEFAULT
+def test_shipped_parameter_files_agree_with_the_servos_frames_and_limits():
+    """params/iiwa_sim.yaml states the servo's frames and limits as its code does; task_manager's jog speeds fit."""
+    from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
+    from gesture_hri.robot.servo_interface import DEFAULT, SHARED_NAMES
 
-    assert JogParameters().interface() == DEFAULT
-    config = TaskConfig()
-    assert (config.base_frame, config.tool_frame, config.max_linear_speed, config.max_angular_speed) == (
-        DEFAULT.base_frame, DEFAULT.tool_frame, DEFAULT.max_linear_speed, DEFAULT.max_angular_speed)
+    servo = read_node_parameters(shipped_params_file("iiwa_sim.yaml"), "iiwa_sim")
+    assert {name: servo[name] for name in SHARED_NAMES} == {name: getattr(DEFAULT, name) for name in SHARED_NAMES}
+    task = read_node_parameters(shipped_params_file("task_manager.yaml"), "task_manager")
+    assert not set(SHARED_NAMES) & set(task), "the servo owns frames and limits: task_manager must not declare them"
+    assert 0 < task["linear_speed"] <= DEFAULT.max_linear_speed
+    assert 0 < task["angular_speed"] <= DEFAULT.max_angular_speed
 
 
 _labels = st.sampled_from(sorted(set(LABEL.values())) + ["SG20", ""])
