@@ -72,9 +72,8 @@ def run_graph(bag: str, rate: float, log_dir: Path) -> dict:
         span = (arrivals[-1] - arrivals[0]) * 1e-9 if len(arrivals) > 1 else float("nan")
         latency_ms = (arrivals - stamps) * 1e-6
         procs.stop("fusion")
-        counters = [line for line in procs.log("fusion").splitlines() if "counters at exit" in line]
-        return {"fusion_counters": counters[-1].split("exit: ")[-1] if counters else "?", "rate": rate, "glove_frames": n, "fused": len(fused), "lost": n - len(fused),
-                "frames_per_s": (len(fused) - 1) / span, "latency_ms": latency_ms}
+        return {"fusion_counters": procs.exit_counters("fusion"), "rate": rate, "glove_frames": n, "fused": len(fused),
+                "lost": n - len(fused), "frames_per_s": (len(fused) - 1) / span, "latency_ms": latency_ms}
     finally:
         probe.close()
         procs.stop_all()
