@@ -65,6 +65,10 @@ def test_drop_log_throttles_per_cause_not_per_call_site():
         "dropped a NaN glove frame [glove_nan] (99 more since the last report)",
     ]
     assert log.counts == {"glove_nan": 101, "tracker_future": 1}
+    formatted = []
+    for _ in range(50):  # a lazy message is formatted only when it is logged
+        log.warn("late", lambda: formatted.append(1) or "a late frame")
+    assert len(formatted) == 1 and log.logger.lines[-1] == "a late frame [late]"
 
 
 def test_only_rejected_stamps_that_follow_one_another_resynchronise():

@@ -58,8 +58,9 @@ class DGClassifier(Node):
             frame[:6] = np.nan
         scores = self.core.add_frame(to_ns(msg.header.stamp), frame, time.time_ns())
         if self.core.last_drop is not None:
-            self.drops.warn(self.core.last_drop, f"dropped hand frame {msg.seq} stamped "
-                            f"{to_ns(msg.header.stamp) * 1e-9:.3f} s; counters {self.counters()}")
+            stamp_s = to_ns(msg.header.stamp) * 1e-9
+            self.drops.warn(self.core.last_drop, lambda: f"dropped hand frame {msg.seq} stamped {stamp_s:.3f} s; "
+                                                         f"counters {self.counters()}")
         if scores is not None:
             self.publish(scores, scores.stamp_ns, self.online_name)
 

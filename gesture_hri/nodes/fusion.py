@@ -103,7 +103,7 @@ class Fusion(Node):
                             f"after {self.core.stamps.resync_frames} frames with rejected stamps")
 
     def warn_drop(self, what: str):
-        self.drops.warn(self.core.last_drop, f"dropped {what}; counters {self.core.counters()}")
+        self.drops.warn(self.core.last_drop, lambda: f"dropped {what}; counters {self.core.counters()}")
 
     def report(self):
         counters = self.core.counters()

@@ -38,8 +38,11 @@ class DropLog:
         """An ``on_malformed`` for :func:`subscribe_checked` that drops the message as ``cause``."""
         return lambda exc: self.drop(cause, f"a {what} that does not deserialize (truncated?): {exc}")
 
-    def warn(self, cause: str, message: str) -> bool:
-        """Log ``message`` about ``cause`` unless one was logged within the period; True if logged."""
+    def warn(self, cause: str, message) -> bool:
+        """Log ``message`` about ``cause`` unless one was logged within the period; True if logged.
+
+        ``message`` may be a function giving the text: in a flood it is formatted only when logged.
+        """
         now = self.clock()
         last = self._last.get(cause)
         if last is not None and now - last < self.period_s:
@@ -47,7 +50,8 @@ class DropLog:
             return False
         held = self._held.pop(cause, 0)
         more = f" ({held} more since the last report)" if held else ""
-        self.logger.warning(f"{message} [{cause}]{more}")
+        text = message() if callable(message) else message
+        self.logger.warning(f"{text} [{cause}]{more}")
         self._last[cause] = now
         return True
 
