@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate
-from gesture_hri.online.dynamic_block import DynamicBlockClassifier
+from gesture_hri.online.dynamic_block import DynamicBlockClassifier, fuse_final
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.stream.compose import DYNAMIC as PH_DYNAMIC, IDLE, STATIC as PH_STATIC, TRANSITION, GestureEvent
 
@@ -114,6 +114,34 @@ def test_nan_frames_are_never_classified_and_abort_drops_the_block():
     assert dg.add_frame(MS, bad) is None and dg.counters["invalid_frames"] == 1
     dg.abort(1)
     assert dg.end(1, 5) is None and models.full == []
+
+
+def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_blocks_last_frame():
+    models = FakeModels()  # online score of class 0 after n frames: n / 100; full model: [0.9, 0.1]
+    dg = DynamicBlockClassifier(models, online_weight=0.75)
+    dg.start(1, 0)
+    for i in range(40):
+        dg.add_frame(i * MS, frame(i))
+    final = dg.end(1, length=10)  # the online scores after frame 10 of the block, not after the last one stepped
+    expected = np.array([0.9, 0.1]) ** 0.25 * np.array([0.1, 0.9]) ** 0.75
+    np.testing.assert_allclose(final.proba, expected / expected.sum())
+    assert final.proba.argmax() == 1  # the fused scores can overturn the full model
+    alone = DynamicBlockClassifier(FakeModels(), online_weight=0.0)
+    alone.start(1, 0)
+    for i in range(40):
+        alone.add_frame(i * MS, frame(i))
+    np.testing.assert_allclose(alone.end(1, length=25).proba, [0.9, 0.1])
+    with pytest.raises(ValueError, match="online_weight"):
+        DynamicBlockClassifier(models, online_weight=1.5)
+
+
+def test_fuse_final_is_a_normalised_weighted_geometric_mean():
+    full, online = np.array([0.7, 0.2, 0.1]), np.array([0.1, 0.0, 0.9])  # a zero is floored, not -inf
+    fused = fuse_final(full, online, 0.25)
+    expected = full ** 0.75 * np.array([0.1, 1e-6, 0.9]) ** 0.25
+    np.testing.assert_allclose(fused, expected / expected.sum())
+    np.testing.assert_allclose(fuse_final(full, online, 0.0), full)
+    np.testing.assert_allclose(fuse_final(full, online, 1.0), [0.1, 1e-6, 0.9], rtol=1e-5)
 
 
 def test_short_range_blocks_are_not_scored():

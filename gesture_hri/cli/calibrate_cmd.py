@@ -34,6 +34,9 @@ def register(subparsers):
                    help="dynamic-data subjects of the streams, unseen by the DG models (default: 101-104 of the "
                         "scenario's synthetic set, whose DG models are trained on another seed)")
     d.add_argument("--segmentation", default="params/segmentation.yaml", help="segmentation parameters to use")
+    d.add_argument("--online-weight", type=float, default=None,
+                   help="weight of the online model in a block's final scores, as the dg_classifier's "
+                        "final_online_weight (default: the node's default)")
     d.add_argument("--min-early-precision", type=float, default=0.95,
                    help="fraction of early commits that must be correct (default 0.95)")
     p.set_defaults(func=run)
@@ -85,6 +88,7 @@ def run_decision(args) -> int:
     from gesture_hri.data.locate import find_data_dir, static_file
     from gesture_hri.data.uc2017 import load_static
     from gesture_hri.online.decision_calibration import cross_fitted_static, fit_decision_params, record_scores
+    from gesture_hri.online.dynamic_block import ONLINE_WEIGHT
     from gesture_hri.online.params_file import read_node_parameters
     from gesture_hri.recognition.deployed import load_deployed
     from gesture_hri.recognition.training import make_deployable
@@ -94,6 +98,9 @@ def run_decision(args) -> int:
     if len(subjects) < 3 or len(args.dg_subjects) < 2:
         raise SystemExit("calibrate --decision: needs at least 3 --subjects and 2 --dg-subjects")
     seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
+    online_weight = ONLINE_WEIGHT if args.online_weight is None else args.online_weight
+    if not 0.0 <= online_weight <= 1.0:
+        raise SystemExit(f"calibrate --decision: --online-weight must be in [0, 1], got {online_weight}")
     models = load_deployed(args.models)
     static_set = load_static(static_file(args.data or find_data_dir()))
     records, names = [], []
@@ -103,7 +110,7 @@ def run_decision(args) -> int:
         dg_pair = [args.dg_subjects[i % len(args.dg_subjects)], args.dg_subjects[(i + 1) % len(args.dg_subjects)]]
         stream = compose(scenario_variant(scenario, seed=seed, subjects=pair, dg_subjects=dg_pair), args.data)
         fold = cross_fitted_static(models, static_set, subjects, pair, lambda: make_deployable("sg"))
-        records.append(record_scores(fold, seg, stream, fuse_stream(stream)))
+        records.append(record_scores(fold, seg, stream, fuse_stream(stream), online_weight=online_weight))
         names.append(f"{stream.name} (seed {seed}, subjects {pair}, DG subjects {dg_pair}, {stream.duration_s:.0f} s)")
         print(f"  recorded {names[-1]}")
     fit = fit_decision_params(records, min_early_precision=args.min_early_precision)
@@ -118,7 +125,8 @@ def run_decision(args) -> int:
               "keeps an online score >= tau_early for early_frames consecutive frames, at least\n"
               "min_early_frames into the block. At most one decision per segment.\n"
               f"Written by `gesture-hri calibrate --decision` (grid search, early commits >= "
-              f"{100 * args.min_early_precision:.0f} % correct) for the models of {args.models}, static model\n"
+              f"{100 * args.min_early_precision:.0f} % correct) for the models of {args.models} (DG final scores with "
+              f"final_online_weight {online_weight:g}), static model\n"
               f"refitted without each stream's subjects, on: {'; '.join(names)}.\n"
               f"Event F1 on these streams {fit.f1:.3f} (precision {fit.precision:.3f}, recall {fit.recall:.3f}), "
               f"{early}.\nRe-run after retraining the models: the scores' scale depends on the model.")

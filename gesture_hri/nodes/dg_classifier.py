@@ -19,7 +19,8 @@ import numpy as np
 from gesture_hri_msgs.msg import GestureScores, HandFrame, SegmentEvent
 from rclpy.node import Node
 
-from gesture_hri.online.dynamic_block import BlockScores, DynamicBlockClassifier
+from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, MIN_EXCURSION_CM, ONLINE_WEIGHT, BlockScores,
+                                              DynamicBlockClassifier)
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
@@ -32,16 +33,20 @@ class DGClassifier(Node):
     def __init__(self):
         super().__init__("dg_classifier")
         models_dir = declare(self, "models_dir", "models", "directory written by `gesture-hri train`", read_only=True)
-        buffer_frames = declare(self, "buffer_frames", 64, "frames kept to step a block from its first frame",
+        buffer_frames = declare(self, "buffer_frames", BUFFER_FRAMES, "frames kept to step a block from its first frame",
                                 read_only=True)
-        excursion = declare(self, "min_excursion_cm", 8.0,
+        excursion = declare(self, "min_excursion_cm", MIN_EXCURSION_CM,
                             "cm the hand must move from a block's start before it is scored (rejects transitions)",
                             read_only=True, range_=(0.0, 100.0))
+        online_weight = declare(self, "final_online_weight", ONLINE_WEIGHT,
+                                "weight of the online model's scores in a block's final scores (weighted geometric "
+                                "mean with the full-gesture model's; 0: the full-gesture model alone)",
+                                read_only=True, range_=(0.0, 1.0))
         self.models = load_deployed(models_dir)
         self.online_name = type(self.models.dg_online).__name__
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)
-        self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion)
+        self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight)
         self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
         self.drops = DropLog(self.get_logger())
         subscribe_checked(self, HandFrame, "hand/frame", self.on_frame, qos.SENSOR,

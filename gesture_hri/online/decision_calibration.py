@@ -63,10 +63,12 @@ class DecisionFit:
                 "early_commits": self.early_commits, "early_precision": self.early_precision}
 
 
-def record_scores(models, segmentation, stream, fused, buffer_frames: int = 64,
-                  min_excursion_cm: float = 8.0) -> ScoreRecord:
-    """Run the pipeline on a composed ``stream`` (fused frames ``fused``) and keep its classifier outputs."""
-    run = OnlineRecognizer(models, segmentation, DecisionParams(), buffer_frames, min_excursion_cm).run(
+def record_scores(models, segmentation, stream, fused, **dynamic) -> ScoreRecord:
+    """Run the pipeline on a composed ``stream`` (fused frames ``fused``) and keep its classifier outputs.
+
+    ``dynamic``: `OnlineRecognizer`'s dynamic-block settings (buffer_frames, min_excursion_cm, online_weight).
+    """
+    run = OnlineRecognizer(models, segmentation, DecisionParams(), **dynamic).run(
         fused.stamps_ns, fused.frames, record_trace=True)
     return ScoreRecord(run.scores, list(stream.events), np.asarray(stream.glove_stamps), np.asarray(stream.truth.phase),
                        run.trace)

@@ -5,7 +5,11 @@ The segmentation reports DYNAMIC_START some frames after the block's first frame
 lets the classifier step through the block from its first frame (``start_stamp``)
 at the start event, then one incremental step per new frame (cost independent of
 the gesture length) until DYNAMIC_END, where the complete block is also
-classified by the full-gesture model.
+classified by the full-gesture model. The block's final scores are the weighted
+geometric mean of the full-gesture model's and the online model's scores after the
+block's last frame (``online_weight``; 0: the full-gesture model alone): the two
+models err on different blocks of unseen performers, and together they decide more
+of them correctly than either (docs/online.md, "Final scores").
 
 Movement epenthesis (the hand moving from one gesture to the next) also forms
 dynamic blocks. It is short-range: scores are given only once the hand has moved
@@ -40,6 +44,21 @@ class BlockScores:
     final: bool
 
 
+BUFFER_FRAMES = 64  # recent frames kept to step a block from its first frame (> the start event's lag)
+MIN_EXCURSION_CM = 8.0  # cm the hand must move from a block's start before it is scored
+ONLINE_WEIGHT = 0.5  # weight of the online model in a block's final scores (chosen in docs/online.md)
+_PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm
+
+
+def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
+    """Weighted geometric mean of two probability vectors, renormalised (``online_weight`` of the second)."""
+    full = np.log(np.clip(np.asarray(full_proba, dtype=np.float64), _PROBA_FLOOR, 1.0))
+    online = np.log(np.clip(np.asarray(online_proba, dtype=np.float64), _PROBA_FLOOR, 1.0))
+    logp = (1.0 - online_weight) * full + online_weight * online
+    p = np.exp(logp - logp.max())
+    return p / p.sum()
+
+
 class DynamicBlockClassifier:
     """Drives ``models`` (a `DeployedModels`) over the frames of dynamic blocks.
 
@@ -47,18 +66,23 @@ class DynamicBlockClassifier:
     `start`, `end` and `abort` follow the segment events.
     """
 
-    def __init__(self, models, buffer_frames: int = 64, min_excursion_cm: float = 0.0):
+    def __init__(self, models, buffer_frames: int = BUFFER_FRAMES, min_excursion_cm: float = 0.0,
+                 online_weight: float = 0.0):
         if buffer_frames < 1:
             raise ValueError(f"buffer_frames must be >= 1, got {buffer_frames}")
         if not min_excursion_cm >= 0:
             raise ValueError(f"min_excursion_cm must be >= 0, got {min_excursion_cm}")
+        if not 0.0 <= online_weight <= 1.0:
+            raise ValueError(f"online_weight must be in [0, 1], got {online_weight}")
         self.min_excursion_cm = float(min_excursion_cm)
+        self.online_weight = float(online_weight)
         self.excursion_cm = 0.0
         self.models = models
         self._ring: deque[tuple[int, np.ndarray]] = deque(maxlen=int(buffer_frames))
         self.segment_id: int | None = None
         self._state = None
         self._frames: list[tuple[int, np.ndarray]] = []
+        self._online: list[np.ndarray] = []  # the online model's scores after each of the block's frames
         self._start_ns = 0
         self._stamps = StampGate()
         self.last_drop: str | None = None  # why the latest frame was dropped (None: it was not)
@@ -122,6 +146,8 @@ class DynamicBlockClassifier:
             return None
         frames = self._frames[: max(int(length), 1)]
         proba = self.models.classify_full(np.stack([f for _, f in frames]))
+        if self.online_weight > 0.0:
+            proba = fuse_final(proba, self._online[len(frames) - 1], self.online_weight)
         scores = BlockScores(int(segment_id), frames[-1][0], proba, len(frames), True)
         self._close()
         return scores
@@ -135,6 +161,7 @@ class DynamicBlockClassifier:
     def _step(self, stamp_ns: int, frame) -> BlockScores | None:
         proba = self.models.dynamic_step(self._state, frame)
         self._frames.append((stamp_ns, frame))
+        self._online.append(proba)
         self.counters["steps"] += 1
         moved = float(np.linalg.norm(frame[channels.POSITION] - self._frames[0][1][channels.POSITION]))
         self.excursion_cm = max(self.excursion_cm, moved)
@@ -143,5 +170,5 @@ class DynamicBlockClassifier:
         return BlockScores(self.segment_id, stamp_ns, proba, len(self._frames), False)
 
     def _close(self):
-        self.segment_id, self._state, self._frames = None, None, []
+        self.segment_id, self._state, self._frames, self._online = None, None, [], []
         self.excursion_cm = 0.0

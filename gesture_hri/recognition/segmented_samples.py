@@ -22,6 +22,7 @@ from joblib import Parallel, delayed
 
 from gesture_hri.data.uc2017 import NON_GESTURE, DynamicSet, StaticSet
 from gesture_hri.online.decision import DecisionParams
+from gesture_hri.online.dynamic_block import BUFFER_FRAMES, MIN_EXCURSION_CM
 from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 from gesture_hri.online.pipeline import OnlineRecognizer
@@ -42,8 +43,8 @@ class LiveSettings:
     """The segmentation and dynamic-block settings of the live graph that cut the samples."""
 
     segmentation: SegmentationParams
-    buffer_frames: int = 64
-    min_excursion_cm: float = 8.0
+    buffer_frames: int = BUFFER_FRAMES
+    min_excursion_cm: float = MIN_EXCURSION_CM
 
     @classmethod
     def shipped(cls) -> "LiveSettings":
@@ -51,7 +52,8 @@ class LiveSettings:
         seg_path, dg_path = shipped_params_file("segmentation.yaml"), shipped_params_file("dg_classifier.yaml")
         seg = SegmentationParams.from_dict(read_node_parameters(seg_path, "segmentation"), str(seg_path))
         dg = read_node_parameters(dg_path, "dg_classifier")
-        return cls(seg, int(dg.get("buffer_frames", 64)), float(dg.get("min_excursion_cm", 8.0)))
+        return cls(seg, int(dg.get("buffer_frames", BUFFER_FRAMES)),
+                   float(dg.get("min_excursion_cm", MIN_EXCURSION_CM)))
 
 
 @dataclass
@@ -187,7 +189,7 @@ def cut_stream(stream, settings: LiveSettings, static_class_names, dynamic_class
     fused = fuse_stream(stream)
     rec = _RecordingModels(static_class_names, dynamic_class_names)
     run = OnlineRecognizer(rec, settings.segmentation, _NO_DECISIONS, settings.buffer_frames,
-                           settings.min_excursion_cm).run(fused.stamps_ns, fused.frames)
+                           settings.min_excursion_cm, online_weight=0.0).run(fused.stamps_ns, fused.frames)
     truth_of = np.clip(np.searchsorted(stream.glove_stamps, fused.stamps_ns), 0, len(stream.glove_stamps) - 1)
     phase, label = stream.truth.phase[truth_of], stream.truth.label[truth_of]
     block_names = iter(stream_blocks(run.events, fused.stamps_ns, stream.glove_stamps, stream.truth))
