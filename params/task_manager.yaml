@@ -37,6 +37,7 @@ task_manager:
     jog_hold_time: 0.6
     stop_messages: 3
     command_rate: 50.0
+    decision_timeout: 0.5            # s; a decision delivered later than this after it was published is dropped
     joystick_gain: 0.01
     joystick_deadband: 1.0
     joystick_max_speed: 0.1

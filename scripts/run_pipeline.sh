@@ -152,9 +152,13 @@ trap 'on_signal TERM' TERM
 SETSID=""
 command -v setsid >/dev/null 2>&1 && SETSID=setsid
 
+# GESTURE_HRI_HOST_EXEC (scripts/run_hosts.sh): a command every process is started through, given its name
+# first, that puts it on its host (scripts/in_host.sh: the host's network namespace).
+HOST_EXEC=()
+[ -z "${GESTURE_HRI_HOST_EXEC:-}" ] || HOST_EXEC=("$GESTURE_HRI_HOST_EXEC")
 start() {  # start NAME LOG CMD...
   local name="$1" log="$2"; shift 2
-  GESTURE_HRI_PARENT_PID=$$ $SETSID "$@" > "$log" 2>&1 < /dev/null &
+  GESTURE_HRI_PARENT_PID=$$ $SETSID ${HOST_EXEC[@]+"${HOST_EXEC[@]}" "$name"} "$@" > "$log" 2>&1 < /dev/null &
   PID[$name]=$!
 }
 

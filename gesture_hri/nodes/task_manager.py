@@ -9,6 +9,9 @@ Publishes
   ``servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable) at ``command_rate`` while a motion
   gesture is active (and at once on each decision); ``gripper/command`` (std_msgs/Bool,
   reliable); ``task/state`` (gesture_hri_msgs/TaskState, latched) on every change and at 1 Hz.
+A decision acted on later than ``decision_timeout`` after it was published (its DDS source
+timestamp: e.g. queued by the reliable transport while a link was down, and delivered when it came
+back) is dropped and counted, never executed late (docs/deployment.md).
 The mapping is the ``gestures.<command>`` parameters (lists of labels); see
 :mod:`gesture_hri.robot.task_logic` for the commands and the state machine.
 Parameters: :func:`schema` (one table); the writable ones are validated when set and apply at
@@ -16,6 +19,8 @@ once. The frame names and speed limits are the servo's: read at start-up from ``
 parameters (:mod:`gesture_hri.robot.servo_interface`); the node refuses to start when its
 speeds exceed them.
 """
+import time
+
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -27,6 +32,7 @@ from rclpy.parameter import parameter_value_to_python
 from std_msgs.msg import Bool
 
 from gesture_hri.channels import POSITION
+from gesture_hri.robot.rejections import RejectionCounter
 from gesture_hri.robot.servo_interface import SHARED_NAMES, ServoInterface, from_parameters
 from gesture_hri.robot.task_logic import COMMANDS, DEFAULT_GESTURES, TaskConfig, TaskLogic
 from gesture_hri.ros import qos
@@ -73,6 +79,8 @@ def schema() -> tuple:
         Param("servo_timeout", 60.0, "s to wait at start-up for the servo node's parameters", (0.1, 3600.0),
               read_only=True),
         Param("command_rate", 50.0, "Hz; rate of jog twists while a gesture is active", (1.0, 1000.0), read_only=True),
+        Param("decision_timeout", 0.5, "s; a decision acted on later than this after it was published (DDS source "
+              "time; the hosts' clocks must agree) is dropped and counted", (0.01, 60.0)),
         *(Param(name, default(name), description, range_) for name, description, range_ in _CONFIG_PARAMS),
         *(Param(f"{_GESTURE_PREFIX}{command}", list(DEFAULT_GESTURES[command]), f"gesture labels that trigger {command}")
           for command in COMMANDS),
@@ -101,6 +109,8 @@ class TaskManager(Node):
             raise ValueError(f"task_manager refuses to start: {exc} (servo {values['servo_node']!r}: "
                              f"{self.servo})") from None
         self.logic = TaskLogic(self.config)
+        self.decision_timeout = values["decision_timeout"]
+        self.late = RejectionCounter()
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
         self.twist_pub = self.create_publisher(TwistStamped, "servo/twist_cmd", qos.RELIABLE)
@@ -143,14 +153,24 @@ class TaskManager(Node):
 
     def on_parameters_set(self, params):
         """Apply an accepted change at once (the next decision and the next twist)."""
-        self.config = task_config(parameter_values(self), self.servo)
+        values = parameter_values(self)
+        self.config = task_config(values, self.servo)
+        self.decision_timeout = values["decision_timeout"]
         self.logic.configure(self.config)
         self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in params))
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def on_decision(self, msg: GestureDecision):
+    def on_decision(self, msg: GestureDecision, info):
+        age = (time.time_ns() - info["source_timestamp"]) * 1e-9
+        if age > self.decision_timeout:
+            since_line = self.late.add("late_decision", time.monotonic())
+            if since_line is not None:
+                self.get_logger().warning(f"dropped decision {msg.label} x{since_line}: acted on {age:.3f} s after it "
+                                          f"was published (decision_timeout {self.decision_timeout:g}); dropped so "
+                                          f"far: {self.late.summary()}")
+            return
         now = self.now()
         result = self.logic.on_decision(msg.label, now)
         if result.gripper_close is not None:

@@ -52,7 +52,9 @@ def ros_env(domain_id: int) -> dict:
 class NodeProcesses:
     """Start nodes with ``gesture-hri run NODE --ros-args ...``; each logs to its own file."""
 
-    def __init__(self, domain_id: int, log_dir: Path):
+    def __init__(self, domain_id: int, log_dir: Path, prefix=None):
+        """``prefix(name)``: the command line each process is started through (its host: gesture_hri.netns)."""
+        self.prefix = prefix or (lambda name: [])
         self.env = ros_env(domain_id)
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -62,9 +64,13 @@ class NodeProcesses:
         cmd = [sys.executable, "-m", "gesture_hri.cli.main", "run", node, "--ros-args", "-r", f"__node:={name}"]
         for key, value in (params or {}).items():
             cmd += ["-p", f"{key}:={value}"]
-        cmd += list(ros_args)
+        return self.spawn(name, cmd + list(ros_args))
+
+    def spawn(self, name: str, cmd: list, **popen):
+        """Start any command as process ``name`` (through ``prefix``), logging to ``<log_dir>/<name>.log``."""
         log = open(self.log_dir / f"{name}.log", "w")
-        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
+        proc = subprocess.Popen([*self.prefix(name), *cmd], env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                cwd=REPO, **popen)
         self.procs[name] = (proc, log)
         return proc
 

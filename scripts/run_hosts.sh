@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Run the gesture_hri graph across three hosts on this machine: Linux network namespaces on a private test
+# subnet (10.213.7.0/24), each with one veth link to a bridge in a fourth namespace (the LAN switch):
+#   sensor host       glove_driver, tracker_driver (and the recorder of --record)
+#   recognition host  fusion, segmentation, sg_classifier, dg_classifier, decision
+#   robot host        task_manager, iiwa_sim, and the run monitor (what the robot did is recorded where it
+#                     happened, complete when the robot's link fails)
+# DDS discovers over that subnet only (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and UDP transport inside the
+# namespaces; nothing runs in the machine's own namespace). Takes run_pipeline.sh's options and leaves the
+# same outputs (docs/pipeline.md); the hosts and links are removed on exit, Ctrl-C, TERM or failure.
+#
+#   scripts/run_hosts.sh [run_pipeline.sh options]   e.g. --scenario short --rate 2 --run-dir runs/hosts
+#
+# Faults while it runs (another shell; TAG is printed at the start, ghri<pid of this script>):
+#   .venv/bin/python -m gesture_hri.netns --tag TAG fault robot down|up
+#   .venv/bin/python -m gesture_hri.netns --tag TAG fault sensor throttle --rate-kbit 200 --queue-bytes 8192
+#
+# Needs root (network namespaces): without it, says so and exits 4 having changed nothing. Otherwise the
+# exit status of run_pipeline.sh (0 done, 1 a node died, 2 bad arguments, 3 graph not up, 130 / 143
+# interrupted). Details: docs/deployment.md.
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+cd "$GESTURE_HRI_ROOT"
+
+case "${1:-}" in -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;; esac
+"$GESTURE_HRI_ROOT/scripts/run_pipeline.sh" --check-args "$@" || exit $?
+[ -x "$VENV/bin/python" ] || "$GESTURE_HRI_ROOT/scripts/setup.sh"
+PY="$VENV/bin/python"
+NETNS=("$PY" -m gesture_hri.netns --tag "ghri$$")
+if ! reason="$("${NETNS[@]}" check)"; then
+  echo "run_hosts: $reason: not started" >&2
+  exit 4
+fi
+
+CHILD=""
+cleanup() {
+  trap - EXIT INT TERM
+  if [ -n "$CHILD" ] && kill -0 "$CHILD" 2>/dev/null; then
+    kill -TERM "$CHILD" 2>/dev/null || true
+    wait "$CHILD" 2>/dev/null || true
+  fi
+  "${NETNS[@]}" cleanup || true
+}
+trap cleanup EXIT
+# Ctrl-C reaches run_pipeline.sh too (same process group): it stops the graph, we wait for it. TERM is ours alone.
+trap ':' INT
+trap '[ -z "$CHILD" ] || kill -TERM "$CHILD" 2>/dev/null || true' TERM
+
+echo "[hosts] building hosts ghri$$: $("${NETNS[@]}" setup)"
+{ read -r HOST_MAP; read -r HOST_ENV; } < <("${NETNS[@]}" map)
+export GESTURE_HRI_HOST_MAP="$HOST_MAP" GESTURE_HRI_HOST_ENV="$HOST_ENV"
+export GESTURE_HRI_HOST_EXEC="$GESTURE_HRI_ROOT/scripts/in_host.sh"
+
+"$GESTURE_HRI_ROOT/scripts/run_pipeline.sh" "$@" &
+CHILD=$!
+while :; do  # a trapped signal ends the wait early (status > 128): wait again while the child runs
+  rc=0; wait "$CHILD" || rc=$?
+  [ "$rc" -gt 128 ] && kill -0 "$CHILD" 2>/dev/null && continue
+  break
+done
+CHILD=""
+exit "$rc"
