@@ -24,6 +24,10 @@ cd "$GESTURE_HRI_ROOT"
 
 case "${1:-}" in -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;; esac
 "$GESTURE_HRI_ROOT/scripts/run_pipeline.sh" --check-args "$@" || exit $?
+if [ "$(id -u)" != 0 ]; then  # before any set-up: nothing is changed without root
+  echo "run_hosts: network namespaces need root (CAP_NET_ADMIN); run as root: not started" >&2
+  exit 4
+fi
 [ -x "$VENV/bin/python" ] || "$GESTURE_HRI_ROOT/scripts/setup.sh"
 PY="$VENV/bin/python"
 NETNS=("$PY" -m gesture_hri.netns --tag "ghri$$")

@@ -123,7 +123,10 @@ class Feeder:
     def _run(self):
         while not self._closed.is_set():
             if self.on.is_set():
-                self.probe.feed(self.label)
+                try:
+                    self.probe.feed(self.label)
+                except (BrokenPipeError, ValueError):  # its host was killed
+                    return
             time.sleep(self.period)  # the feed's own rate: an operator renewing a held gesture
 
     def close(self):

@@ -6,8 +6,8 @@ this probe there and talks to it through pipes:
 - ``--feed``: every line read on stdin is a gesture label, published at once as a
   ``/gesture/decision`` (stamped now, ``segment_id`` counting up): an operator
   holding a gesture, as the decision node would publish it;
-- ``--watch``: prints one JSON line per event on stdout: ``ready`` (the publishers
-  of /tool_pose and /servo/twist_cmd are matched), ``motion`` (the tool started or
+- ``--watch``: prints one JSON line per event on stdout: ``ready`` (the publisher
+  of /tool_pose, iiwa_sim, is matched), ``motion`` (the tool started or
   stopped moving: the iiwa_sim stamp of the first sample that moved / did not),
   ``twist`` (each /servo/twist_cmd as received: its stamp, receive time, non-zero),
   ``decision`` (each /gesture/decision received), ``status`` (each /servo/status code).
@@ -98,11 +98,7 @@ def main(argv=None) -> int:
     try:
         while not stop.is_set():
             rclpy.spin_once(node, timeout_sec=0.02)
-            if args.watch and not state["ready"] and node.count_publishers("/tool_pose") and \
-                    node.count_publishers("/servo/twist_cmd"):
-                state["ready"] = True
-                _emit("ready", rx=time.time_ns())
-            if args.feed and not state["ready"] and node.count_subscribers("/gesture/decision") > 1:
+            if args.watch and not state["ready"] and node.count_publishers("/tool_pose"):
                 state["ready"] = True
                 _emit("ready", rx=time.time_ns())
     finally:

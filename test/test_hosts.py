@@ -1,0 +1,272 @@
+"""The graph across hosts: network namespaces on a private subnet (gesture_hri.netns), faults on their links.
+
+- the plan (names, addresses, commands) without root;
+- scripts/run_hosts.sh: the whole graph on three hosts decides what the single-host code path
+  decides (offline scorer, same bag), moves the robot, leaves the same outputs, sends no packet
+  on the machine's own interfaces and removes every namespace;
+- the robot-host link down during a jog (one graph: iiwa_sim on the robot host, an operator feed
+  on the recognition host, the task manager on either): the robot halts while the link is down,
+  nothing queued during the outage is executed when it comes back (stale twists rejected by the
+  servo, late decisions dropped by the task manager), the graph resumes; a host killed: the robot
+  halts, reports the stale command, and its host keeps running.
+
+The integration tests need root (network namespaces); without it they skip with the reason. Halt
+and rediscovery times are measured by bench/hosts.py, not asserted here.
+"""
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from gesture_hri import netns
+
+REPO = Path(__file__).resolve().parents[1]
+SCRIPT = REPO / "scripts" / "run_hosts.sh"
+NO_HOSTS = netns.unavailable_reason()
+needs_root = pytest.mark.skipif(NO_HOSTS is not None, reason=f"cross-host tests: {NO_HOSTS}")
+
+
+# ---- the plan, without root ----
+
+def test_topology_names_start_with_the_run_tag_fit_the_kernel_limit_and_addresses_share_one_subnet():
+    t = netns.Topology("ghri4194304a")
+    names = [t.bridge] + [f(h) for h in t.hosts for f in (t.host_link, t.bridge_port)]
+    assert all(n.startswith("ghri4194304a") and len(n) <= 15 for n in names), names
+    assert len(set(names)) == len(names)
+    assert all(ns.startswith("ghri4194304a-") for ns in t.namespaces())
+    addresses = [t.address(h) for h in t.hosts]
+    assert len(set(addresses)) == 3 and all(a.startswith("10.213.7.") for a in addresses)
+    for bad in ("gh123", "ghri", "ghri12-x", "eth0"):
+        with pytest.raises(ValueError):
+            netns.Topology(bad)
+    with pytest.raises(ValueError):
+        netns.Topology("ghri1", subnet="192.168.1")
+    with pytest.raises(ValueError):
+        t.netns("laptop")
+
+
+def test_every_command_acts_inside_the_topology_namespaces_never_on_the_machine_itself():
+    t = netns.Topology("ghri77")
+    ours = set(t.namespaces())
+    cmds = (t.setup_commands() + t.cleanup_commands() + t.link_commands("robot", False)
+            + t.throttle_commands("sensor", 200, 8192) + t.unthrottle_commands("sensor"))
+    for cmd in cmds:
+        assert cmd[0] in ("ip", "tc")
+        if cmd[1] == "netns":
+            assert cmd[2] in ("add", "del") and cmd[3] in ours, cmd
+        else:
+            assert cmd[1] == "-n" and cmd[2] in ours, cmd
+    # every namespace built is removed; the fault hits the switch's port of that host only
+    assert {c[3] for c in t.setup_commands() if c[1] == "netns"} == {c[3] for c in t.cleanup_commands()}
+    assert t.link_commands("robot", False) == [["ip", "-n", "ghri77-lan", "link", "set", "ghri77p2", "down"]]
+    assert "tbf" in t.throttle_commands("sensor", 200, 8192)[0]
+    with pytest.raises(ValueError):
+        t.throttle_commands("sensor", 0, 8192)
+    prefix = t.exec_prefix("robot")
+    assert prefix[:4] == ["ip", "netns", "exec", "ghri77-robot"]
+    assert "ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET" in prefix and "FASTDDS_BUILTIN_TRANSPORTS=UDPv4" in prefix
+
+
+def test_every_process_of_the_pipeline_has_a_host_and_an_unknown_one_is_refused(tmp_path):
+    from gesture_hri.pipeline.config import load_pipeline
+
+    config = load_pipeline()
+    assert {s.name for s in config.nodes + config.drivers} | {"monitor", "recorder"} == set(netns.NODE_HOSTS)
+    assert netns.host_of("iiwa_sim") == "robot" and netns.host_of("glove_driver") == "sensor"
+    with pytest.raises(ValueError, match="no host for 'intruder'"):
+        netns.host_of("intruder")
+    result = subprocess.run([str(REPO / "scripts" / "in_host.sh"), "intruder", "true"], capture_output=True,
+                            text=True, env=dict(os.environ, GESTURE_HRI_HOST_MAP="fusion=ghri1-recognition"))
+    assert result.returncode == 2 and "no host for process 'intruder'" in result.stderr
+
+
+def test_stale_topologies_are_those_of_dead_owners_with_our_prefix_only():
+    dead = 4_000_000  # above pid_max's default: no such process
+    found = netns.stale_tags([f"ghri{dead}-robot", f"ghri{dead}-lan", f"ghri{os.getpid()}-robot", "other-ns",
+                              f"ghri{dead}", "ghrix-robot"])
+    assert found == [f"ghri{dead}"]
+
+
+def test_the_real_interface_watch_counts_frames_of_the_test_subnet_and_rtps_only():
+    def frame(src, dst, proto=17, payload=b""):
+        ip = bytes([0x45, 0, 0, 0, 0, 0, 0, 0, 64, proto, 0, 0, *src, *dst])
+        return b"\x00" * 12 + b"\x08\x00" + ip + b"\x00" * 8 + payload
+
+    subnet = [10, 213, 7]
+    match = netns.RealInterfaceWatch.matches
+    assert match(frame((10, 213, 7, 10), (239, 255, 0, 1)), subnet)
+    assert match(frame((8, 8, 8, 8), (10, 213, 7, 12)), subnet)
+    assert match(frame((172, 17, 0, 2), (172, 17, 0, 1), payload=b"RTPS\x02\x03"), subnet)  # DDS, any address
+    assert not match(frame((172, 17, 0, 2), (172, 17, 0, 1), payload=b"HTTP"), subnet)
+    assert not match(frame((172, 17, 0, 2), (172, 17, 0, 1), proto=6, payload=b"RTPS"), subnet)
+    assert not match(b"\x00" * 12 + b"\x86\xdd" + b"\x00" * 60, subnet)  # IPv6
+
+
+def test_run_hosts_without_root_says_so_and_changes_nothing(tmp_path):
+    if os.geteuid() != 0:
+        pytest.skip("runs the script as nobody from root")
+    result = subprocess.run(["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", str(SCRIPT),
+                             "--scenario", "short", "--run-dir", str(tmp_path / "run")],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 4, result.stdout + result.stderr
+    assert "need root" in result.stderr and "not started" in result.stderr
+    assert not (tmp_path / "run").exists()
+
+
+# ---- the whole graph across hosts ----
+
+E2E = """
+name: hosts
+subjects: [3]
+seed: 3
+start: {position_cm: [90.0, -10.0, 10.0], yaw_deg: -80.0}
+glove: {rate_hz: 100, jitter_ms: 1.0}
+tracker: {rate_hz: 120, jitter_ms: 1.0, clock_offset_ms: 3.0}
+transition: {duration_s: [0.5, 0.7], move_cm: [2.0, 4.0], turn_deg: [0.0, 5.0]}
+sequence:
+  - {idle: 0.5}
+  - {static: SG24, hold_s: 1.2}
+  - {static: SG6, hold_s: 1.5}
+  - {static: SG2, hold_s: 1.5}
+  - {static: SG24, hold_s: 1.0}
+"""
+
+
+@pytest.fixture(scope="module")
+def models_dir(tmp_path_factory):
+    """As test_end_to_end: $GESTURE_HRI_TEST_MODELS, the repository's models, else models trained here."""
+    from gesture_hri.data.sources import default_models_dir
+
+    explicit = os.environ.get("GESTURE_HRI_TEST_MODELS")
+    path = Path(explicit) if explicit else REPO / default_models_dir()
+    if not (path / "deployed.json").is_file():
+        path = tmp_path_factory.mktemp("hosts") / "models"
+        subprocess.run([str(REPO / ".venv" / "bin" / "gesture-hri"), "train", "--out", str(path), "--no-progress",
+                        "--no-segmented"], check=True, cwd=REPO, timeout=600)
+    return path
+
+
+def _offline_labels(bag, models_dir) -> list[str]:
+    """The labels the single-host code path decides on ``bag`` (in-process, as `score-stream --offline`)."""
+    from gesture_hri.cli.score_stream_cmd import decision_params, offline_decisions
+    from gesture_hri.online.offline import fuse_stream
+    from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
+    from gesture_hri.online.segmentation import SegmentationParams
+    from gesture_hri.stream.stream_bag import read_stream_bag
+
+    seg_file = shipped_params_file("segmentation.yaml")
+    seg = SegmentationParams.from_dict(read_node_parameters(seg_file, "segmentation"), seg_file)
+    decisions, _, _ = offline_decisions(models_dir, seg, decision_params(shipped_params_file("decision.yaml")),
+                                        fuse_stream(read_stream_bag(bag)))
+    return [d.label for d in decisions]
+
+
+@needs_root
+@pytest.mark.ros
+@pytest.mark.timeout(300)
+def test_run_hosts_decides_as_the_single_host_code_path_and_no_packet_leaves_the_namespaces(tmp_path, models_dir):
+    scenario = tmp_path / "hosts.yaml"
+    scenario.write_text(E2E)
+    run_dir = tmp_path / "run"
+    with netns.RealInterfaceWatch(netns.Topology("ghri1").subnet) as watch:
+        result = subprocess.run([str(SCRIPT), "--scenario", str(scenario), "--models", str(models_dir),
+                                 "--run-dir", str(run_dir), "--start-delay", "8"], capture_output=True, text=True,
+                                timeout=280, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    tag = result.stdout.split("building hosts ", 1)[1].split(":", 1)[0]
+    assert not [ns for ns in netns.existing_namespaces() if ns.startswith(tag + "-")], "namespaces left"
+    assert watch.count == 0, watch.examples
+    summary = json.loads((run_dir / "summary.json").read_text())
+    offline = _offline_labels(run_dir / "stream", models_dir)
+    assert summary["gestures"]["decided"] == offline == ["SG6", "SG2", "SG24"], (summary["gestures"], offline)
+    assert summary["frames"]["dropped_frames"] == 0
+    dx, dy, dz = summary["robot"]["displacement_m"]  # SG6: +z, SG2: +x, 0.6 s at 0.05 m/s each
+    assert 0.02 < dz < 0.04 and 0.02 < dx < 0.04 and abs(dy) < 0.005, (dx, dy, dz)
+    for name in ("fusion", "decision", "task_manager", "iiwa_sim", "glove_driver", "monitor"):
+        assert (run_dir / "logs" / f"{name}.log").is_file(), name
+    assert (run_dir / "final_scene.png").is_file() and (run_dir / "summary.txt").is_file()
+
+
+# ---- faults on the robot host's link, one graph ----
+
+STALE_S = 0.1  # params/iiwa_sim.yaml incoming_command_timeout
+HOSTS = dict(netns.NODE_HOSTS, feed="recognition", watch="robot", tm_remote="recognition")
+
+
+@pytest.fixture(scope="module")
+def robot_graph(tmp_path_factory):
+    from gesture_hri.ros.graph import fresh_domain_id
+    from gesture_hri.ros.host_graph import Feeder, HostGraph
+
+    graph = HostGraph(tmp_path_factory.mktemp("hosts_faults"), fresh_domain_id(), HOSTS, suffix="t")
+    try:
+        graph.start("iiwa_sim", "iiwa_sim", "--params-file", "params/iiwa_sim.yaml")
+        watch = graph.probe("watch", "--watch")
+        feeder = Feeder(graph.probe("feed", "--feed"), "SG6", 0.2)  # SG6: jog +z, renewed while held
+        assert graph.wait_for(lambda: watch.of("ready"), 60), graph.nodes.log("iiwa_sim")[-2000:]
+        yield graph, watch, feeder
+        feeder.close()
+    finally:
+        graph.close()
+
+
+def _task_manager(graph, name):
+    graph.start(name, "task_manager", "--params-file", "params/task_manager.yaml")
+    return name
+
+
+@needs_root
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+def test_decisions_queued_while_the_robot_link_was_down_are_not_executed_when_it_returns(robot_graph):
+    """Task manager on the robot host (run_hosts.sh's layout): the decisions cross the link. The operator lets
+    go during the outage; the reliable transport delivers the queued decisions when the link returns: dropped."""
+    from gesture_hri.ros.host_graph import jog_outage_trial
+
+    graph, watch, feeder = robot_graph
+    name = _task_manager(graph, "task_manager")
+    try:
+        r = jog_outage_trial(graph, feeder, watch, "robot", outage_s=2.0, stale_timeout_s=STALE_S,
+                             feed_during_outage=False, quiet_s=1.0, timeout=60)
+        assert r["halt_ms"] is not None, r  # halted while the link was down (the jog's hold time ran out)
+        assert r["late_decisions"] > 0, r  # the backlog did arrive ...
+        assert not r["moved_after_up"], r  # ... and moved nothing
+        assert r["duplicate_decisions"] == 0 and r["duplicate_twists"] == 0, r
+        graph.nodes.assert_alive()
+    finally:
+        graph.nodes.stop(name)
+    assert "dropped decision SG6" in graph.nodes.log(name)
+
+
+@needs_root
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+def test_robot_link_down_halts_on_stale_commands_rejects_the_backlog_and_resumes(robot_graph):
+    """Task manager on the recognition host: the twist stream crosses the link; the operator keeps the jog."""
+    from gesture_hri.ros.host_graph import jog_outage_trial
+
+    graph, watch, feeder = robot_graph
+    name = _task_manager(graph, "tm_remote")
+    try:
+        r = jog_outage_trial(graph, feeder, watch, "robot", outage_s=1.5, stale_timeout_s=STALE_S,
+                             feed_during_outage=True, timeout=60)
+        assert r["halt_ms"] is not None, r
+        assert r["late_twists"] > 0, r  # the reliable backlog arrived, stale ...
+        assert not r["moved_on_late"], r  # ... and the servo did not execute it
+        assert r["resume_ms"] is not None and r["moved_after_up"], r  # fresh twists move it again
+        assert r["duplicate_twists"] == 0, r
+        assert "rejected jog command [old_stamp]" in graph.nodes.log("iiwa_sim")
+        # a host killed (all its processes): the robot halts, reports the stale command, and keeps running
+        feeder.on.set()
+        assert graph.wait_for(lambda: watch.of("motion") and watch.of("motion")[-1]["moving"], 20)
+        killed_at = time.time_ns()
+        assert sorted(graph.kill_host("recognition")) == ["feed", "tm_remote"]
+        assert graph.wait_for(lambda: [e for e in watch.of("motion", killed_at, key="stamp") if not e["moving"]],
+                              10)
+        assert graph.wait_for(lambda: any(e["code"] == 6 for e in watch.of("status", killed_at)), 10)  # STALE
+        assert graph.nodes.procs["iiwa_sim"][0].poll() is None and watch.proc.poll() is None
+    finally:
+        feeder.on.clear()
