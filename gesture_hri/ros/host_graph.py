@@ -143,7 +143,8 @@ def jog_outage_trial(graph: HostGraph, feeder: Feeder, watch: ProbeProcess, host
     ``late_twists``: twists that arrived after the link came back already older than ``stale_timeout_s``
     (the reliable backlog) and ``moved_on_late``: whether the robot moved before the first fresh one;
     ``late_decisions``: decisions that arrived after the link came back, published before it;
-    ``resume_ms``: link up -> the first twist (or, when the feed stopped, decision) received after it.
+    ``resume_ms``: link up -> the first twist (or, when the feed stopped, decision) received after it;
+    ``first_fresh_ms``: -> the first twist younger than the stale timeout; ``moving_again_ms``: -> the robot moves.
     """
     result = {"outage_s": outage_s}
     start = time.time_ns()
@@ -165,19 +166,21 @@ def jog_outage_trial(graph: HostGraph, feeder: Feeder, watch: ProbeProcess, host
     up, _ = graph.link(host, up=True)
     resumed = (lambda: watch.of("twist", up)) if feed_during_outage else (lambda: watch.of("decision", up))
     graph.wait_for(resumed, timeout)
-    if feed_during_outage:
-        graph.wait_for(lambda: any(e["rx"] - e["stamp"] <= stale_timeout_s * 1e9 for e in watch.of("twist", up)),
-                       timeout)
-    else:
-        graph.wait_for(lambda: False, 2.0)  # what the backlog does: watch for 2 s after it arrived
+    if feed_during_outage:  # the jog goes on: the robot moves again
+        graph.wait_for(lambda: any(e["moving"] for e in watch.of("motion", up, key="stamp")), timeout)
+    elif fed_before_up:  # the backlog arrives (its newest decision last), then what it does: 1 s watched
+        graph.wait_for(lambda: any(e["id"] == fed_before_up[-1] for e in watch.of("decision", up)), timeout)
+        graph.wait_for(lambda: any(e["moving"] for e in watch.of("motion", up, key="stamp")), 1.0)
     feeder.on.clear()
     after = watch.of("twist", up)
     fresh = [e for e in after if e["rx"] - e["stamp"] <= stale_timeout_s * 1e9]
     result["resume_ms"] = (resumed()[0]["rx"] - up) * 1e-6 if resumed() else None
+    result["first_fresh_ms"] = (fresh[0]["rx"] - up) * 1e-6 if fresh else None
     result["late_twists"] = sum(1 for e in after if e["rx"] - e["stamp"] > stale_timeout_s * 1e9)
     first_fresh = fresh[0]["rx"] if fresh else None
     moved = [e for e in watch.of("motion", up, key="stamp") if e["moving"]]
     result["moved_after_up"] = bool(moved)
+    result["moving_again_ms"] = (moved[0]["stamp"] - up) * 1e-6 if moved else None
     result["moved_on_late"] = bool(moved and (first_fresh is None or moved[0]["rx"] < first_fresh))
     result["late_decisions"] = sum(1 for e in watch.of("decision", up) if e["id"] in set(fed_before_up))
     stamps = [e["stamp"] for e in watch.of("twist", start)]
