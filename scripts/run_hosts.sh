@@ -24,6 +24,7 @@ cd "$GESTURE_HRI_ROOT"
 
 case "${1:-}" in -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;; esac
 "$GESTURE_HRI_ROOT/scripts/run_pipeline.sh" --check-args "$@" || exit $?
+[[ " $* " != *" --check-args "* ]] || exit 0
 if [ "$(id -u)" != 0 ]; then  # before any set-up: nothing is changed without root
   echo "run_hosts: network namespaces need root (CAP_NET_ADMIN); run as root: not started" >&2
   exit 4
@@ -50,12 +51,16 @@ trap cleanup EXIT
 trap ':' INT
 trap '[ -z "$CHILD" ] || kill -TERM "$CHILD" 2>/dev/null || true' TERM
 
-echo "[hosts] building hosts ghri$$: $("${NETNS[@]}" setup)"
+echo "[hosts] building hosts ghri$$: $("${NETNS[@]}" setup) (inside them: DDS discovery SUBNET, UDP only)"
 { read -r HOST_MAP; read -r HOST_ENV; } < <("${NETNS[@]}" map)
 export GESTURE_HRI_HOST_MAP="$HOST_MAP" GESTURE_HRI_HOST_ENV="$HOST_ENV"
 export GESTURE_HRI_HOST_EXEC="$GESTURE_HRI_ROOT/scripts/in_host.sh"
 
-"$GESTURE_HRI_ROOT/scripts/run_pipeline.sh" "$@" &
+# If this script is killed outright (SIGKILL: no trap runs), run_pipeline.sh gets TERM and stops the graph; the
+# namespaces are then left for the next run to remove (those of dead runs: gesture_hri.netns.stale_tags).
+PDEATH=()
+setpriv --help 2>/dev/null | grep -q pdeathsig && PDEATH=(setpriv --pdeathsig TERM)
+${PDEATH[@]+"${PDEATH[@]}"} "$GESTURE_HRI_ROOT/scripts/run_pipeline.sh" "$@" &
 CHILD=$!
 while :; do  # a trapped signal ends the wait early (status > 128): wait again while the child runs
   rc=0; wait "$CHILD" || rc=$?
