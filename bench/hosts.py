@@ -122,8 +122,13 @@ def outage_trials(tmp, layout, trials, outage_s):
         if not graph.wait_for(lambda: watch.of("ready"), 90):
             sys.exit("iiwa_sim did not come up:\n" + graph.nodes.log("iiwa_sim")[-2000:])
         for k in range(trials):
-            results.append(jog_outage_trial(graph, feeder, watch, "robot", outage_s, STALE_S,
-                                            feed_during_outage=remote, timeout=60))
+            try:
+                results.append(jog_outage_trial(graph, feeder, watch, "robot", outage_s, STALE_S,
+                                                feed_during_outage=remote, timeout=60))
+            except RuntimeError as exc:  # a starved servo rejecting every twist as old: no jog to cut
+                feeder.on.clear()
+                print(f"  trial {k + 1}: {exc} (not counted)", flush=True)
+                continue
             print(f"  trial {k + 1}: {json.dumps(results[-1])}", flush=True)
             graph.wait_for(lambda: watch.of("motion") and not watch.of("motion")[-1]["moving"], 10)
         if remote and outage_s < 25:
@@ -137,36 +142,50 @@ def outage_trials(tmp, layout, trials, outage_s):
     return results
 
 
+def halt_lines(results, bound_ms, bound_name):
+    """Print the halt times of the trials whose robot was moving when the link went down; those times."""
+    moving = [r for r in results if r["moving_at_down"]]
+    halts = np.array([r["halt_ms"] if r["halt_ms"] is not None else np.inf for r in moving])
+    if len(moving) < len(results):
+        line("  trials where the robot had paused by itself at link down", f"{len(results) - len(moving)}",
+             "(load: not counted)")
+    if len(halts):
+        within = int(np.sum(halts <= bound_ms))
+        line("  halt after link down, median / max", f"{np.median(halts):.0f} / {halts.max():.0f} ms",
+             f"<= {bound_ms:.0f} ms")
+        line(f"  trials halted within {bound_name}", f"{within} of {len(halts)}", "all", within == len(halts))
+    still = sum(r["still_before_up"] for r in results)
+    line("  trials still when the link came back", f"{still} of {len(results)}", "all", still == len(results))
+    return halts
+
+
 def section_outage(tmp, trials):
     print(f"\n## robot host's link down during a jog ({trials} trials per layout, outage 2 s)")
     remote = outage_trials(tmp, "remote", trials, 2.0)
     short = [r for r in remote if not r.get("long")]
-    halts = np.array([r["halt_ms"] if r["halt_ms"] is not None else np.inf for r in short])
-    within = int(np.sum(halts <= (STALE_S * 1e3 + 100)))
     print("task manager on the recognition host (the twist stream crosses the link):")
-    line("  halt after link down, median / max", f"{np.median(halts):.0f} / {halts.max():.0f} ms",
-         f"<= {STALE_S * 1e3 + 100:.0f} ms")
-    line("  trials halted within stale timeout + 100 ms", f"{within} of {len(short)}", "all", within == len(short))
+    halts = halt_lines(short, STALE_S * 1e3 + 100, "stale timeout + 100 ms")
     late = sum(r["moved_on_late"] for r in short)
     line("  stale twists delivered after the link returned", f"{sum(r['late_twists'] for r in short)}",
          "(rejected by the servo)")
     line("  trials where a stale twist moved the robot", f"{late}", "0", late == 0)
     dup = sum(r["duplicate_twists"] for r in short)
     line("  twists received twice", f"{dup}", "0", dup == 0)
-    resume = np.array([r["resume_ms"] for r in short if r["resume_ms"] is not None])
-    line("  link up -> first fresh twist, median / max",
-         f"{np.median(resume):.0f} / {resume.max():.0f} ms" if len(resume) else "never", "<= 5 s",
-         bool(len(resume) == len(short) and resume.max() <= 5000))
+    for key, name in (("resume_ms", "first twist"), ("first_fresh_ms", "first fresh twist"),
+                      ("moving_again_ms", "robot moving again")):
+        values = np.array([r[key] for r in short if r[key] is not None])
+        line(f"  link up -> {name}, median / max",
+             f"{np.median(values):.0f} / {values.max():.0f} ms" if len(values) else "never",
+             "<= 5 s" if key == "resume_ms" else "",
+             bool(len(values) == len(short) and values.max() <= 5000) if key == "resume_ms" else None)
     for r in remote:
         if r.get("long"):
-            line("  outage 25 s (> 20 s lease): link up -> first twist",
-                 f"{r['resume_ms']:.0f} ms" if r["resume_ms"] is not None else "never", "<= 5 s",
-                 r["resume_ms"] is not None and r["resume_ms"] <= 5000)
+            line("  outage 25 s (> 20 s lease): link up -> first twist / moving again",
+                 f"{r['resume_ms']:.0f} / {r['moving_again_ms']:.0f} ms" if r["moving_again_ms"] is not None
+                 else "never", "<= 5 s", r["resume_ms"] is not None and r["resume_ms"] <= 5000)
     local = outage_trials(tmp, "local", trials, 2.0)
-    halts = np.array([r["halt_ms"] if r["halt_ms"] is not None else np.inf for r in local])
     print("task manager on the robot host (run_hosts.sh's layout; decisions cross the link):")
-    line("  halt after link down, median / max", f"{np.median(halts):.0f} / {halts.max():.0f} ms",
-         "<= jog_hold_time 600 ms + 100", bool(halts.max() <= 700))
+    halt_lines(local, 700, "jog_hold_time 600 ms + 100")
     line("  decisions queued in the outage, delivered late", f"{sum(r['late_decisions'] for r in local)}",
          "(dropped: decision_timeout)")
     moved = sum(r["moved_after_up"] for r in local)

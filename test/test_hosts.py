@@ -231,7 +231,7 @@ def test_decisions_queued_while_the_robot_link_was_down_are_not_executed_when_it
     try:
         r = jog_outage_trial(graph, feeder, watch, "robot", outage_s=2.0, stale_timeout_s=STALE_S,
                              feed_during_outage=False, quiet_s=1.0, timeout=60)
-        assert r["halt_ms"] is not None, r  # halted while the link was down (the jog's hold time ran out)
+        assert r["still_before_up"], r  # halted while the link was down (the jog's hold time ran out)
         assert r["late_decisions"] > 0, r  # the backlog did arrive ...
         assert not r["moved_after_up"], r  # ... and moved nothing
         assert r["duplicate_decisions"] == 0 and r["duplicate_twists"] == 0, r
@@ -253,7 +253,7 @@ def test_robot_link_down_halts_on_stale_commands_rejects_the_backlog_and_resumes
     try:
         r = jog_outage_trial(graph, feeder, watch, "robot", outage_s=1.5, stale_timeout_s=STALE_S,
                              feed_during_outage=True, timeout=60)
-        assert r["halt_ms"] is not None, r
+        assert r["still_before_up"], r  # halted while the link was down (stale commands)
         assert r["late_twists"] > 0, r  # the reliable backlog arrived, stale ...
         assert not r["moved_on_late"], r  # ... and the servo did not execute it
         assert r["resume_ms"] is not None and r["moved_after_up"], r  # fresh twists move it again

@@ -139,7 +139,8 @@ def jog_outage_trial(graph: HostGraph, feeder: Feeder, watch: ProbeProcess, host
                      timeout: float = 20.0) -> dict:
     """A jog, then ``host``'s link down for ``outage_s`` and up again; what the robot did, from the robot host.
 
-    ``halt_ms``: link down (before the command) -> the first tool-pose sample that did not move;
+    ``halt_ms``: link down (before the command) -> the tool-pose sample from which it stayed still until the
+    link came back (None: it did not, or it was not moving when the link went down, ``moving_at_down``);
     ``late_twists``: twists that arrived after the link came back already older than ``stale_timeout_s``
     (the reliable backlog) and ``moved_on_late``: whether the robot moved before the first fresh one;
     ``late_decisions``: decisions that arrived after the link came back, published before it;
@@ -153,9 +154,9 @@ def jog_outage_trial(graph: HostGraph, feeder: Feeder, watch: ProbeProcess, host
                           and len(watch.of("twist", watch.of("motion", start)[-1]["rx"])) >= 10, timeout):
         raise RuntimeError("the robot did not start jogging")
     down, _ = graph.link(host, up=False)
-    still = lambda: [e for e in watch.of("motion", down, key="stamp") if not e["moving"]]  # noqa: E731
-    halted = graph.wait_for(still, timeout)
-    result["halt_ms"] = (still()[0]["stamp"] - down) * 1e-6 if halted else None
+    motion = watch.of("motion")
+    result["moving_at_down"] = bool(motion and motion[-1]["moving"])  # a starved servo may pause on its own
+    graph.wait_for(lambda: [e for e in watch.of("motion", down, key="stamp") if not e["moving"]], timeout)
     # the outage itself (a fixed length is the experiment); without feed_during_outage the operator lets go
     # quiet_s before the link returns, so that everything queued is older than that when it arrives
     if not feed_during_outage:
@@ -164,6 +165,10 @@ def jog_outage_trial(graph: HostGraph, feeder: Feeder, watch: ProbeProcess, host
     _sleep_until(down + int(outage_s * 1e9))
     fed_before_up = [e["id"] for e in graph.probes["feed"].of("fed", 0, key="stamp")]
     up, _ = graph.link(host, up=True)
+    during = [e for e in watch.of("motion", down, key="stamp") if e["stamp"] < up]
+    halt = during[-1] if during and not during[-1]["moving"] else None  # the last stop of the outage
+    result["halt_ms"] = (halt["stamp"] - down) * 1e-6 if halt and result["moving_at_down"] else None
+    result["still_before_up"] = bool(halt) or (not during and not result["moving_at_down"])
     resumed = (lambda: watch.of("twist", up)) if feed_during_outage else (lambda: watch.of("decision", up))
     graph.wait_for(resumed, timeout)
     if feed_during_outage:  # the jog goes on: the robot moves again
