@@ -15,7 +15,8 @@
 #   .venv/bin/python -m gesture_hri.netns --tag TAG fault robot down|up
 #   .venv/bin/python -m gesture_hri.netns --tag TAG fault sensor throttle --rate-kbit 200 --queue-bytes 8192
 #
-# Needs root (network namespaces): without it, says so and exits 4 having changed nothing. Otherwise the
+# Needs root (network namespaces): without it, or when the hosts cannot be built, says so and exits 4 having
+# left nothing behind. Otherwise the
 # exit status of run_pipeline.sh (0 done, 1 a node died, 2 bad arguments, 3 graph not up, 130 / 143
 # interrupted). Details: docs/deployment.md.
 set -euo pipefail
@@ -51,7 +52,8 @@ trap cleanup EXIT
 trap ':' INT
 trap '[ -z "$CHILD" ] || kill -TERM "$CHILD" 2>/dev/null || true' TERM
 
-echo "[hosts] building hosts ghri$$: $("${NETNS[@]}" setup) (inside them: DDS discovery SUBNET, UDP only)"
+HOSTS="$("${NETNS[@]}" setup)" || { echo "run_hosts: could not build the hosts (see above): not started" >&2; exit 4; }
+echo "[hosts] building hosts ghri$$: $HOSTS (inside them: DDS discovery SUBNET, UDP only)"
 { read -r HOST_MAP; read -r HOST_ENV; } < <("${NETNS[@]}" map)
 export GESTURE_HRI_HOST_MAP="$HOST_MAP" GESTURE_HRI_HOST_ENV="$HOST_ENV"
 export GESTURE_HRI_HOST_EXEC="$GESTURE_HRI_ROOT/scripts/in_host.sh"
