@@ -31,7 +31,7 @@ from gesture_hri.ros.host_graph import Feeder, HostGraph, jog_outage_trial
 
 REPO = Path(__file__).resolve().parents[1]
 STALE_S = 0.1  # params/iiwa_sim.yaml incoming_command_timeout
-START_DELAY = 8.0  # s from the graph being up to the replay's first frame
+START_DELAY = 15.0  # s from the graph being up to the replay's first frame
 THROTTLE = (3.0, 11.0)  # s of the replay during which the sensor link is limited
 SCENARIO = """
 name: bench_hosts
