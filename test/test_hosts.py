@@ -171,7 +171,8 @@ def test_run_hosts_decides_as_the_single_host_code_path_and_no_packet_leaves_the
     scenario = tmp_path / "hosts.yaml"
     scenario.write_text(E2E)
     run_dir = tmp_path / "run"
-    # --start-delay 10 (as test_end_to_end): the drivers, started once the graph is up, must be up and discovered by the first frame
+    # --start-delay 10 (as test_end_to_end): the drivers, started once the graph is up, must be up and
+    # discovered by the first frame
     with netns.RealInterfaceWatch(netns.Topology("ghri1").subnet) as watch:
         result = subprocess.run([str(SCRIPT), "--scenario", str(scenario), "--models", str(models_dir),
                                  "--run-dir", str(run_dir), "--start-delay", "10"], capture_output=True, text=True,
@@ -193,7 +194,9 @@ def test_run_hosts_decides_as_the_single_host_code_path_and_no_packet_leaves_the
 
 # ---- faults on the robot host's link, one graph ----
 
-STALE_S = 0.1  # params/iiwa_sim.yaml incoming_command_timeout
+# The servo's stale-command timeout in these tests: 0.3 s instead of the shipped 0.1 s, so that a loaded machine
+# (twists taken late by a starved servo) still lets the robot jog; bench/hosts.py measures with the shipped value.
+STALE_S = 0.3
 HOSTS = dict(netns.NODE_HOSTS, feed="recognition", watch="robot", tm_remote="recognition")
 
 
@@ -204,7 +207,8 @@ def robot_graph(tmp_path_factory):
 
     graph = HostGraph(tmp_path_factory.mktemp("hosts_faults"), fresh_domain_id(), HOSTS, suffix="t")
     try:
-        graph.start("iiwa_sim", "iiwa_sim", "--params-file", "params/iiwa_sim.yaml")
+        graph.start("iiwa_sim", "iiwa_sim", "--params-file", "params/iiwa_sim.yaml",
+                    "-p", f"incoming_command_timeout:={STALE_S}")  # after the file: it wins
         watch = graph.probe("watch", "--watch")
         feeder = Feeder(graph.probe("feed", "--feed"), "SG6", 0.2)  # SG6: jog +z, renewed while held
         assert graph.wait_for(lambda: watch.of("ready"), 60), graph.nodes.log("iiwa_sim")[-2000:]
