@@ -1,5 +1,7 @@
 """Shared fixtures: DDS on loopback and a fresh ROS domain per test."""
 import os
+import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -62,3 +64,20 @@ def static_set():
         return load_static(static_file(find_data_dir()))
     except DataNotFoundError:
         return generate_static(seed=0)
+
+
+@pytest.fixture(scope="session")
+def deployed_models_dir(tmp_path_factory):
+    """Deployable models for the whole-graph tests, trained at most once per test session:
+    $GESTURE_HRI_TEST_MODELS, else the repository's models if trained, else models trained here on
+    clean samples (the graph is under test there; training on segmented streams has its own tests)."""
+    from gesture_hri.data.sources import default_models_dir
+
+    repo = Path(__file__).resolve().parents[1]
+    explicit = os.environ.get("GESTURE_HRI_TEST_MODELS")
+    path = Path(explicit) if explicit else repo / default_models_dir()
+    if not (path / "deployed.json").is_file():
+        path = tmp_path_factory.mktemp("deployed") / "models"
+        subprocess.run([str(repo / ".venv" / "bin" / "gesture-hri"), "train", "--out", str(path), "--no-progress",
+                        "--no-segmented"], check=True, cwd=repo, timeout=600)
+    return path

@@ -53,18 +53,8 @@ START_DELAY = ["--start-delay", "10"]
 
 
 @pytest.fixture(scope="module")
-def models_dir(tmp_path_factory):
-    """$GESTURE_HRI_TEST_MODELS, else the repository's models if trained, else models trained for these tests
-    only (clean samples: the graph is under test here; training on segmented streams has its own tests)."""
-    from gesture_hri.data.sources import default_models_dir
-
-    explicit = os.environ.get("GESTURE_HRI_TEST_MODELS")
-    path = Path(explicit) if explicit else REPO / default_models_dir()
-    if not (path / "deployed.json").is_file():
-        path = tmp_path_factory.mktemp("e2e") / "models"
-        subprocess.run([str(REPO / ".venv" / "bin" / "gesture-hri"), "train", "--out", str(path), "--no-progress",
-                        "--no-segmented"], check=True, cwd=REPO, timeout=600)
-    return path
+def models_dir(deployed_models_dir):
+    return deployed_models_dir
 
 
 def run_env(domain_id):

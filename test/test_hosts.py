@@ -136,17 +136,8 @@ sequence:
 
 
 @pytest.fixture(scope="module")
-def models_dir(tmp_path_factory):
-    """As test_end_to_end: $GESTURE_HRI_TEST_MODELS, the repository's models, else models trained here."""
-    from gesture_hri.data.sources import default_models_dir
-
-    explicit = os.environ.get("GESTURE_HRI_TEST_MODELS")
-    path = Path(explicit) if explicit else REPO / default_models_dir()
-    if not (path / "deployed.json").is_file():
-        path = tmp_path_factory.mktemp("hosts") / "models"
-        subprocess.run([str(REPO / ".venv" / "bin" / "gesture-hri"), "train", "--out", str(path), "--no-progress",
-                        "--no-segmented"], check=True, cwd=REPO, timeout=600)
-    return path
+def models_dir(deployed_models_dir):
+    return deployed_models_dir
 
 
 def _offline_labels(bag, models_dir) -> list[str]:
