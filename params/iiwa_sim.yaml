@@ -29,6 +29,17 @@ iiwa_sim:
     workspace_max: [0.9, 0.7, 1.1]
     workspace_braking_distance: 0.03
     nullspace_gain: 0.3
+    # collisions (docs/robot.md, "Collisions"; MoveIt Servo's names where it has one)
+    check_collisions: true
+    collision_check_rate: 250.0                 # Hz (every control period)
+    scene_collision_proximity_threshold: 0.05   # m; closing on the scene slows inside this
+    self_collision_proximity_threshold: 0.03    # m; closing two links of the arm slows inside this
+    scene_collision_stop_distance: 0.01         # m; ... and halts here
+    self_collision_stop_distance: 0.005
+    collision_scaling_law: braking              # braking, linear, smoothstep or exponential
+    collision_deceleration: 5.0                 # m/s^2 (braking law)
+    contact_force_threshold: 20.0               # N; contact stop above this
+    grasp_zone: 0.06                            # m; the gripper may touch the object it is grasping
     status_rate: 10.0
     object_pose_rate: 20.0
     image_width: 320

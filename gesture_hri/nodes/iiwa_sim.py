@@ -6,14 +6,19 @@ Subscribes
   ``incoming_command_timeout``. A rejected command (invalid, or stale on arrival) halts the
   robot, is counted by cause and logged at most once a second per cause.
   ``gripper/command`` (std_msgs/Bool, reliable): True closes, False opens.
+Collisions: the servo scales down motion that closes on the scene or the arm itself and halts
+it at the stop distance, and latches a contact stop above ``contact_force_threshold``
+(:mod:`gesture_hri.robot.collision`; parameters ``check_collisions`` ... in :func:`schema`).
 Publishes
   ``joint_states`` (sensor_msgs/JointState, sensor QoS) and ``tool_pose``
   (geometry_msgs/PoseStamped, sensor QoS) every control period;
   ``servo/status`` (gesture_hri_msgs/ServoStatus, reliable) on every change and at ``status_rate``;
   ``gripper/grasped`` (std_msgs/String, latched): the held object, "" when none;
   ``scene/<object>/pose`` (geometry_msgs/PoseStamped, sensor QoS) at ``object_pose_rate``.
-Service
-  ``save_image`` (gesture_hri_msgs/SaveImage): a PNG of the scene (TINY renderer).
+Services
+  ``save_image`` (gesture_hri_msgs/SaveImage): a PNG of the scene (TINY renderer);
+  ``scene/set_obstacle`` (gesture_hri_msgs/SetObstacle): add (or replace) / remove a static box
+  obstacle at run time (an intrusion, e.g. a person's hand); it counts from the next check on.
 Parameters: :func:`schema` (one table). The writable ones are validated when set and apply
 from the next control period; what is read only at start-up is read-only.
 Status codes: see :mod:`gesture_hri.robot.status`.
@@ -24,13 +29,14 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from gesture_hri_msgs.msg import ServoStatus
-from gesture_hri_msgs.srv import SaveImage
+from gesture_hri_msgs.srv import SaveImage, SetObstacle
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
+from gesture_hri.robot.collision import SCALING_LAWS, CollisionGuard, CollisionParameters
 from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters, validate_command
 from gesture_hri.robot.model import ROBOTS, load_robot
 from gesture_hri.robot.rejections import RejectionCounter
@@ -65,6 +71,27 @@ _JOG_PARAMS = (  # name, description, range (all writable: validated by JogParam
     ("nullspace_gain", "gain of the joint-centring motion in the null space (while jogging)", (0.0, 10.0)),
 )
 JOG_NAMES = tuple(name for name, _, _ in _JOG_PARAMS) + ("workspace_min", "workspace_max")
+_COLLISION = CollisionParameters()
+_COLLISION_PARAMS = (  # name, description, range (all writable: validated by CollisionParameters, applied at once)
+    ("check_collisions", "scale motion near the scene / the arm itself and stop on contact (MoveIt Servo's "
+                         "check_collisions)", None),
+    ("collision_check_rate", "Hz; rate of the closest-point checks (MoveIt Servo's collision_check_rate); "
+                             "the distances are predicted in between", (1.0, 2000.0)),
+    ("scene_collision_proximity_threshold", "m; a link closer than this to the scene slows down when closing on it "
+                                            "(MoveIt Servo's name)", (1e-3, 1.0)),
+    ("self_collision_proximity_threshold", "m; the same between two links of the arm (MoveIt Servo's name)",
+     (1e-3, 1.0)),
+    ("scene_collision_stop_distance", "m; motion closing on the scene halts at this distance; < the threshold",
+     (0.0, 0.5)),
+    ("self_collision_stop_distance", "m; motion closing two links of the arm halts at this distance; < the threshold",
+     (0.0, 0.5)),
+    ("collision_scaling_law", f"allowed closing speed over the distance: one of {', '.join(SCALING_LAWS)}", None),
+    ("collision_deceleration", "m/s^2; deceleration of the braking law", (1e-3, 100.0)),
+    ("contact_force_threshold", "N; a contact force above this stops the arm until a stop command or motion away",
+     (1e-3, 1e4)),
+    ("grasp_zone", "m; the gripper may touch an object whose grasp point is this close to the tool", (0.0, 0.5)),
+)
+COLLISION_NAMES = tuple(name for name, _, _ in _COLLISION_PARAMS)
 _REJECTION_LOG_PERIOD_S = 1.0
 
 
@@ -91,6 +118,8 @@ def schema(model, base_frame_default: str, tool_frame_default: str) -> tuple:
         Param("workspace_min", list(_JOG.workspace_min),
               "m; lower corner of the tool's workspace box (base frame); 3 values below workspace_max"),
         Param("workspace_max", list(_JOG.workspace_max), "m; upper corner of the tool's workspace box (base frame)"),
+        *(Param(name, getattr(_COLLISION, name), description, range_)
+          for name, description, range_ in _COLLISION_PARAMS),
     )
 
 
@@ -115,6 +144,7 @@ class IiwaSim(Node):
                                         q0=np.asarray(values["initial_positions"], float))
         self.sim = BreakfastSim(self.model, gui=values["gui"], time_step=1.0 / self.rate,
                                 grasp_distance=values["grasp_distance"], q0=self.controller.q)
+        self.controller.guard = CollisionGuard(self.model, self.sim, self.collision_parameters(values))
         if values["gui"] and not self.sim.gui:
             self.get_logger().warning("gui requested but no DISPLAY: running headless")
         self.apply_node_settings(values)
@@ -130,6 +160,7 @@ class IiwaSim(Node):
         self.create_subscription(TwistStamped, "servo/twist_cmd", self.on_twist, qos.RELIABLE)
         self.create_subscription(Bool, "gripper/command", self.on_gripper, qos.RELIABLE)
         self.create_service(SaveImage, "save_image", self.on_save_image)
+        self.create_service(SetObstacle, "scene/set_obstacle", self.on_set_obstacle)
         self.command = None
         self.rejections = RejectionCounter(_REJECTION_LOG_PERIOD_S)
         self._reported = "none"
@@ -158,6 +189,11 @@ class IiwaSim(Node):
             jog[name] = tuple(float(v) for v in jog[name])
         return JogParameters(base_frame=values["base_frame"], tool_frame=values["tool_frame"], **jog)
 
+    @staticmethod
+    def collision_parameters(values: dict) -> CollisionParameters:
+        """CollisionParameters from parameter values (raises ValueError with the reason when inconsistent)."""
+        return CollisionParameters(**{name: values[name] for name in COLLISION_NAMES})
+
     def apply_node_settings(self, values: dict) -> None:
         self.sim.grasp_distance = float(values["grasp_distance"])
         self.status_period = 1.0 / values["status_rate"]
@@ -169,6 +205,7 @@ class IiwaSim(Node):
         values = parameter_values(self, params)
         try:
             self.jog_parameters(values)
+            self.collision_parameters(values)
         except (TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -177,6 +214,7 @@ class IiwaSim(Node):
         """Apply an accepted change at once: the next control period uses it."""
         values = parameter_values(self)
         self.controller.params = self.jog_parameters(values)
+        self.controller.guard.params = self.collision_parameters(values)
         self.apply_node_settings(values)
         self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in params))
 
@@ -224,6 +262,20 @@ class IiwaSim(Node):
             response.success, response.message = False, f"could not save {request.path!r}: {exc}"
         return response
 
+    def on_set_obstacle(self, request, response):
+        name = request.name
+        try:
+            if request.remove:
+                response.success = self.sim.remove_obstacle(name)
+                response.message = f"removed obstacle {name!r}" if response.success else f"no obstacle {name!r}"
+            else:
+                self.sim.add_obstacle(name, list(request.size), list(request.position))
+                response.success, response.message = True, f"obstacle {name!r} at {list(request.position)}"
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+        self.get_logger().info(response.message)
+        return response
+
     def on_tick(self):
         now = self.now()
         tick = time.monotonic()
@@ -234,6 +286,7 @@ class IiwaSim(Node):
         self._last_tick = tick
         step = self.controller.step(self.command, now, dt)
         self.sim.step(step.q, step.qdot)
+        self.controller.guard.after_step(step.q)
         stamp = from_ns(int(now * 1e9))
         joints = JointState()
         joints.header.stamp = stamp
@@ -275,7 +328,7 @@ class IiwaSim(Node):
         elapsed = time.monotonic() - self._started
         self.get_logger().info(f"{self._ticks} control periods in {elapsed:.1f} s "
                                f"({self._ticks / max(elapsed, 1e-9):.1f} Hz); "
-                               f"rejected commands: {self.rejections.summary()}")
+                               f"rejected commands: {self.rejections.summary()}; {self.controller.guard.summary()}")
         self.sim.close()
 
 

@@ -4,7 +4,8 @@ Subscribes
   ``gesture/decision`` (gesture_hri_msgs/GestureDecision, reliable);
   ``hand/frame`` (gesture_hri_msgs/HandFrame, sensor QoS): channels 0-2 = hand position (cm),
   for joystick mode; ``tool_pose`` (geometry_msgs/PoseStamped, sensor QoS): for saving and
-  going to targets.
+  going to targets; ``servo/status`` (gesture_hri_msgs/ServoStatus, reliable): why the servo
+  halted the robot, passed on in the task state (``robot_halt``).
 Publishes
   ``servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable) at ``command_rate`` while a motion
   gesture is active (and at once on each decision); ``gripper/command`` (std_msgs/Bool,
@@ -19,7 +20,7 @@ speeds exceed them.
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from gesture_hri_msgs.msg import GestureDecision, HandFrame, TaskState
+from gesture_hri_msgs.msg import GestureDecision, HandFrame, ServoStatus, TaskState
 from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
@@ -28,6 +29,7 @@ from std_msgs.msg import Bool
 
 from gesture_hri.channels import POSITION
 from gesture_hri.robot.servo_interface import SHARED_NAMES, ServoInterface, from_parameters
+from gesture_hri.robot.status import halt_reason
 from gesture_hri.robot.task_logic import COMMANDS, DEFAULT_GESTURES, TaskConfig, TaskLogic
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
@@ -109,6 +111,8 @@ class TaskManager(Node):
         self.create_subscription(GestureDecision, "gesture/decision", self.on_decision, qos.RELIABLE)
         self.create_subscription(HandFrame, "hand/frame", self.on_hand_frame, qos.SENSOR)
         self.create_subscription(PoseStamped, "tool_pose", self.on_tool_pose, qos.SENSOR)
+        self.robot_halt = ""
+        self.create_subscription(ServoStatus, "servo/status", self.on_servo_status, qos.RELIABLE)
         self.create_timer(1.0 / values["command_rate"], self.on_tick)
         self.create_timer(1.0, self.publish_state)
         self._published_state = None
@@ -167,6 +171,10 @@ class TaskManager(Node):
         p, o = msg.pose.position, msg.pose.orientation
         self.logic.on_tool_pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
 
+    def on_servo_status(self, msg: ServoStatus):
+        self.robot_halt = halt_reason(msg.code, msg.message, self.robot_halt)
+        self.publish_state(changed_only=True)
+
     def on_tick(self):
         self.send_twist(self.now())
         self.publish_state(changed_only=True)
@@ -183,11 +191,12 @@ class TaskManager(Node):
         self.twist_pub.publish(msg)
 
     def publish_state(self, changed_only: bool = False):
-        state = self.logic.state()
+        state = {**self.logic.state(), "robot_halt": self.robot_halt}
         if changed_only and state == self._published_state:
             return
         msg = TaskState(mode=state["mode"], last_gesture=state["last_gesture"], last_command=state["last_command"],
-                        pending=state["pending"], saved_targets=state["saved_targets"])
+                        pending=state["pending"], saved_targets=state["saved_targets"],
+                        robot_halt=state["robot_halt"])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.state_pub.publish(msg)
         self._published_state = state

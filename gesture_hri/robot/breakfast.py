@@ -169,11 +169,13 @@ class BreakfastMonitor:
 
 
 def simulate_breakfast(model=None, jog_params=None, task_config: TaskConfig | None = None, *,
-                       rate: float = 250.0, max_time: float = 120.0, script=None):
-    """Run the whole chain in one process (operator -> task logic -> jog controller -> pybullet).
+                       rate: float = 250.0, max_time: float = 120.0, script=None, collision_params=None):
+    """Run the whole chain in one process (operator -> task logic -> jog controller -> pybullet),
+    with the collision checks of ``collision_params`` (default: CollisionParameters()).
 
     Returns ``(report, elapsed_sim_seconds, status_counts)``; decisions take effect at once.
     """
+    from gesture_hri.robot.collision import CollisionGuard
     from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters
     from gesture_hri.robot.model import load_robot
     from gesture_hri.robot.simulation import BreakfastSim
@@ -184,6 +186,7 @@ def simulate_breakfast(model=None, jog_params=None, task_config: TaskConfig | No
     controller = JogController(model, jog_params or JogParameters(base_frame=model.base_link))
     logic = TaskLogic(task_config)
     sim = BreakfastSim(model, time_step=1.0 / rate)
+    controller.guard = CollisionGuard(model, sim, collision_params)
     operator = BreakfastOperator(task_config, script or breakfast_script(sim.scene))
     monitor = BreakfastMonitor(sim.scene)
     dt, now, command, counts = 1.0 / rate, 0.0, None, {}
@@ -204,6 +207,7 @@ def simulate_breakfast(model=None, jog_params=None, task_config: TaskConfig | No
             step = controller.step(command, now, dt)
             counts[step.code.name] = counts.get(step.code.name, 0) + 1
             sim.step(step.q, step.qdot)
+            controller.guard.after_step(step.q)
             monitor.observe(sim.object_poses())
             now += dt
         for _ in range(int(rate)):

@@ -24,7 +24,12 @@ with its parameter names where there is one):
 7. smoothing: the achieved twist moves toward the target with at most ``linear_acceleration``
    / ``angular_acceleration``, and never exceeds ``max_linear_speed`` / ``max_angular_speed``
    (a limit lowered at run time holds from the next period on, by an abrupt slow-down);
-8. a final check on the integrated step (joint bounds, workspace box and the hard singularity
+8. collisions (when a :class:`gesture_hri.robot.collision.CollisionGuard` is attached as
+   ``guard``): the joint velocity is scaled so that no link closes on the scene or on another
+   link faster than the proximity law allows (zero at the stop distance), and held at zero
+   while a contact stop is latched (a zero-twist command or motion away from the contact
+   releases it);
+9. a final check on the integrated step (joint bounds, workspace box and the hard singularity
    threshold on the forward kinematics of the next configuration) rejects any step that would
    still violate one.
 
@@ -122,8 +127,10 @@ class JogStep:
 
 _MIN_SINGULARITY_SCALE = 0.1
 _MIN_BRAKING_SCALE = 0.05
-_HALT_ORDER = (ServoCode.HALT_FOR_SINGULARITY, ServoCode.HALT_FOR_JOINT_LIMIT, ServoCode.HALT_FOR_WORKSPACE,
-               ServoCode.DECELERATE_FOR_SINGULARITY, ServoCode.DECELERATE_FOR_JOINT_LIMIT)
+_HALT_ORDER = (ServoCode.HALT_FOR_COLLISION, ServoCode.HALT_FOR_SINGULARITY, ServoCode.HALT_FOR_JOINT_LIMIT,
+               ServoCode.HALT_FOR_WORKSPACE, ServoCode.DECELERATE_FOR_COLLISION, ServoCode.DECELERATE_FOR_SINGULARITY,
+               ServoCode.DECELERATE_FOR_JOINT_LIMIT)
+_COLLISION_CODES = (ServoCode.CONTACT_STOP, ServoCode.HALT_FOR_COLLISION, ServoCode.DECELERATE_FOR_COLLISION)
 
 
 class CommandCheck(NamedTuple):
@@ -197,6 +204,7 @@ class JogController:
         self._singularity_halted = False
         self._pose, self._jac = model.tool_jacobian(self.q)
         self._dt = 1.0
+        self.guard = None  # a CollisionGuard, or None: no collision checks
 
     @property
     def params(self) -> JogParameters:
@@ -393,6 +401,10 @@ class JogController:
         scale *= self._joint_scale(qdot_target * scale, flags)
         twist = self._workspace_clip(self._smooth(target * scale, dt), flags)
         qdot = self._hard_limits(self._joint_velocity(inverse, null, twist), dt, flags)
+        if self.guard is not None:
+            stop_command = code == ServoCode.NO_WARNING and not np.any(command.linear) and not np.any(command.angular)
+            self.guard.before_step(self.q, now)
+            qdot = self.guard.limit(qdot, dt, stop_command, self.params.max_linear_speed, flags, ServoCode)
         q_next = self.q + qdot * dt
         jac_now = self._jac
         allowed = self._step_allowed(q_next, condition, flags) if qdot.any() else None
@@ -403,11 +415,17 @@ class JogController:
             self.q = q_next
             self._pose, self._jac = allowed
             twist = jac_now @ qdot
+            if self.guard is not None:
+                self.guard.advance(qdot, dt)
         self.twist = twist
-        if code == ServoCode.NO_WARNING:
+        if ServoCode.CONTACT_STOP in flags:  # latched: says why even when the commands have stopped
+            code, message = ServoCode.CONTACT_STOP, self.guard.describe()
+        elif code == ServoCode.NO_WARNING:
             for flag in _HALT_ORDER:
                 if flag in flags:
                     code, message = flag, flag.name.lower().replace("_", " ")
+                    if flag in _COLLISION_CODES:
+                        message = f"{message}: {self.guard.describe()}"
                     break
         return JogStep(q=self.q.copy(), qdot=qdot, twist=twist, code=code, message=message,
                        condition=float(condition), flags=flags)

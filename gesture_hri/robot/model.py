@@ -2,7 +2,8 @@
 
 A robot is named by a :class:`RobotSpec`: the URDF (``pybullet_data:<relative path>``,
 ``example_robot_data:<relative path>`` or a plain file path), the flange link, a tool
-offset from the flange and a home configuration. :data:`ROBOTS` lists the built-in ones;
+offset from the flange (the gripper: a cylinder of ``tool_radius`` from the flange to the tool
+point), a home configuration and the link pairs never checked against each other. :data:`ROBOTS` lists the built-in ones;
 the KUKA iiwa of pybullet_data is the default.
 """
 from dataclasses import dataclass, field
@@ -27,6 +28,8 @@ class RobotSpec:
     home: tuple = ()
     max_joint_velocity: tuple = ()
     controlled_joints: tuple = field(default=())
+    tool_radius: float = 0.03
+    self_collision_disabled: tuple = field(default=())
 
 
 ROBOTS = {
@@ -36,6 +39,9 @@ ROBOTS = {
         tool_offset=(0.0, 0.0, 0.15),
         home=(0.0, 0.55, 0.0, -1.45, 0.0, 1.15, 0.0),
         max_joint_velocity=IIWA_MAX_JOINT_VELOCITY,
+        # like an SRDF's disable_collisions: the convex hulls of link 5 and link 7 overlap in 6 % of
+        # random joint positions (2000 samples) where the real wrist's meshes do not
+        self_collision_disabled=(("lbr_iiwa_link_5", "lbr_iiwa_link_7"),),
     ),
     "panda": RobotSpec(
         urdf="example_robot_data:panda_description/urdf/panda.urdf",

@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TaskState.msg"
   "msg/ServoStatus.msg"
   "srv/SaveImage.srv"
+  "srv/SetObstacle.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -9,6 +9,9 @@ int8 HALT_FOR_JOINT_LIMIT = 4        # a joint at its margin and the other joint
 int8 HALT_FOR_WORKSPACE = 5          # the tool at the workspace box: outward motion halted
 int8 STALE_COMMAND = 6               # no fresh command (none yet, timed out, old stamp): halting
 int8 INVALID_COMMAND = 7             # command rejected (NaN/inf, unknown frame, too fast, future stamp): halting
+int8 DECELERATE_FOR_COLLISION = 8    # a link closing on the scene or the arm inside the proximity threshold: slowed
+int8 HALT_FOR_COLLISION = 9          # a link at the collision stop distance: motion toward it halted
+int8 CONTACT_STOP = 10               # contact force above the threshold: held until a stop command or motion away
 std_msgs/Header header
 int8 code
 string message                       # what happened; for 6 and 7 also the rejected commands so far, by cause

@@ -1,0 +1,224 @@
+"""Collision awareness without ROS: the scaling law, the contact-stop latch, distance rows, and the
+jog controller with pybullet (in one process)."""
+import numpy as np
+import pytest
+
+from gesture_hri.robot.collision import (SCALING_LAWS, CollisionGuard, CollisionParameters, ContactStop, Proximity,
+                                         ProximityRows, ProximityScaler, allowed_speed, scaling_law)
+from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters
+from gesture_hri.robot.model import load_robot
+from gesture_hri.robot.scene import BREAKFAST
+from gesture_hri.robot.simulation import BreakfastSim
+from gesture_hri.robot.status import ServoCode, halt_reason
+
+BASE, DT = "lbr_iiwa_link_0", 0.004
+
+
+def scene_pair(distance, normal=(0.0, 0.0, 1.0)):
+    return Proximity("gripper", np.zeros(3), np.asarray(normal, float), distance, "table")
+
+
+@pytest.mark.parametrize("law", SCALING_LAWS[1:])
+def test_scaling_laws_run_from_zero_at_the_stop_distance_to_one_at_the_threshold(law):
+    x = np.linspace(-0.5, 1.5, 201)
+    f = scaling_law(x, law)
+    assert f[0] == 0.0 and f[-1] == 1.0 and np.all(np.diff(f) >= -1e-12)
+    assert 0.0 < scaling_law(0.5, law) < 1.0
+
+
+def test_braking_law_allows_the_speed_that_a_constant_deceleration_stops_at_the_stop_distance():
+    params = CollisionParameters(collision_deceleration=5.0)
+    speeds = allowed_speed(np.array([0.0, 0.01, 0.011, 0.02, 1.0]), 0.01, 0.05, params, 0.25)
+    np.testing.assert_allclose(speeds, [0.0, 0.0, np.sqrt(2 * 5.0 * 0.001), 0.25, 0.25])
+
+
+@pytest.mark.parametrize("changes, reason", [
+    ({"scene_collision_stop_distance": 0.05}, "scene_collision_stop_distance"),
+    ({"self_collision_stop_distance": -0.01}, "self_collision_stop_distance"),
+    ({"collision_scaling_law": "cubic"}, "collision_scaling_law"),
+    ({"contact_force_threshold": 0.0}, "contact_force_threshold"),
+    ({"collision_check_rate": float("nan")}, "collision_check_rate"),
+])
+def test_inconsistent_collision_parameters_are_refused_with_the_reason(changes, reason):
+    with pytest.raises(ValueError, match=reason):
+        CollisionParameters(**changes)
+
+
+@pytest.mark.parametrize("law", SCALING_LAWS)
+def test_closing_motion_is_scaled_to_zero_at_the_stop_distance_and_motion_away_never(law):
+    params = CollisionParameters(collision_scaling_law=law)
+    scaler = ProximityScaler(params)
+    rows = np.array([[1.0, 0.0]])  # d_dot = qdot[0]
+    closing, away, along = np.array([-0.2, 0.0]), np.array([0.2, 0.0]), np.array([0.0, 0.3])
+    scales = []
+    for d in (0.2, 0.04, 0.02, 0.0101, 0.01, 0.0):
+        scaler.update([scene_pair(d)], rows)
+        scale, index = scaler.scale(closing, DT, 0.25)
+        scales.append(scale)
+        assert scale * 0.2 * DT <= max(d - 0.01, 0.0) + 1e-12  # one period never passes the stop distance
+        assert scaler.scale(away, DT, 0.25) == (1.0, -1) and scaler.scale(along, DT, 0.25) == (1.0, -1)
+    assert scales[0] == 1.0 and scales[-2] == scales[-1] == 0.0
+    assert all(a >= b for a, b in zip(scales, scales[1:])) and 0 < scales[3] < 1
+
+
+def test_predicted_distances_follow_the_motion_between_checks():
+    scaler = ProximityScaler(CollisionParameters())
+    scaler.update([scene_pair(0.03)], np.array([[2.0, 0.0]]))
+    scaler.advance(np.array([-0.5, 1.0]), 0.01)
+    assert scaler.min_distance == pytest.approx(0.02)
+
+
+def test_contact_stop_latches_until_a_stop_command_or_motion_away():
+    stop = ContactStop()
+    rows = np.array([[0.0, 1.0]])  # the contact's distance grows with qdot[1]
+    assert not stop.observe([scene_pair(-0.001)], rows, 5.0, 20.0) and stop.allows(np.array([1.0, 0.0]), False)
+    assert stop.observe([scene_pair(-0.001)], rows, 35.0, 20.0) and stop.trips == 1
+    for qdot in (np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([1.0, 1e-9]), np.zeros(2)):
+        assert not stop.allows(qdot, False)  # along, into, barely away, nothing: held
+    assert stop.allows(np.zeros(2), True) and not stop.active  # a stop command releases
+    # the same contact persisting is acknowledged; twice the force trips again
+    assert not stop.observe([scene_pair(-0.001)], rows, 40.0, 20.0) and not stop.active
+    assert stop.observe([scene_pair(-0.002)], rows, 80.0, 20.0) and stop.trips == 2
+    assert stop.allows(np.array([0.3, 0.1]), False) and not stop.active  # motion away releases
+    assert not stop.observe([], np.zeros((0, 2)), 0.0, 20.0) and stop.acknowledged == 0.0
+    assert stop.observe([scene_pair(-0.001)], rows, 25.0, 20.0)  # a fresh contact after it had ended
+
+
+def test_halt_reason_says_why_the_servo_holds_the_robot_until_it_moves_normally_again():
+    reason = halt_reason(ServoCode.CONTACT_STOP, "contact force 35 N between gripper and hand")
+    assert reason == "CONTACT_STOP: contact force 35 N between gripper and hand"
+    assert halt_reason(ServoCode.STALE_COMMAND, "no command", reason) == reason
+    assert halt_reason(ServoCode.NO_WARNING, "", reason) == ""
+    assert halt_reason(ServoCode.HALT_FOR_COLLISION, "") == "HALT_FOR_COLLISION: " + \
+        "At the collision stop distance, motion toward it halted"
+    assert halt_reason(99, "unknown code", reason) == reason
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_robot()
+
+
+def run(controller, sim, linear, steps, angular=(0.0, 0.0, 0.0), t0=0.0):
+    """Jog with a constant twist (base frame); returns the steps."""
+    out = []
+    for k in range(steps):
+        now = t0 + k * DT
+        step = controller.step(JogCommand(np.asarray(linear, float), np.asarray(angular, float), BASE, now), now, DT)
+        sim.step(step.q, step.qdot)
+        controller.guard.after_step(step.q)
+        out.append(step)
+    return out
+
+
+def guarded(model, q0=None, jog=None, **collision):
+    controller = JogController(model, jog or JogParameters(workspace_min=(0.15, -0.7, -0.5)), q0=q0)
+    sim = BreakfastSim(model, q0=controller.q)
+    controller.guard = CollisionGuard(model, sim, CollisionParameters(**collision))
+    return controller, sim
+
+
+def distances_at(sim, world, q):
+    sim.set_joint_positions(q)
+    return {(p.link, p.obstacle): p.distance for p in world.closest_pairs(1.0, 1.0, 0.06)}
+
+
+def test_distance_rows_match_finite_differences_and_two_collision_libraries_agree(model):
+    from gesture_hri.robot.collision_world import FclWorld
+
+    sim = BreakfastSim(model)
+    try:
+        fcl = FclWorld(model, sim)
+        rows = ProximityRows(model, sim.link_frames())
+        rng = np.random.default_rng(3)
+        for q in (model.home, model.home + rng.normal(scale=0.3, size=model.nq)):
+            sim.set_joint_positions(q)
+            by_library = [{(p.link, p.obstacle): p for p in world.closest_pairs(1.0, 1.0, 0.06)} for world in (sim, fcl)]
+            assert by_library[0].keys() == by_library[1].keys() and len(by_library[0]) > 30
+            for key, pair in by_library[0].items():  # pybullet pads each shape by a ~1 mm margin
+                assert abs(pair.distance - by_library[1][key].distance) < 0.004, key
+            pairs = list(by_library[1].values())
+            qdot = rng.normal(scale=0.2, size=model.nq)
+            predicted = rows.rows(q, pairs) @ qdot
+            ahead, behind = (distances_at(sim, fcl, q + qdot * h) for h in (2e-3, -2e-3))
+            # central differences over 2 x 2 ms (GJK's tolerance, 1e-6 m, rules out shorter steps)
+            measured = np.array([(ahead[(p.link, p.obstacle)] - behind[(p.link, p.obstacle)]) / 4e-3 for p in pairs])
+            np.testing.assert_allclose(predicted, measured, atol=3e-3)
+    finally:
+        sim.close()
+
+
+def test_a_jog_into_the_table_halts_at_the_stop_distance_without_touching_it(model):
+    controller, sim = guarded(model)
+    try:
+        steps = run(controller, sim, [0.0, 0.0, -0.25], 600)
+        codes = [s.code for s in steps]
+        assert ServoCode.DECELERATE_FOR_COLLISION in codes and codes[-1] == ServoCode.HALT_FOR_COLLISION
+        assert "gripper" in steps[-1].message and "table" in steps[-1].message
+        assert not np.any(steps[-1].qdot) and not sim.contacts(0.06)
+        assert controller.guard.scaler.min_distance == pytest.approx(0.01, abs=5e-4)
+        # a command along the table is not closing on it: the arm moves again; up is allowed too
+        assert np.any(run(controller, sim, [0.0, 0.0, 0.1], 5, t0=3.0)[-1].qdot)
+    finally:
+        sim.close()
+
+
+def test_an_intrusion_in_the_path_halts_the_arm_and_a_contact_needs_a_deliberate_command(model):
+    controller, sim = guarded(model)
+    try:
+        run(controller, sim, [0.0, 0.1, 0.0], 50)
+        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.12, 0.0])
+        steps = run(controller, sim, [0.0, 0.1, 0.0], 500, t0=1.0)
+        assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and "gripper at 10.0 mm from hand" in steps[-1].message
+        assert not sim.contacts(0.06)
+        # a box pushed onto the gripper: contact force -> CONTACT_STOP from the next period on
+        assert sim.remove_obstacle("hand") and not sim.remove_obstacle("hand")
+        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.07, 0.05])
+        steps = run(controller, sim, [0.1, 0.0, 0.0], 20, t0=4.0)  # along the box, not into it
+        assert steps[0].code != ServoCode.CONTACT_STOP  # the contact shows after that period's physics step
+        assert {s.code for s in steps[1:]} == {ServoCode.CONTACT_STOP} and not any(np.any(s.qdot) for s in steps[1:])
+        assert "between gripper and hand" in steps[-1].message
+        held = controller.step(None, 5.0, DT)  # no command: still says why it is held
+        assert held.code == ServoCode.CONTACT_STOP
+        away = run(controller, sim, [0.0, -0.05, 0.0], 10, t0=5.0)  # away from the box releases it
+        assert away[-1].code == ServoCode.NO_WARNING and np.any(away[-1].qdot)
+    finally:
+        sim.close()
+
+
+def test_a_stop_command_releases_the_contact_stop(model):
+    controller, sim = guarded(model)
+    try:
+        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.07, 0.05])
+        assert run(controller, sim, [0.1, 0.0, 0.0], 5)[-1].code == ServoCode.CONTACT_STOP
+        assert run(controller, sim, [0.0, 0.0, 0.0], 1, t0=1.0)[-1].code == ServoCode.NO_WARNING
+        sim.remove_obstacle("hand")
+        assert np.any(run(controller, sim, [0.1, 0.0, 0.0], 5, t0=1.1)[-1].qdot)
+    finally:
+        sim.close()
+
+
+def reach(model, target):
+    controller = JogController(model)
+    for k in range(5000):
+        error = target - controller.tool_pose.translation
+        if np.linalg.norm(error) < 1e-4:
+            break
+        controller.step(JogCommand(np.clip(5 * error, -0.25, 0.25), np.zeros(3), BASE, k * DT), k * DT, DT)
+    return controller.q
+
+
+@pytest.mark.parametrize("grasp_zone, reaches", [(0.06, True), (0.0, False)])
+def test_the_gripper_reaches_the_grasp_point_only_through_its_grasp_zone(model, grasp_zone, reaches):
+    box = BREAKFAST.object("cereal_box")
+    grasp = np.asarray(box.position) + np.asarray(box.grasp_point)
+    controller, sim = guarded(model, q0=reach(model, grasp + [0.0, 0.0, 0.12]), grasp_zone=grasp_zone)
+    try:
+        run(controller, sim, [0.0, 0.0, -0.1], 600)
+        gap = controller.tool_pose.translation[2] - grasp[2]
+        # without the zone the gripper halts 1 cm above the box: the operator's 4 mm tolerance is never met
+        assert (abs(gap) < 0.002) if reaches else gap > 0.015, gap
+        if reaches:
+            assert sim.close_gripper() == "cereal_box"
+    finally:
+        sim.close()
