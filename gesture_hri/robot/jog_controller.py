@@ -423,9 +423,8 @@ class JogController:
         elif code == ServoCode.NO_WARNING:
             for flag in _HALT_ORDER:
                 if flag in flags:
-                    code, message = flag, flag.name.lower().replace("_", " ")
-                    if flag in _COLLISION_CODES:
-                        message = f"{message}: {self.guard.describe()}"
+                    code = flag
+                    message = self.guard.describe() if flag in _COLLISION_CODES else flag.name.lower().replace("_", " ")
                     break
         return JogStep(q=self.q.copy(), qdot=qdot, twist=twist, code=code, message=message,
                        condition=float(condition), flags=flags)
