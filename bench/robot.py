@@ -1,6 +1,6 @@
 """Benchmark of the robot side, each number printed next to its target.
 
-    .venv/bin/python bench/robot.py [--commands 100000] [--no-ros] [--domain 42]
+    .venv/bin/python bench/robot.py [--commands 100000] [--sequences 10000] [--no-ros] [--domain 42]
 
 1. one jog-controller step (IK + all limits) while tracking, and over the adversarial run;
 2. real-time control loop at 250 Hz (controller + pybullet step, sleep-scheduled, no ROS);
@@ -8,7 +8,11 @@
 4. halt time after the command goes stale (no command, or an old stamp);
 5. tracking error of commanded versus achieved tool velocity (forward kinematics);
 6. decision -> robot starts moving, stop decision -> robot still, and no command -> robot still
-   (stale halt), over ROS (iiwa_sim + task_manager as processes).
+   (stale halt), over ROS (iiwa_sim + task_manager as processes);
+7. collision checks: cost of one check (pybullet closest points, the servo's, against hpp-fcl via
+   Pinocchio), and fuzzed jog sequences aimed at the table, the objects and the arm itself with
+   random intrusions (in one process: controller + guard + pybullet): collisions, minimum
+   distances, halt time after an intrusion and after a contact.
 """
 import argparse
 import os
@@ -18,7 +22,9 @@ import time
 
 import numpy as np
 import pinocchio as pin
+import pybullet as pb
 
+from gesture_hri.robot.collision import CollisionGuard
 from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters
 from gesture_hri.robot.model import load_robot
 from gesture_hri.robot.simulation import BreakfastSim
@@ -46,9 +52,11 @@ def bench_step_time(model):
          "<= 0.2 ms", np.median(times) <= 0.2)
 
 
-def bench_realtime(model, seconds=5.0):
+def bench_realtime(model, seconds=5.0, collisions=True):
     controller = JogController(model)
     sim = BreakfastSim(model, time_step=DT)
+    if collisions:
+        controller.guard = CollisionGuard(model, sim)
     periods, misses, loads = [], 0, []
     start = time.perf_counter()
     next_tick, last = start, None
@@ -62,6 +70,8 @@ def bench_realtime(model, seconds=5.0):
         step = controller.step(JogCommand(np.array([0.0, 0.05 * np.sin(k * 0.004), 0.0]), np.zeros(3), BASE,
                                           now - start), now - start, DT)
         sim.step(step.q, step.qdot)
+        if collisions:
+            controller.guard.after_step(step.q)
         loads.append(time.perf_counter() - t)
         k += 1
         next_tick += DT
@@ -71,7 +81,8 @@ def bench_realtime(model, seconds=5.0):
     sim.close()
     rate = len(periods) / sum(periods)
     loads = np.asarray(loads) * 1e3
-    line("control loop rate (controller + pybullet, real time)", f"{rate:.1f} Hz", "250 Hz", abs(rate - 250) < 5)
+    what = "controller + collision guard + pybullet" if collisions else "controller + pybullet, no collision checks"
+    line(f"control loop rate ({what})", f"{rate:.1f} Hz", "250 Hz", abs(rate - 250) < 5)
     line("  work per period mean / max", f"{loads.mean():.3f} / {loads.max():.3f} ms", "< 4 ms", loads.max() < 4)
     line("  overrun periods", f"{misses} of {k}", "0", misses == 0)
 
@@ -253,9 +264,131 @@ def bench_decision_latency(domain, repeats=10):
             proc.wait(10)
 
 
+def bench_collision_cost(model, n=300, seed=0):
+    """One check (closest pairs + distance rows) at random joint positions: pybullet against hpp-fcl."""
+    from gesture_hri.robot.collision_world import FclWorld
+
+    sim = BreakfastSim(model, time_step=DT)
+    rng = np.random.default_rng(seed)
+    configurations = [np.clip(model.home + rng.normal(scale=0.4, size=model.nq), model.lower + 0.05, model.upper - 0.05)
+                      for _ in range(n)]
+    costs = {}
+    for name, world in (("pybullet getClosestPoints", sim), ("hpp-fcl (Pinocchio computeDistances)", FclWorld(model, sim))):
+        guard = CollisionGuard(model, world)
+        for k, q in enumerate(configurations):
+            sim.set_joint_positions(q)
+            guard.before_step(q, k * 1.0)
+        costs[name] = guard.check_seconds / guard.checks * 1e3
+    sim.close()
+    for name, ms in costs.items():
+        line(f"collision check, {name}, mean", f"{ms:.3f} ms ({n} configurations)", "<= 0.5 ms", ms <= 0.5)
+
+
+def _aimed_twist(rng, controller, sim):
+    """A jog toward the table, a scene object or one of the arm's own links (with some rotation)."""
+    tool = controller.tool_pose.translation
+    kind = rng.choice(["table", "object", "self"])
+    if kind == "table":
+        target = tool + np.array([*rng.normal(scale=0.1, size=2), -0.5])
+    elif kind == "object":
+        target = sim.object_pose(rng.choice(list(sim.bodies)))[0] + rng.normal(scale=0.03, size=3)
+    else:
+        link = rng.integers(0, 5)
+        target = np.asarray(pb.getLinkState(sim.robot, int(link), physicsClientId=sim.client)[0])
+    direction = (target - tool) / max(np.linalg.norm(target - tool), 1e-9)
+    angular = rng.normal(scale=0.3, size=3) if rng.random() < 0.3 else np.zeros(3)
+    return kind, direction * rng.uniform(0.05, 0.25), angular
+
+
+def bench_collision_fuzz(model, sequences, seed=0, steps=150):
+    """Jog sequences (0.6 s each, chained) aimed at obstacles, with intrusions; see the module docstring."""
+    params = JogParameters(workspace_min=(-0.7, -0.7, -0.3))
+    controller = JogController(model, params)
+    sim = BreakfastSim(model, time_step=DT, q0=controller.q)
+    guard = controller.guard = CollisionGuard(model, sim)
+    rows = guard.proximity_rows
+    rng = np.random.default_rng(seed)
+    collisions = {"scene": 0, "self": 0}
+    min_distance = {"scene": np.inf, "self": np.inf}
+    intrusion_halts, contact_halts, kinds = [], [], {}
+    now = 0.0
+    start = time.perf_counter()
+    for n in range(sequences):
+        kind, linear, angular = _aimed_twist(rng, controller, sim)
+        kinds[kind] = kinds.get(kind, 0) + 1
+        intrusion = None
+        if rng.random() < 0.3:  # a cube appears ahead of the gripper (inside the threshold) or onto it
+            onto, size = rng.random() < 0.3, rng.uniform(0.04, 0.1)
+            # centre: beyond the gripper's radius, a gap (1.5-4 cm, or none) and the cube's bounding sphere
+            gap = 0.0 if onto else rng.uniform(0.015, 0.04)
+            ahead = linear / np.linalg.norm(linear) * (model.spec.tool_radius + gap + size * np.sqrt(3) / 2)
+            sim.add_obstacle("intrusion", (size, size, size), controller.tool_pose.translation + ahead)
+            intrusion = {"placed": now, "braking": None, "halted": None, "onto": onto}
+        pending_contact = False
+        for k in range(steps):
+            step = controller.step(JogCommand(linear, angular, BASE, now), now, DT)
+            if pending_contact:  # the contact stop tripped after the last period: this one must be still
+                contact_halts.append(DT if not step.qdot.any() else np.inf)
+            sim.step(step.q, step.qdot)
+            trips = guard.contact_stop.trips
+            guard.after_step(step.q)
+            pending_contact = guard.contact_stop.trips > trips
+            pushed_onto = "intrusion" if intrusion and intrusion["onto"] else None  # measured as contact halts
+            touching = [c for c, _ in sim.contacts(guard.params.grasp_zone) if c.obstacle != pushed_onto]
+            touching += [p for p in guard.scaler.pairs if p.kind == "self" and p.distance <= 0]
+            if touching and np.any(step.qdot):
+                fast = rows.point_speeds(step.q, touching, step.qdot) > 0.02
+                for pair in np.asarray(touching, object)[fast]:
+                    collisions[pair.kind] += 1
+            for pair in guard.scaler.pairs:
+                if pair.kind != "grasp" and pair.obstacle != pushed_onto:
+                    min_distance[pair.kind] = min(min_distance[pair.kind], pair.distance)
+            if intrusion and intrusion["halted"] is None:
+                if intrusion["braking"] is None and guard.limiting is not None and guard.limiting.obstacle == "intrusion":
+                    intrusion["braking"] = now
+                closing = [-(r @ step.qdot) for r, p in zip(guard.scaler.rows, guard.scaler.pairs)
+                           if p.obstacle == "intrusion"]
+                if (closing and max(closing) <= 0.02) or guard.contact_stop.active:
+                    intrusion["halted"] = now + DT
+            now += DT
+        if intrusion:
+            sim.remove_obstacle("intrusion")
+            if intrusion["halted"] is not None and not intrusion["onto"]:
+                intrusion_halts.append((intrusion["halted"] - intrusion["placed"],
+                                        intrusion["halted"] - (intrusion["braking"] or intrusion["placed"])))
+        controller.step(JogCommand(np.zeros(3), np.zeros(3), BASE, now), now, DT)  # a stop command
+        now += DT
+        if n % 20 == 19:  # back home now and then, so that the arm does not stay folded in a corner
+            controller.reset(model.home)
+            sim.set_joint_positions(model.home)
+            for obj in sim.scene.objects:
+                pb.resetBasePositionAndOrientation(sim.bodies[obj.name], obj.position, (0, 0, 0, 1),
+                                                   physicsClientId=sim.client)
+    wall = time.perf_counter() - start
+    sim.close()
+    line(f"collisions over {sequences} fuzzed jog sequences (contact at > 0.02 m/s)", str(collisions), "0",
+         sum(collisions.values()) == 0)
+    print(f"  sequences aimed at: {kinds}; {sequences * steps} control periods in {wall:.0f} s wall")
+    line("  minimum distance reached, scene / self", f"{min_distance['scene'] * 1e3:.1f} / "
+         f"{min_distance['self'] * 1e3:.1f} mm", "> 0 (stop 10 / 5 mm)", min(min_distance.values()) > 0)
+    halts = np.asarray(intrusion_halts).reshape(-1, 2) * 1e3
+    if halts.size:  # the arm goes on to the stop distance: from the intrusion's appearance that takes longer
+        line("  intrusion 1.5-4 cm ahead -> closing <= 0.02 m/s, median / max", f"{np.median(halts[:, 0]):.0f} / "
+             f"{halts[:, 0].max():.0f} ms ({len(halts)})", "<= 50 ms", halts[:, 0].max() <= 50)
+        line("  ... from its first limiting the speed (braking), median / max", f"{np.median(halts[:, 1]):.0f} / "
+             f"{halts[:, 1].max():.0f} ms", "<= 50 ms", halts[:, 1].max() <= 50)
+    contact = np.asarray(contact_halts) * 1e3
+    if contact.size:
+        line("  halt after a contact above the force threshold, max", f"{contact.max():.0f} ms ({contact.size} stops)",
+             "<= 4 ms (1 period)", contact.max() <= DT * 1e3 + 1e-9)
+    line("  collision check cost over the run, mean", f"{guard.check_seconds / guard.checks * 1e3:.3f} ms "
+         f"({guard.checks} checks)", "<= 0.5 ms", guard.check_seconds / guard.checks <= 5e-4)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--commands", type=int, default=100_000)
+    parser.add_argument("--sequences", type=int, default=10_000, help="fuzzed jog sequences of the collision run")
     parser.add_argument("--no-ros", action="store_true", help="skip the decision-latency run over ROS")
     parser.add_argument("--domain", type=int, default=42, help="ROS_DOMAIN_ID of the latency run")
     args = parser.parse_args()
@@ -265,7 +398,10 @@ def main():
     bench_tracking(model)
     bench_halt(model)
     bench_realtime(model)
+    bench_realtime(model, collisions=False)
     bench_violations(model, args.commands)
+    bench_collision_cost(model)
+    bench_collision_fuzz(model, args.sequences)
     if not args.no_ros:
         bench_decision_latency(args.domain)
 

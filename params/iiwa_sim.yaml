@@ -31,7 +31,7 @@ iiwa_sim:
     nullspace_gain: 0.3
     # collisions (docs/robot.md, "Collisions"; MoveIt Servo's names where it has one)
     check_collisions: true
-    collision_check_rate: 250.0                 # Hz (every control period)
+    collision_check_rate: 100.0                 # Hz; distances predicted in between
     scene_collision_proximity_threshold: 0.05   # m; closing on the scene slows inside this
     self_collision_proximity_threshold: 0.03    # m; closing two links of the arm slows inside this
     scene_collision_stop_distance: 0.01         # m; ... and halts here

@@ -41,7 +41,7 @@ class CollisionParameters:
     """Proximity and contact settings (m, N, Hz); names as MoveIt Servo's where it has one."""
 
     check_collisions: bool = True
-    collision_check_rate: float = 250.0
+    collision_check_rate: float = 100.0
     scene_collision_proximity_threshold: float = 0.05
     self_collision_proximity_threshold: float = 0.03
     scene_collision_stop_distance: float = 0.01
@@ -155,6 +155,19 @@ class ProximityRows:
                 row = row - pair.normal @ self._point_jacobian(pair.other_link, pair.other_point)
             out[i] = row
         return out
+
+
+    def point_speeds(self, q, pairs: list, qdot) -> np.ndarray:
+        """Speed (m/s) of each pair's point on its link (relative to the other link's point for a self pair)."""
+        pin.computeJointJacobians(self.model.model, self.data, np.asarray(q, float))
+        pin.updateFramePlacements(self.model.model, self.data)
+        speeds = []
+        for pair in pairs:
+            velocity = self._point_jacobian(pair.link, pair.point) @ qdot
+            if pair.other_link is not None:
+                velocity = velocity - self._point_jacobian(pair.other_link, pair.other_point) @ qdot
+            speeds.append(float(np.linalg.norm(velocity)))
+        return np.asarray(speeds)
 
 
 class ProximityScaler:

@@ -88,7 +88,7 @@ class FclWorld:
         self.pairs = []  # (link, other: scene body or link, is_self)
         for name, body in bodies.items():
             for link, index in links.items():
-                if not (sim.exempt(link, name, 0.0) and name == "table"):  # the base stands on the table
+                if not sim.exempt(link, name, set()):  # the base stands on the table
                     geom.addCollisionPair(pin.CollisionPair(index, body))
                     self.pairs.append((link, name, False))
         for a, b in sim.self_pairs:
@@ -114,15 +114,15 @@ class FclWorld:
                 position, quaternion = self.sim.body_pose(name)
                 self.geom.geometryObjects[index].placement = pin.SE3(pin.Quaternion(
                     quaternion[3], *quaternion[:3]).toRotationMatrix(), position)
-        gripper_exempt = {name for name in present if self.sim.exempt(GRIPPER_LINK, name, grasp_zone)}
+        targets = self.sim.grasp_targets(grasp_zone)
         for k, (link, other, is_self) in enumerate(self.pairs):
-            active = is_self or (other in present and not (link == GRIPPER_LINK and other in gripper_exempt))
+            active = is_self or (other in present and not self.sim.exempt(link, other, targets))
             if active:
                 self.gdata.activateCollisionPair(k)
             else:
                 self.gdata.deactivateCollisionPair(k)
         pin.computeDistances(self.model.model, self.data, self.geom, self.gdata, self.sim.q)
-        out = self.sim.grasp_pairs(grasp_zone)
+        out = self.sim.grasp_pairs(targets)
         for k, (link, other, is_self) in enumerate(self.pairs):
             if not self.gdata.activeCollisionPairs[k]:
                 continue

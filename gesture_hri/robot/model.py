@@ -40,8 +40,13 @@ ROBOTS = {
         home=(0.0, 0.55, 0.0, -1.45, 0.0, 1.15, 0.0),
         max_joint_velocity=IIWA_MAX_JOINT_VELOCITY,
         # like an SRDF's disable_collisions: the convex hulls of link 5 and link 7 overlap in 6 % of
-        # random joint positions (2000 samples) where the real wrist's meshes do not
-        self_collision_disabled=(("lbr_iiwa_link_5", "lbr_iiwa_link_7"),),
+        # random joint positions (2000 samples) where the real wrist's meshes do not; the other pairs
+        # never came closer than 10 cm in 3000 uniformly random joint positions (MoveIt Setup
+        # Assistant's "never in collision", with twice the largest proximity threshold as margin)
+        self_collision_disabled=(("lbr_iiwa_link_5", "lbr_iiwa_link_7"),) + tuple(
+            (f"lbr_iiwa_link_{a}", b if b == "gripper" else f"lbr_iiwa_link_{b}")
+            for a, b in ((1, 4), (1, 6), (1, 7), (1, "gripper"), (2, 6), (2, 7), (3, 6), (3, 7), (3, "gripper"),
+                         (4, 6), (4, 7), (4, "gripper"))),
     ),
     "panda": RobotSpec(
         urdf="example_robot_data:panda_description/urdf/panda.urdf",

@@ -266,34 +266,37 @@ class BreakfastSim:
     def scene_bodies_all(self) -> dict:
         return {TABLE: self.table, **self.bodies, **self.obstacles}
 
-    def exempt(self, link: str, name: str, grasp_zone: float) -> bool:
-        """Whether robot link ``link`` may touch scene body ``name`` (see the module docstring)."""
+    def grasp_targets(self, grasp_zone: float) -> set:
+        """Scene objects (not grasped) whose grasp point is within ``grasp_zone`` of the tool."""
+        tool = self.model.tool_pose(self.q).translation
+        return {o.name for o in self.scene.objects if o.grasp_point is not None and o.name != self.grasped
+                and float(np.linalg.norm(self.grasp_point(o.name) - tool)) <= grasp_zone}
+
+    def exempt(self, link: str, name: str, targets: set) -> bool:
+        """Whether robot link ``link`` may touch scene body ``name``, ``targets`` being :meth:`grasp_targets`."""
         if name == TABLE and link == self.links[-1]:
             return True  # the base stands on the table
-        if link != GRIPPER_LINK or name not in self.bodies or self.scene.object(name).grasp_point is None:
-            return False
-        return float(np.linalg.norm(self.grasp_point(name) - self.model.tool_pose(self.q).translation)) <= grasp_zone
+        return link == GRIPPER_LINK and name in targets
 
-    def grasp_pairs(self, grasp_zone: float) -> list:
-        """For each object whose gripper pair is exempt, the tool point against the plane through its
+    def grasp_pairs(self, targets: set) -> list:
+        """For each of the :meth:`grasp_targets` (their gripper pairs are exempt), the tool point against the plane through its
         grasp point across the object's up axis (grasps are top-down): a :class:`Proximity` whose stop
         distance is 0, so that the tool reaches the grasp point but does not drive on into the object."""
         tool = self.model.tool_pose(self.q).translation
         pairs = []
-        for name in self.scene_bodies():
-            if self.exempt(GRIPPER_LINK, name, grasp_zone):
-                up = np.asarray(pb.getMatrixFromQuaternion(self.object_pose(name)[1])).reshape(3, 3)[:, 2]
-                height = float((tool - self.grasp_point(name)) @ up)
-                pairs.append(Proximity(GRIPPER_LINK, tool, up, height, name, grasp=True))
+        for name in targets:
+            up = np.asarray(pb.getMatrixFromQuaternion(self.object_pose(name)[1])).reshape(3, 3)[:, 2]
+            pairs.append(Proximity(GRIPPER_LINK, tool, up, float((tool - self.grasp_point(name)) @ up), name, grasp=True))
         return pairs
 
     def closest_pairs(self, scene_distance: float, self_distance: float, grasp_zone: float) -> list:
         """:class:`Proximity` of each robot link and scene body, and each checked self pair, closer than
         ``scene_distance`` / ``self_distance`` (m), at the arm's current joint positions; and :meth:`grasp_pairs`."""
-        pairs = self.grasp_pairs(grasp_zone)
+        targets = self.grasp_targets(grasp_zone)
+        pairs = self.grasp_pairs(targets)
         for name, body in self.scene_bodies().items():
             for p in pb.getClosestPoints(self.robot, body, scene_distance, physicsClientId=self.client):
-                if not self.exempt(self.links[p[3]], name, grasp_zone):
+                if not self.exempt(self.links[p[3]], name, targets):
                     pairs.append(Proximity(self.links[p[3]], np.asarray(p[5]), np.asarray(p[7]), float(p[8]), name))
         for a, b in self.self_pairs:
             for p in pb.getClosestPoints(self.robot, self.robot, self_distance, linkIndexA=a, linkIndexB=b,
@@ -305,11 +308,15 @@ class BreakfastSim:
     def contacts(self, grasp_zone: float) -> list:
         """``(Proximity, normal force N)`` of each contact of the robot with a scene body (after the last step);
         pybullet's points that are only near (positive distance) are left out."""
+        points = pb.getContactPoints(bodyA=self.robot, physicsClientId=self.client)
+        if not points:
+            return []
         names = {body: name for name, body in self.scene_bodies().items()}
+        targets = self.grasp_targets(grasp_zone)
         out = []
-        for p in pb.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+        for p in points:
             name = names.get(p[2])
-            if name is None or p[8] > 0 or self.exempt(self.links[p[3]], name, grasp_zone):
+            if name is None or p[8] > 0 or self.exempt(self.links[p[3]], name, targets):
                 continue  # the grasped object, not touching, or an exempt pair
             out.append((Proximity(self.links[p[3]], np.asarray(p[5]), np.asarray(p[7]), float(p[8]), name),
                         float(p[9])))
