@@ -198,18 +198,10 @@ def test_a_stop_command_releases_the_contact_stop(model):
         sim.close()
 
 
-def reach(model, target):
-    controller = JogController(model)
-    for k in range(5000):
-        error = target - controller.tool_pose.translation
-        if np.linalg.norm(error) < 1e-4:
-            break
-        controller.step(JogCommand(np.clip(5 * error, -0.25, 0.25), np.zeros(3), BASE, k * DT), k * DT, DT)
-    return controller.q
-
-
 @pytest.mark.parametrize("grasp_zone, reaches", [(0.06, True), (0.0, False)])
 def test_the_gripper_reaches_the_grasp_point_only_through_its_grasp_zone(model, grasp_zone, reaches):
+    from test_robot_nodes import reach  # the core controller's jog to a point (no ROS involved)
+
     box = BREAKFAST.object("cereal_box")
     grasp = np.asarray(box.position) + np.asarray(box.grasp_point)
     controller, sim = guarded(model, q0=reach(model, grasp + [0.0, 0.0, 0.12]), grasp_zone=grasp_zone)
@@ -222,3 +214,14 @@ def test_the_gripper_reaches_the_grasp_point_only_through_its_grasp_zone(model, 
             assert sim.close_gripper() == "cereal_box"
     finally:
         sim.close()
+
+
+def test_the_shipped_parameter_file_states_the_collision_defaults():
+    from dataclasses import asdict
+
+    from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
+
+    servo = read_node_parameters(shipped_params_file("iiwa_sim.yaml"), "iiwa_sim")
+    defaults = asdict(CollisionParameters())
+    assert {name: servo[name] for name in defaults} == defaults
+    assert CollisionParameters(**{name: servo[name] for name in defaults}).check_collisions
