@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from gesture_hri_msgs.msg import TaskState
 from gesture_hri_msgs.srv import SetObstacle
-from test_robot_nodes import BASE, Robot
+from test_robot_nodes import BASE, Robot, param_cli
 
 from gesture_hri.robot.status import ServoCode
 from gesture_hri.ros import qos
@@ -108,4 +108,6 @@ def test_a_contact_stop_needs_a_stop_command_to_move_again(graph):
     assert ServoCode.CONTACT_STOP not in robot.codes_since(t2)
     assert probe.wait_for(lambda: robot.states[-1][1].robot_halt == "", 5.0)
     back_up(robot, [-0.1, 0, 0])
+    rc, out = param_cli(nodes, "set", "iiwa_sim", "scene_collision_stop_distance", "0.06")
+    assert rc == 1 and "refused" in out and "scene_collision_stop_distance (0.06) < " in out, out
     nodes.assert_alive()

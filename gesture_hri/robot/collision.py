@@ -32,6 +32,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 import pinocchio as pin
 
+from gesture_hri.robot.status import ServoCode
+
 SCALING_LAWS = ("braking", "linear", "smoothstep", "exponential")
 _EXP_BASE = 1000.0  # exponential law: 1/1000 of the full speed at x = 0+, as MoveIt Servo's 0.001
 
@@ -310,18 +312,25 @@ class CollisionGuard:
         self.check_seconds += self.last_check_seconds
         self.checks += 1
 
-    def limit(self, qdot, dt: float, stop_command: bool, speed_limit: float, flags: set, codes) -> np.ndarray:
-        """The joint velocity allowed this period (``codes``: the status codes to flag)."""
+    def reset(self) -> None:
+        """The arm jumped (the simulation was reset): forget the distances and any contact stop, measure at once."""
+        self.scaler.clear()
+        self.contact_stop.release()
+        self.contact_stop.acknowledged = 0.0
+        self._next_check = -math.inf
+
+    def limit(self, qdot, dt: float, stop_command: bool, speed_limit: float, flags: set) -> np.ndarray:
+        """The joint velocity allowed this period; adds the collision status codes to ``flags``."""
         if not self.params.check_collisions:
             return qdot
         if not self.contact_stop.allows(qdot, stop_command):
-            flags.add(codes.CONTACT_STOP)
+            flags.add(ServoCode.CONTACT_STOP)
             return np.zeros_like(qdot)
         scale, index = self.scaler.scale(qdot, dt, speed_limit)
         self.limiting = self.scaler.pairs[index] if index >= 0 else None
         if scale >= 1.0:
             return qdot
-        flags.add(codes.HALT_FOR_COLLISION if scale <= 1e-9 else codes.DECELERATE_FOR_COLLISION)
+        flags.add(ServoCode.HALT_FOR_COLLISION if scale <= 1e-9 else ServoCode.DECELERATE_FOR_COLLISION)
         return qdot * scale if scale > 1e-9 else np.zeros_like(qdot)
 
     def advance(self, qdot, dt: float) -> None:

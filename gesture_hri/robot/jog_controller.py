@@ -228,6 +228,8 @@ class JogController:
         self.twist = np.zeros(6)
         self._singularity_halted = False
         self._pose, self._jac = self.model.tool_jacobian(self.q)
+        if self.guard is not None:
+            self.guard.reset()
 
     # -- pipeline stages -------------------------------------------------------------
     def _target_twist(self, command, now):
@@ -404,7 +406,7 @@ class JogController:
         if self.guard is not None:
             stop_command = code == ServoCode.NO_WARNING and not np.any(command.linear) and not np.any(command.angular)
             self.guard.before_step(self.q, now)
-            qdot = self.guard.limit(qdot, dt, stop_command, self.params.max_linear_speed, flags, ServoCode)
+            qdot = self.guard.limit(qdot, dt, stop_command, self.params.max_linear_speed, flags)
         q_next = self.q + qdot * dt
         jac_now = self._jac
         allowed = self._step_allowed(q_next, condition, flags) if qdot.any() else None
