@@ -18,7 +18,7 @@ Publishes
 Services
   ``save_image`` (gesture_hri_msgs/SaveImage): a PNG of the scene (TINY renderer);
   ``scene/set_obstacle`` (gesture_hri_msgs/SetObstacle): add (or replace) / remove a static box
-  obstacle at run time (an intrusion, e.g. a person's hand); it counts from the next check on.
+  obstacle at run time (an intrusion, e.g. a person's hand); it counts from the next control period on.
 Parameters: :func:`schema` (one table). The writable ones are validated when set and apply
 from the next control period; what is read only at start-up is read-only.
 Status codes: see :mod:`gesture_hri.robot.status`.
@@ -270,6 +270,7 @@ class IiwaSim(Node):
                 response.message = f"removed obstacle {name!r}" if response.success else f"no obstacle {name!r}"
             else:
                 self.sim.add_obstacle(name, list(request.size), list(request.position))
+                self.controller.guard.check_now()
                 response.success, response.message = True, f"obstacle {name!r} at {list(request.position)}"
         except ValueError as exc:
             response.success, response.message = False, str(exc)

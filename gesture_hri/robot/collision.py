@@ -293,7 +293,7 @@ class CollisionGuard:
         self._params = params
         if hasattr(self, "scaler"):
             self.scaler.params = params
-            self._next_check = -math.inf  # thresholds changed: measure again at once
+            self.check_now()  # thresholds changed
             if not params.check_collisions:
                 self.scaler.clear()
                 self.contact_stop.release()
@@ -312,12 +312,16 @@ class CollisionGuard:
         self.check_seconds += self.last_check_seconds
         self.checks += 1
 
+    def check_now(self) -> None:
+        """The scene changed (an obstacle came or went): measure in the next control period."""
+        self._next_check = -math.inf
+
     def reset(self) -> None:
         """The arm jumped (the simulation was reset): forget the distances and any contact stop, measure at once."""
         self.scaler.clear()
         self.contact_stop.release()
         self.contact_stop.acknowledged = 0.0
-        self._next_check = -math.inf
+        self.check_now()
 
     def limit(self, qdot, dt: float, stop_command: bool, speed_limit: float, flags: set) -> np.ndarray:
         """The joint velocity allowed this period; adds the collision status codes to ``flags``."""
