@@ -53,7 +53,7 @@ def sample_messages(k: int) -> dict:
             header=header(nanosec=k), code=5, message="halt: workspace"),
         "gesture_hri_msgs/msg/TaskState": M["TaskState"](
             header=header(nanosec=k), mode="AWAIT_CONFIRM", last_gesture="SG5", last_command="save",
-            pending="goto home", saved_targets=["home", "bin ü"]),
+            pending="goto home", saved_targets=["home", "bin ü"], robot_halt="CONTACT_STOP: contact force 35 N"),
         g + "PoseStamped": T[g + "PoseStamped"](
             header=header(nanosec=k, frame_id="tracker_base"),
             pose=T[g + "Pose"](position=T[g + "Point"](x=0.9, y=-0.1, z=0.1 * k),
