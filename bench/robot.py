@@ -323,16 +323,24 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
             gap = 0.0 if onto else rng.uniform(0.015, 0.04)
             ahead = linear / np.linalg.norm(linear) * (model.spec.tool_radius + gap + size * np.sqrt(3) / 2)
             sim.add_obstacle("intrusion", (size, size, size), controller.tool_pose.translation + ahead)
-            intrusion = {"placed": now, "braking": None, "halted": None, "onto": onto}
-        pending_contact = False
+            body = sim.obstacles["intrusion"]
+            if any(pb.getClosestPoints(body, other, 0.0, physicsClientId=sim.client)
+                   for name, other in sim.scene_bodies().items() if name != "intrusion"):
+                sim.remove_obstacle("intrusion")  # it would fling a scene object (at the arm): not a test of the arm
+            else:  # ahead of the tool point may still cut the gripper or a link higher up: then it is pushed onto it
+                gap = min((p.distance for p in sim.closest_pairs(0.1, 0.0, 0.0) if p.obstacle == "intrusion"),
+                          default=1.0)
+                intrusion = {"placed": now, "braking": None, "halted": None, "onto": gap < 0.015}
+        pending_contact = None
         for k in range(steps):
             step = controller.step(JogCommand(linear, angular, BASE, now), now, DT)
-            if pending_contact:  # the contact stop tripped after the last period: this one must be still
-                contact_halts.append(DT if not step.qdot.any() else np.inf)
+            if pending_contact is not None:  # tripped after the last period: this one is still, or moves away
+                away = step.qdot.any() and np.all(pending_contact @ step.qdot > 0)
+                contact_halts.append(DT if not step.qdot.any() or away else np.inf)
             sim.step(step.q, step.qdot)
             trips = guard.contact_stop.trips
             guard.after_step(step.q)
-            pending_contact = guard.contact_stop.trips > trips
+            pending_contact = guard.contact_stop.rows if guard.contact_stop.trips > trips else None
             pushed_onto = "intrusion" if intrusion and intrusion["onto"] else None  # measured as contact halts
             touching = [c for c, _ in sim.contacts(guard.params.grasp_zone) if c.obstacle != pushed_onto]
             touching += [p for p in guard.scaler.pairs if p.kind == "self" and p.distance <= 0]
