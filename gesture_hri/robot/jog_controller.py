@@ -405,7 +405,8 @@ class JogController:
         qdot = self._hard_limits(self._joint_velocity(inverse, null, twist), dt, flags)
         if self.guard is not None:
             stop_command = code == ServoCode.NO_WARNING and not np.any(command.linear) and not np.any(command.angular)
-            self.guard.before_step(self.q, now)
+            if qdot.any():  # a still arm needs no distances (the next motion measures at once when due)
+                self.guard.before_step(self.q, now)
             qdot = self.guard.limit(qdot, dt, stop_command, self.params.max_linear_speed, flags)
         q_next = self.q + qdot * dt
         jac_now = self._jac
