@@ -310,6 +310,7 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
     rng = np.random.default_rng(seed)
     collisions = {"scene": 0, "self": 0}
     min_distance = {"scene": np.inf, "self": np.inf}
+    closest = {"scene": None, "self": None}
     intrusion_halts, contact_halts, kinds = [], [], {}
     now = 0.0
     start = time.perf_counter()
@@ -349,8 +350,8 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
                 for pair in np.asarray(touching, object)[fast]:
                     collisions[pair.kind] += 1
             for pair in guard.scaler.pairs:
-                if pair.kind != "grasp" and pair.obstacle != pushed_onto:
-                    min_distance[pair.kind] = min(min_distance[pair.kind], pair.distance)
+                if pair.kind != "grasp" and pair.obstacle != pushed_onto and pair.distance < min_distance[pair.kind]:
+                    min_distance[pair.kind], closest[pair.kind] = pair.distance, f"{pair.link} - {pair.obstacle}"
             if intrusion and intrusion["halted"] is None:
                 if intrusion["braking"] is None and guard.limiting is not None and guard.limiting.obstacle == "intrusion":
                     intrusion["braking"] = now
@@ -379,6 +380,7 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
     print(f"  sequences aimed at: {kinds}; {sequences * steps} control periods in {wall:.0f} s wall")
     line("  minimum distance reached, scene / self", f"{min_distance['scene'] * 1e3:.1f} / "
          f"{min_distance['self'] * 1e3:.1f} mm", "> 0 (stop 10 / 5 mm)", min(min_distance.values()) > 0)
+    print(f"  closest pairs: {closest}")
     halts = np.asarray(intrusion_halts).reshape(-1, 2) * 1e3
     if halts.size:  # the arm goes on to the stop distance: from the intrusion's appearance that takes longer
         line("  intrusion 1.5-4 cm ahead -> closing <= 0.02 m/s, median / max", f"{np.median(halts[:, 0]):.0f} / "
