@@ -38,3 +38,7 @@ drivers:
     publishes: [/glove/raw, /ground_truth]
   - name: tracker_driver
     publishes: [/tracker/pose]
+operator:   # run_pipeline.sh --operator TASK: the simulated operator in place of the drivers
+  name: operator
+  publishes: [/glove/raw, /tracker/pose, /ground_truth, /operator/events]
+  subscribes: [/tool_pose, /task/state, /gripper/grasped]

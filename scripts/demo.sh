@@ -3,20 +3,23 @@
 # operator (the breakfast scenario's first subject; scripts/enroll_operator.sh: the guided
 # enrolment session params/scenarios/enrollment.yaml composed as performed by the operator, then
 # `gesture-hri enroll --bag --prompts` into $MODELS-enrolled-<subject>, reused while up to date),
-# then run the whole graph at real time on the breakfast scenario (params/scenarios/breakfast.yaml)
-# performed by the operator, with the enrolled models.
+# then run the whole graph at real time with the simulated operator performing the breakfast task
+# (params/tasks/breakfast.yaml; scripts/run_pipeline.sh --operator), with the enrolled models.
 # Without the UC2017 static files (and no network to fetch them) it says so and runs on
 # SYNTHETIC static gestures, with its models in models-synthetic/ instead of models/.
 # Leaves in the run directory (runs/<timestamp>/): final_scene.png (iiwa_sim's camera),
-# trajectory.png (tool trajectory above the gesture timeline), summary.txt / summary.json,
-# one log per node. Extra arguments go to scripts/run_pipeline.sh (e.g. --rate 2, --run-dir DIR).
+# final_scene_hd.png (1280 x 720), run.mp4 (the run, a frame every 0.1 s, gestures written on it),
+# task_timeline.png (goals, gestures, robot speed), trajectory.png (tool trajectory above the
+# gesture timeline), summary.txt / summary.json (with the task's success, time, repeats), one log
+# per node; it prints their paths. Extra arguments go to scripts/run_pipeline.sh (e.g. --run-dir DIR,
+# --no-video, --seed N; the operator runs at real time, so no --rate).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
 cd "$GESTURE_HRI_ROOT"
 
 # Bad arguments fail at once (exit 2), not after the set-up and the data fetch.
 case " $* " in *" -h "*|*" --help "*) exec scripts/run_pipeline.sh --help ;; esac
-scripts/run_pipeline.sh --scenario breakfast "$@" --check-args || exit 2
+scripts/run_pipeline.sh --operator breakfast "$@" --check-args || exit 2
 
 echo "[demo] set-up"
 scripts/setup.sh
@@ -78,7 +81,7 @@ echo "[demo] enrolling the operator (subject $OPERATOR of the breakfast scenario
 scripts/enroll_operator.sh --models "$MODELS" --scenario "$OPERATOR_SCENARIO" --out "$ENROLLED" || exit 1
 echo "[demo] running the breakfast scenario, performed by the operator, with the enrolled models $ENROLLED"
 
-# Each jog gesture moves the tool 3 cm / turns it 17 deg (see params/scenarios/breakfast.yaml).
-exec scripts/run_pipeline.sh --scenario "$OPERATOR_SCENARIO" --models "$ENROLLED" \
-  --set task_manager:linear_speed:=0.03 --set task_manager:angular_speed:=0.3 \
-  --set task_manager:jog_hold_time:=1.0 "$@"
+# The operator performs the breakfast task in a closed loop (params/tasks/breakfast.yaml: goals, and the
+# task manager's speeds: each jog gesture moves the tool 3 cm / turns it 17 deg), watching the robot:
+# it repeats a gesture that got no response, stops a wrong move, gives up on a goal after its limit.
+exec scripts/run_pipeline.sh --operator breakfast --set "operator:subject:=$OPERATOR" --models "$ENROLLED" "$@"

@@ -5,10 +5,16 @@
 # scenario composed into a bag first, with both drivers on a common start time,
 # or wait for live input. Prints the run summary at the end (docs/pipeline.md).
 #
-#   scripts/run_pipeline.sh [--scenario NAME|FILE | --bag BAG | --live] [options]
+#   scripts/run_pipeline.sh [--scenario NAME|FILE | --bag BAG | --operator TASK | --live] [options]
 #
 #   --scenario S     compose scenario S (name in params/scenarios/ or a file; default: default)
 #   --bag BAG        replay a rosbag2 bag holding /glove/raw and /tracker/pose
+#   --operator TASK  the simulated operator (gesture-hri run operator) performs TASK (params/tasks/ name or
+#                    file) in a closed loop, live, in place of the drivers; the run ends when it is done
+#   --perfect        with --operator: perfect recognition (the operator publishes the decisions; the
+#                    recognition nodes are not started)
+#   --seed N         with --operator: the operator's seed (default 0)
+#   --max-duration S with --operator: stop after S seconds even if the task is not done (default 900)
 #   --live           no replay: wait for live sensor input until Ctrl-C
 #   --data DIR       UC2017 data directory for composing and training (default: data discovery;
 #                    without UC2017 static files on the machine: SYNTHETIC static gestures)
@@ -21,7 +27,8 @@
 #   --record         also record /glove/raw /tracker/pose /ground_truth to <run-dir>/recorded
 #   --start-delay S  seconds between the graph being up and the first frame (default 5)
 #   --ready-timeout S  give up if the graph is not up after S seconds (default 90)
-#   --no-image       do not save the final scene image
+#   --no-image       do not save the final scene image (nor, with --operator, the pictures and video)
+#   --no-video       with --operator: no run video (run.mp4), only final_scene_hd.png and task_timeline.png
 #   --check-args     only check the arguments (exit 0, or 2 with the error), start nothing
 #
 # Exit status: 0 done, 1 a node died (its name and log tail are printed), 2 bad
@@ -34,13 +41,18 @@ usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
 die() { echo "run_pipeline: $*" >&2; exit 2; }
 
 MODE=scenario SCENARIO=default BAG="" DATA="" RATE=1 MODELS="" RUN_DIR="" PIPELINE="" RECORD=0
-START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 STOP_TIMEOUT=5 CHECK_ARGS=0
+TASK="" PERFECT=0 SEED=0 MAX_DURATION=900
+START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 NO_VIDEO=0 STOP_TIMEOUT=5 CHECK_ARGS=0
 SETS=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) MODE=scenario SCENARIO="${2:?--scenario needs a value}"; shift 2 ;;
     --bag) MODE=bag BAG="${2:?--bag needs a value}"; shift 2 ;;
     --live) MODE=live; shift ;;
+    --operator) MODE=operator TASK="${2:?--operator needs a task}"; shift 2 ;;
+    --perfect) PERFECT=1; shift ;;
+    --seed) SEED="${2:?--seed needs a value}"; shift 2 ;;
+    --max-duration) MAX_DURATION="${2:?--max-duration needs a value}"; shift 2 ;;
     --data) DATA="${2:?--data needs a value}"; shift 2 ;;
     --rate) RATE="${2:?--rate needs a value}"; shift 2 ;;
     --models) MODELS="${2:?--models needs a value}"; shift 2 ;;
@@ -51,6 +63,7 @@ while [ $# -gt 0 ]; do
     --start-delay) START_DELAY="${2:?}"; shift 2 ;;
     --ready-timeout) READY_TIMEOUT="${2:?}"; shift 2 ;;
     --no-image) NO_IMAGE=1; shift ;;
+    --no-video) NO_VIDEO=1; shift ;;
     --check-args) CHECK_ARGS=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
@@ -63,6 +76,13 @@ number() {
 }
 [ "$MODE" != bag ] || [ -e "$BAG" ] || die "--bag $BAG: no such bag"
 number --rate "$RATE" ">" 0
+[[ "$SEED" =~ ^[0-9]+$ ]] || die "--seed $SEED: expected an integer >= 0"
+number --max-duration "$MAX_DURATION" ">" 0
+[ "$PERFECT" = 0 ] || [ "$MODE" = operator ] || die "--perfect needs --operator"
+if [ "$MODE" = operator ]; then
+  awk -v r="$RATE" 'BEGIN { exit !(r == 1) }' || die "--rate $RATE: the operator runs at real time only"
+  [ -f "$TASK" ] || [ -f "params/tasks/${TASK%.yaml}.yaml" ] || die "--operator $TASK: no such task file (params/tasks/)"
+fi
 number --start-delay "$START_DELAY" ">=" 0
 number --ready-timeout "$READY_TIMEOUT" ">" 0
 [[ "$RATE" == *.* ]] || RATE="$RATE.0"   # the drivers' rate parameter is a double
@@ -104,8 +124,13 @@ echo "[pipeline] run directory $RUN_DIR (ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, disc
 
 PIPELINE_ARGS=()
 [ -z "$PIPELINE" ] || PIPELINE_ARGS=(--pipeline "$PIPELINE")
-NODE_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" "${SETS[@]}")" || exit 2
-DRIVER_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" --drivers "${SETS[@]}")" || exit 2
+[ "$PERFECT" = 0 ] || PIPELINE_ARGS+=(--perfect)
+TASK_ARGS=()
+[ "$MODE" != operator ] || TASK_ARGS=(--task "$TASK")
+NODE_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" "${TASK_ARGS[@]}" --models "$MODELS" "${SETS[@]}")" || exit 2
+INPUT_KIND=--drivers
+[ "$MODE" != operator ] || INPUT_KIND=--operator
+DRIVER_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" $INPUT_KIND "${SETS[@]}")" || exit 2
 
 # 0 when the SG model in $MODELS was trained on SYNTHETIC static data (its model.json says so).
 models_synthetic() {
@@ -196,6 +221,10 @@ stop_monitor() {  # TERM the monitor and let it write the summary
 
 print_summary() {
   [ -f "$RUN_DIR/summary.txt" ] && { echo; cat "$RUN_DIR/summary.txt"; echo "[pipeline] outputs in $RUN_DIR"; }
+  local picture
+  for picture in final_scene_hd.png task_timeline.png run.mp4 run.gif; do
+    [ ! -f "$RUN_DIR/$picture" ] || echo "[pipeline] $picture: $RUN_DIR/$picture ($(du -h "$RUN_DIR/$picture" | cut -f1))"
+  done
   return 0
 }
 
@@ -241,8 +270,13 @@ echo "[pipeline] started ${#NAMES[@]} nodes: ${NAMES[*]}"
 
 MONITOR=("$GH" pipeline monitor "${PIPELINE_ARGS[@]}" --run-dir "$RUN_DIR" --rate "$RATE"
          --ready-timeout "$READY_TIMEOUT" --start-delay "$(awk -v d="$START_DELAY" -v r="$RECORD" 'BEGIN { print d + 3 * r }')")
-[ "$MODE" = live ] && MONITOR+=(--live) || MONITOR+=(--bag "$BAG")
+case "$MODE" in
+  live) MONITOR+=(--live) ;;
+  operator) MONITOR+=(--operator "$TASK" --max-duration "$MAX_DURATION") ;;
+  *) MONITOR+=(--bag "$BAG") ;;
+esac
 [ "$NO_IMAGE" = 1 ] && MONITOR+=(--no-image)
+[ "$NO_VIDEO" = 1 ] && MONITOR+=(--no-video)
 start monitor "$RUN_DIR/logs/monitor.log" "${MONITOR[@]}"
 
 until [ -f "$RUN_DIR/ready.json" ]; do
@@ -263,7 +297,17 @@ if [ "$RECORD" = 1 ]; then
   start recorder "$RUN_DIR/logs/recorder.log" "$GH" bag record /glove/raw /tracker/pose /ground_truth \
     -o "$RUN_DIR/recorded" --overwrite
 fi
-if [ "$MODE" != live ]; then
+if [ "$MODE" = operator ]; then
+  while IFS=$'\t' read -r -a fields; do
+    [ ${#fields[@]} -gt 0 ] || continue
+    name="${fields[0]}"
+    start "$name" "$RUN_DIR/logs/$name.log" "${fields[@]:1}" -p "task:=$TASK" -p "seed:=$SEED" \
+      -p "perfect:=$([ "$PERFECT" = 1 ] && echo true || echo false)" ${DATA:+-p "data_dir:=$DATA"} \
+      -p "start_at:=$START_AT" -p exit_when_done:=true
+    NAMES+=("$name"); DRIVERS+=("$name")
+  done <<<"$DRIVER_LINES"
+  echo "[pipeline] the operator performs task $TASK (seed $SEED, $([ "$PERFECT" = 1 ] && echo perfect || echo real) recognition)"
+elif [ "$MODE" != live ]; then
   while IFS=$'\t' read -r -a fields; do
     [ ${#fields[@]} -gt 0 ] || continue
     name="${fields[0]}"

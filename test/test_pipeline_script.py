@@ -23,9 +23,10 @@ SCRIPT = REPO / "scripts" / "run_pipeline.sh"
 
 def test_default_pipeline_has_every_node_with_a_matching_params_file_and_a_closed_topic_graph():
     config = load_pipeline()
-    names = [s.name for s in config.nodes + config.drivers]
+    names = [s.name for s in config.nodes + config.drivers + (config.operator,)]
     assert sorted(names) == sorted(NODES)
     assert {s.name for s in config.drivers} == {"glove_driver", "tracker_driver"}
+    assert set(config.operator.publishes) >= {"/glove/raw", "/tracker/pose"}
     for spec in config.nodes:
         if spec.params is not None:
             assert spec.params.is_file()

@@ -18,6 +18,8 @@ from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.cli.arg_types import non_negative_float, positive_float
 
 READY_FILE = "ready.json"
+VIDEO_PERIOD_NS = 100_000_000
+"""Joint states and object poses are recorded every 0.1 s (sensor time): the run video's frames."""
 FAILURE_FILE = "failure.txt"
 
 
@@ -28,6 +30,9 @@ def register(subparsers):
     p.add_argument("--pipeline", default=None, help="pipeline file (default params/pipeline.yaml)")
     p.add_argument("--models", default="models", help="models directory for the nodes marked `models: true`")
     p.add_argument("--drivers", action="store_true", help="list the drivers instead of the graph's nodes")
+    p.add_argument("--operator", action="store_true", help="list the operator node instead of the graph's nodes")
+    p.add_argument("--perfect", action="store_true", help="without the recognition nodes (perfect recognition)")
+    p.add_argument("--task", default=None, help="operator task script: its task_manager parameters are applied")
     p.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="extra parameter of one node (repeatable)")
     p.set_defaults(func=nodes_cmd)
@@ -37,12 +42,20 @@ def register(subparsers):
     p.add_argument("--bag", default=None, help="the bag the drivers replay (duration, frame count)")
     p.add_argument("--rate", type=positive_float, default=1.0)
     p.add_argument("--live", action="store_true", help="no replay: record until TERM / Ctrl-C")
+    p.add_argument("--operator", default=None, metavar="TASK",
+                   help="the simulated operator performs TASK: record until it reports the task done")
+    p.add_argument("--perfect", action="store_true",
+                   help="with --operator: perfect recognition (the operator decides; no recognition nodes)")
+    p.add_argument("--max-duration", type=positive_float, default=900.0,
+                   help="s; with --operator: stop recording after this long even if the task is not done")
     p.add_argument("--start-delay", type=non_negative_float, default=5.0,
                    help="s from the graph being up to the replay's first frame (driver start-up)")
     p.add_argument("--ready-timeout", type=positive_float, default=90.0, help="s to wait for the graph to come up")
     p.add_argument("--settle", type=non_negative_float, default=2.0, help="s recorded after the replay's last frame")
     p.add_argument("--no-image", action="store_true", help="do not save the final scene image")
     p.add_argument("--no-plot", action="store_true", help="do not plot the trajectory")
+    p.add_argument("--no-video", action="store_true",
+                   help="with --operator: no run video (the 1280 x 720 final scene and the task timeline are kept)")
     p.set_defaults(func=monitor_cmd)
     p = sub.add_parser("summary", help="print (and re-plot) the summary of a run directory")
     p.add_argument("run_dir")
@@ -66,20 +79,36 @@ def parse_overrides(items) -> dict:
 def nodes_cmd(args) -> int:
     from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
 
+    from gesture_hri.operator.task import load_task
+
     try:
-        config = load_pipeline(args.pipeline)
+        config = graph_of(load_pipeline(args.pipeline), args.perfect, args.operator)
         overrides = parse_overrides(args.set)
+        task = load_task(args.task) if args.task else None  # TaskScriptError is a ValueError
     except (PipelineConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    specs = config.drivers if args.drivers else config.nodes
-    unknown = set(overrides) - {s.name for s in config.nodes + config.drivers}
+    for name, value in (task.task_manager.items() if task else ()):  # an explicit --set wins
+        overrides.setdefault("task_manager", {}).setdefault(name, str(value))
+    specs = (config.operator,) if args.operator else config.drivers if args.drivers else config.nodes
+    known = config.nodes + config.drivers + ((config.operator,) if config.operator else ())
+    unknown = set(overrides) - {s.name for s in known}
     if unknown:
         print(f"error: --set names node(s) not in {config.source}: {sorted(unknown)}", file=sys.stderr)
         return 2
     for spec in specs:
         print("\t".join([spec.name, *spec.command(args.models, overrides.get(spec.name))]))
     return 0
+
+
+def graph_of(config, perfect: bool, operator: bool):
+    """The pipeline as run: without the recognition nodes for perfect recognition; an operator run needs
+    the file's operator entry."""
+    from gesture_hri.pipeline.config import PipelineConfigError
+
+    if operator and config.operator is None:
+        raise PipelineConfigError(f"{config.source} has no operator entry")
+    return config.without_recognition() if perfect else config
 
 
 def summary_cmd(args) -> int:
@@ -113,7 +142,10 @@ def monitor_cmd(args) -> int:
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from gesture_hri_msgs.msg import GestureDecision, GroundTruth, HandFrame, ServoStatus, TaskState
     from rclpy.signals import SignalHandlerOptions
-    from std_msgs.msg import Bool
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Bool, String
+
+    from gesture_hri.robot.scene import BREAKFAST
 
     from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
     from gesture_hri.pipeline.summary import DecisionRecord, RunRecord
@@ -140,9 +172,15 @@ def monitor_cmd(args) -> int:
             return 2
         duration_s = info["duration_s"]
         expected_frames = info["topics"].get("/glove/raw", {}).get("count", 0)
-    elif not args.live:
-        print("error: give --bag (the replayed bag) or --live", file=sys.stderr)
+    elif not (args.live or args.operator):
+        print("error: give --bag (the replayed bag), --operator or --live", file=sys.stderr)
         return 2
+    try:
+        config = graph_of(config, args.perfect, bool(args.operator))
+    except PipelineConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    inputs = (config.operator,) if args.operator else config.drivers
 
     stop = {"flag": False}
 
@@ -155,8 +193,9 @@ def monitor_cmd(args) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     start_parent_watch(log=lambda text: print(f"[monitor] {text}", flush=True))  # SIGINT when the script dies
     node = rclpy.create_node("pipeline_monitor", start_parameter_services=False)
-    record = RunRecord(rate=args.rate, source=f"bag {args.bag}" if args.bag else "live input",
-                       expected_frames=expected_frames)
+    source = f"bag {args.bag}" if args.bag else f"operator, task {args.operator}" + (
+        " (perfect recognition)" if args.perfect else "") if args.operator else "live input"
+    record = RunRecord(rate=args.rate, source=source, expected_frames=expected_frames)
 
     def on_truth(m):
         record.truth_stamps_ns.append(to_ns(m.header.stamp))
@@ -177,6 +216,17 @@ def monitor_cmd(args) -> int:
         p, o = m.pose.position, m.pose.orientation
         record.tool.append((to_ns(m.header.stamp), p.x, p.y, p.z, o.x, o.y, o.z, o.w))
 
+    def on_joints(m):
+        stamp = to_ns(m.header.stamp)
+        if not record.joints or stamp - record.joints[-1][0] >= VIDEO_PERIOD_NS:
+            record.joints.append((stamp, *[float(q) for q in m.position]))
+
+    def on_object(name, m):
+        rows = record.objects.setdefault(name, [])
+        stamp, p, o = to_ns(m.header.stamp), m.pose.position, m.pose.orientation
+        if not rows or stamp - rows[-1][0] >= VIDEO_PERIOD_NS:
+            rows.append((stamp, p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+
     def on_task(m):
         record.task.append((time.time_ns(), m.mode, m.last_gesture, m.last_command, m.pending))
 
@@ -189,6 +239,10 @@ def monitor_cmd(args) -> int:
         (ServoStatus, "/servo/status", lambda m: record.status.append((time.time_ns(), int(m.code))), qos.RELIABLE),
         (TaskState, "/task/state", on_task, qos.LATCHED),
         (HandFrame, "/hand/frame", lambda m: record.hand_seq.append(int(m.seq)), qos.SENSOR),
+        (String, "/operator/events", lambda m: record.operator_events.append(json.loads(m.data)), qos.RELIABLE),
+        (JointState, "/joint_states", on_joints, qos.SENSOR),
+        *((PoseStamped, f"/scene/{o.name}/pose", lambda m, name=o.name: on_object(name, m), qos.SENSOR)
+          for o in BREAKFAST.objects),
     ]
     for msg_type, topic, callback, profile in subscriptions:
         node.create_subscription(msg_type, topic, callback, profile)
@@ -224,11 +278,15 @@ def monitor_cmd(args) -> int:
             log(f"graph up ({len(expected)} endpoints matched)" +
                 ("" if args.live else f"; replay starts at {start_at:.3f} ({duration_s:.1f} s of data at rate "
                                       f"{args.rate:g})"))
-            end = None if args.live else start_at + duration_s / args.rate + args.settle
-            drivers = [] if args.live else [(s.name, "pub", t) for s in config.drivers for t in s.publishes]
+            end = None if args.live else start_at + (args.max_duration if args.operator else
+                                                     duration_s / args.rate) + args.settle
+            drivers = [] if args.live else [(s.name, "pub", t) for s in inputs for t in s.publishes]
+            done_seen = False
             while not stop["flag"] and (end is None or time.time() < end):
                 rclpy.spin_once(node, timeout_sec=0.05)
-                if drivers and time.time() >= start_at:
+                if args.operator and not done_seen and any(e["event"] == "task_done" for e in record.operator_events):
+                    done_seen, end = True, min(end, time.time() + args.settle)
+                if drivers and time.time() >= start_at and not args.operator:  # the operator starts when ready
                     late = missing_endpoints(node, drivers)
                     if late:
                         record.warnings.append("replay started before " + "; ".join(late) +
@@ -240,6 +298,8 @@ def monitor_cmd(args) -> int:
             record.interrupted = "during_replay" if started else "before_replay"
         drain(node, record)
         record.end_ns = time.time_ns()
+        if record.operator_events:  # the operator's own start (later than start_at when it was slow to load)
+            record.start_wall_ns = int(record.operator_events[0].get("start_ns", record.start_wall_ns))
         failure = run_dir / FAILURE_FILE
         if failure.exists():
             record.failure = failure.read_text().strip()
@@ -250,6 +310,12 @@ def monitor_cmd(args) -> int:
         rclpy.try_shutdown()
     if rc == 0 or record.decisions or record.tool:
         write_outputs(record, run_dir, plot=not args.no_plot)
+        if record.operator_events and not args.no_image:
+            from gesture_hri.pipeline.video import render_run
+
+            started = time.monotonic()
+            pictures = render_run(record, run_dir, video=not args.no_video, log=log)
+            log(f"pictures ({time.monotonic() - started:.0f} s): " + ", ".join(str(p) for p in pictures.values()))
     return rc
 
 

@@ -14,4 +14,5 @@ NODES = {
     "sg_classifier": "gesture_hri.nodes.sg_classifier:main",
     "dg_classifier": "gesture_hri.nodes.dg_classifier:main",
     "decision": "gesture_hri.nodes.decision:main",
+    "operator": "gesture_hri.nodes.operator:main",
 }

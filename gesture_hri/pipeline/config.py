@@ -45,9 +45,27 @@ class PipelineConfig:
     drivers: tuple[NodeSpec, ...]
     source: str = ""
     root: Path = field(default=REPO_ROOT)
+    operator: NodeSpec | None = None  # the simulated operator, in place of the drivers (run_pipeline.sh --operator)
+
+    def without_recognition(self) -> "PipelineConfig":
+        """The graph for perfect recognition: without the nodes that feed /gesture/decision (the operator
+        publishes the decisions itself)."""
+        upstream, topics = set(), {"/gesture/decision"}
+        while True:
+            more = {s.name for s in self.nodes if set(s.publishes) & topics} - upstream
+            if not more:
+                break
+            upstream |= more
+            topics |= {t for s in self.nodes if s.name in more for t in s.subscribes}
+        operator = self.operator
+        if operator is not None:
+            operator = NodeSpec(operator.name, operator.params, operator.models,
+                                tuple(dict.fromkeys(operator.publishes + ("/gesture/decision",))), operator.subscribes)
+        return PipelineConfig(tuple(s for s in self.nodes if s.name not in upstream), self.drivers, self.source,
+                              self.root, operator)
 
     def node(self, name: str) -> NodeSpec:
-        for spec in self.nodes + self.drivers:
+        for spec in self.nodes + self.drivers + ((self.operator,) if self.operator else ()):
             if spec.name == name:
                 return spec
         raise KeyError(f"{self.source}: no node {name!r}")
@@ -103,7 +121,7 @@ def load_pipeline(path: str | Path | None = None, root: str | Path = REPO_ROOT) 
         raise PipelineConfigError(f"{path}: not valid YAML ({exc})") from None
     if not isinstance(data, dict) or not isinstance(data.get("nodes"), list) or not data["nodes"]:
         raise PipelineConfigError(f"{path}: expected a mapping with a non-empty 'nodes' list")
-    unknown = set(data) - {"nodes", "drivers"}
+    unknown = set(data) - {"nodes", "drivers", "operator"}
     if unknown:
         raise PipelineConfigError(f"{path}: unknown field(s) {sorted(unknown)}")
     root = Path(root)
@@ -111,8 +129,9 @@ def load_pipeline(path: str | Path | None = None, root: str | Path = REPO_ROOT) 
     nodes = tuple(_node(e, f"{path.name}: nodes[{i}]", root, known) for i, e in enumerate(data["nodes"]))
     drivers = tuple(_node(e, f"{path.name}: drivers[{i}]", root, known)
                     for i, e in enumerate(data.get("drivers") or []))
+    operator = _node(data["operator"], f"{path.name}: operator", root, known) if data.get("operator") else None
     names = [s.name for s in nodes + drivers]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise PipelineConfigError(f"{path}: node(s) listed twice: {duplicates}")
-    return PipelineConfig(nodes, drivers, str(path), root)
+    return PipelineConfig(nodes, drivers, str(path), root, operator)

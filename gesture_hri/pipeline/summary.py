@@ -63,6 +63,9 @@ class RunRecord:
     failure: str = ""
     warnings: list = field(default_factory=list)
     interrupted: str = ""  # TERM / Ctrl-C of a replay: "before_replay" (no frame was due yet) or "during_replay"
+    operator_events: list = field(default_factory=list)  # the simulated operator's /operator/events (dicts)
+    joints: list = field(default_factory=list)  # (stamp_ns, q1..qn) every 0.1 s, for the run video
+    objects: dict = field(default_factory=dict)  # object -> [(stamp_ns, x, y, z, qx, qy, qz, qw)] every 0.1 s
 
     def publish_time_ns(self, stamp_ns: int) -> int:
         """Wall time at which the replayed frame stamped ``stamp_ns`` was published (the stamp itself when live)."""
@@ -202,7 +205,7 @@ def summarize(record: RunRecord, tolerance_s: float = 0.6) -> dict:
               "fused_frames_produced": int(seqs.max() + 1) if len(seqs) else 0}
     if record.expected_frames and not record.failure and not record.interrupted:
         frames["dropped_frames"] = max(record.expected_frames - frames["fused_frames_produced"], 0)
-    return {
+    summary = {
         "source": record.source, "rate": record.rate, "failure": record.failure or None,
         "interrupted": record.interrupted or None, "warnings": list(record.warnings),
         "duration_s": (record.end_ns - origin) * 1e-9 if record.end_ns and origin else None,
@@ -212,6 +215,45 @@ def summarize(record: RunRecord, tolerance_s: float = 0.6) -> dict:
             "frame_to_twist": _percentiles([e["twist_s"] for e in latencies if e["twist_s"] is not None]),
             "frame_to_motion": _percentiles([e["motion_s"] for e in latencies if e["motion_s"] is not None]),
         },
+    }
+    if record.operator_events:
+        summary["task"] = task_metrics(record, events, summary["robot"])
+    return summary
+
+
+def wrong_commands(record: RunRecord, events: list[GestureEvent], command_of: dict, tolerance_s: float = 0.6) -> list:
+    """Decisions the task manager turned into a command other than the one performed: the decided label is
+    mapped (``command_of``: label -> command) and differs from every gesture performed within ``tolerance_s``
+    of its triggering frame and from the last one begun before it (the hand keeps its shape while waiting)."""
+    wrong = []
+    margin = int(tolerance_s * 1e9)
+    for d in record.decisions:
+        if d.label not in command_of:
+            continue
+        near = [e.label for e in events if e.start_stamp - margin <= d.stamp_ns <= e.end_stamp + margin]
+        begun = [e.label for e in events if e.start_stamp <= d.stamp_ns]
+        if d.label not in near + begun[-1:]:
+            wrong.append({"label": d.label, "command": command_of[d.label], "performed": near})
+    return wrong
+
+
+def task_metrics(record: RunRecord, events: list[GestureEvent], robot: dict) -> dict:
+    """Task success, completion time, gestures performed, repeats, wrong commands, goals, robot path length."""
+    ops = record.operator_events
+    started = next((e for e in ops if e["event"] == "task_started"), {})
+    done = next((e for e in ops if e["event"] == "task_done"), None)
+    gestures = [e for e in ops if e["event"] == "gesture"]
+    wrong = wrong_commands(record, events, started.get("gestures", {}))
+    return {
+        "task": started.get("task", ""), "reaction_s": started.get("reaction_s"),
+        "success": bool(done and done["success"]), "done": done is not None,
+        "completion_s": done["completion_s"] if done else None,
+        "gestures_performed": len(gestures), "repeats": sum(bool(e["repeat"]) for e in gestures),
+        "wrong_way_stops": sum(e["event"] == "wrong_motion" for e in ops),
+        "wrong_commands": len(wrong), "wrong_command_list": wrong,
+        "goals_reached": [e["goal"] for e in ops if e["event"] == "goal_reached"],
+        "gave_up": [e["goal"] for e in ops if e["event"] == "gave_up"],
+        "path_length_m": robot.get("path_length_m", 0.0),
     }
 
 
@@ -235,6 +277,15 @@ def format_summary(summary: dict) -> str:
         lines.append("  INTERRUPTED " + ("before the replay started: no frame was replayed"
                                          if interrupted == "before_replay" else "during the replay"))
     lines += [f"  warning: {w}" for w in summary.get("warnings", [])]
+    task = summary.get("task")
+    if task:
+        outcome = "SUCCESS" if task["success"] else (f"FAILED (gave up on: {', '.join(task['gave_up'])})"
+                                                      if task["gave_up"] else "NOT DONE")
+        completion = f"{task['completion_s']:.1f} s" if task["completion_s"] is not None else "-"
+        lines.append(f"  task {task['task']}: {outcome}, completion {completion}, {len(task['goals_reached'])} goals "
+                     f"reached, {task['gestures_performed']} gestures performed ({task['repeats']} repeats), "
+                     f"{task['wrong_commands']} wrong commands executed ({task['wrong_way_stops']} wrong-way stops), "
+                     f"robot path {task['path_length_m']:.3f} m")
     lines.append(f"  ground truth ({len(g['ground_truth'])}): {' '.join(g['ground_truth']) or '-'}")
     lines.append(f"  decided      ({len(g['decided'])}): {' '.join(g['decided']) or '-'}")
     if "f1" in g:

@@ -223,6 +223,15 @@ class _Segment:
     source_subject: int = -1
 
 
+def segment_composer(scenario, static_set, dynamic_set, dynamic_source: str = "") -> "_Composer":
+    """The composer of ``scenario`` for building a hand signal piece by piece (the live operator,
+    gesture_hri.operator.hand): its gesture, transition and hold segments, sensor clocks and noise."""
+    scenario = load_scenario(scenario)
+    if getattr(static_set, "synthetic", False):
+        scenario = _on_synthetic_subjects(scenario, static_set)
+    return _Composer(scenario, static_set, dynamic_set, dynamic_source)
+
+
 class _Composer:
     """Builds the hand signal segment by segment, then samples the two sensor clocks."""
 
@@ -387,12 +396,31 @@ class _Composer:
 
     def _clock(self, spec, end_s: float) -> np.ndarray:
         """Relative sample times (s) of a sensor clock: offset + k * period + U(-jitter, jitter)."""
-        offset = spec.clock_offset_ms / 1e3
-        n = int(np.floor((end_s - offset) * spec.rate_hz + 1e-9)) + 1
+        n = int(np.floor((end_s - spec.clock_offset_ms / 1e3) * spec.rate_hz + 1e-9)) + 1
+        return self.clock_ticks(spec, 0, n)
+
+    def clock_ticks(self, spec, first: int, n: int) -> np.ndarray:
+        """Relative times (s) of ticks ``first`` .. ``first + n - 1`` of a sensor clock (jitter drawn now)."""
         if n < 1:
             return np.zeros(0)
         jitter = self.rng_timing.uniform(-1.0, 1.0, n) * spec.jitter_ms / 1e3
-        return offset + np.arange(n) / spec.rate_hz + jitter
+        return spec.clock_offset_ms / 1e3 + (first + np.arange(n)) / spec.rate_hz + jitter
+
+    def glove_readings(self, glove: np.ndarray) -> np.ndarray:
+        """Glove sensor values of the hand signal's glove channels: white noise, clipped (and quantised)."""
+        glove = glove + self.rng_noise.normal(0.0, self.sc.noise.glove_std, glove.shape)
+        glove = np.clip(glove, *channels.GLOVE_RANGE)
+        return np.round(glove) if self.sc.quantize_glove else glove
+
+    def tracker_readings(self, tracker: np.ndarray) -> np.ndarray:
+        """Tracker values of the hand signal's tracker channels: white noise, pitch clipped, yaw and roll wrapped."""
+        noise = self.sc.noise
+        tracker = np.array(tracker, dtype=float)
+        tracker[:, 0:3] += self.rng_noise.normal(0.0, noise.position_std_cm, (len(tracker), 3))
+        tracker[:, 3:6] += self.rng_noise.normal(0.0, noise.angle_std_deg, (len(tracker), 3))
+        tracker[:, channels.PITCH] = np.clip(tracker[:, channels.PITCH], -90.0, 90.0)
+        tracker[:, _WRAPPED] = wrap_degrees(tracker[:, _WRAPPED])
+        return tracker
 
     def run(self) -> ComposedStream:
         segments = self._build_hand()
@@ -411,17 +439,8 @@ class _Composer:
 
         glove_t = self._clock(self.sc.glove, end_s)
         tracker_t = self._clock(self.sc.tracker, end_s)
-        noise = self.sc.noise
-        glove = signal(np.clip(glove_t, 0.0, end_s))[:, channels.GLOVE]
-        glove = glove + self.rng_noise.normal(0.0, noise.glove_std, glove.shape)
-        glove = np.clip(glove, *channels.GLOVE_RANGE)
-        if self.sc.quantize_glove:
-            glove = np.round(glove)
-        tracker = signal(np.clip(tracker_t, 0.0, end_s))[:, channels.TRACKER]
-        tracker[:, 0:3] += self.rng_noise.normal(0.0, noise.position_std_cm, (len(tracker), 3))
-        tracker[:, 3:6] += self.rng_noise.normal(0.0, noise.angle_std_deg, (len(tracker), 3))
-        tracker[:, channels.PITCH] = np.clip(tracker[:, channels.PITCH], -90.0, 90.0)
-        tracker[:, _WRAPPED] = wrap_degrees(tracker[:, _WRAPPED])
+        glove = self.glove_readings(signal(np.clip(glove_t, 0.0, end_s))[:, channels.GLOVE])
+        tracker = self.tracker_readings(signal(np.clip(tracker_t, 0.0, end_s))[:, channels.TRACKER])
 
         truth, events = self._truth(segments, glove_t, to_ns)
         return ComposedStream(
