@@ -1,14 +1,19 @@
-"""Benchmark of the whole loop: scripts/run_pipeline.sh at real time and faster replay rates.
+"""Benchmark of the whole loop: scripts/run_pipeline.sh, separate processes and composed, at several rates.
 
-For each rate: end-to-end latency from a gesture's triggering frame (the frame whose
-arrival made the decision) to the robot's first motion (p50 / p99), frame -> decision,
-dropped frames, decisions equal to the real-time run's, CPU per node (psutil, % of one
-core over the run). A rate counts as held when no frame is dropped and the decisions
-are those of the real-time run. CPU is averaged from the graph being up to the end of
-the run (start delay, replay and settle time), so at high rates it understates the load
-during the replay itself.
+For each mode (``separate``: one process per node; ``composed``: the groups of
+params/pipeline.yaml, ``--composed``) and rate: end-to-end latency from a gesture's
+triggering frame (the frame whose arrival made the decision) to the robot's first
+motion and to the decision (p50 / p99), dropped frames, whether the decisions equal
+the first rate's run of the same mode (and, for composed, the separate run at that
+rate), CPU per process (psutil, % of one core over the run) and the machine's load
+average before and after. A rate counts as held when no frame is dropped and the
+decisions are those of the reference run. CPU is averaged from the graph being up to
+the end of the run (start delay, replay and settle time), so at high rates it
+understates the load during the replay itself; the whole graph's CPU is also given
+per second of replay.
 
-    .venv/bin/python bench/pipeline.py [--rates 1 2 5 10] [--models models] [--domain 64] [--out DIR]
+    .venv/bin/python bench/pipeline.py [--modes separate composed] [--rates 1 5 10 20]
+        [--executor events|single] [--fusion-policy nearest|latest] [--models models] [--out DIR]
 """
 import argparse
 import json
@@ -37,31 +42,43 @@ sequence:
   - {static: SG24}
   - {idle: 1.0}
 """
-TARGETS = {"latency_p99_ms": 50.0, "decision_p50_ms": 100.0, "dropped_at_real_time": 0, "rate_held": 5.0}
+# issue 11's targets (2 cores)
+TARGETS = {"motion_p99_ms": 30.0, "decision_p99_ms": {"separate": 10.0, "composed": 5.0},
+           "rate_held": {"separate": 5.0, "composed": 10.0}, "cpu_1x": {"separate": 60.0, "composed": 40.0}}
 
 
-def node_name(cmdline) -> str | None:
+def process_name(cmdline) -> str | None:
+    """The node (``gesture-hri run [--executor K] NODE``), group (``run-group --name G``) or monitor of a process."""
+    if "run-group" in cmdline and "--name" in cmdline:
+        return cmdline[cmdline.index("--name") + 1]
     if "run" in cmdline and "--ros-args" in cmdline:
-        return cmdline[cmdline.index("run") + 1]
+        rest = cmdline[cmdline.index("run") + 1:]
+        while rest and rest[0].startswith("-"):
+            rest = rest[2:] if rest[0] == "--executor" else rest[1:]
+        return rest[0] if rest else None
     if "pipeline" in cmdline and "monitor" in cmdline:
         return "monitor"
     return None
 
 
-def run_once(rate: float, scenario: Path, models: str, run_dir: Path, domain: int) -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+def run_once(mode: str, rate: float, scenario: Path, args, run_dir: Path) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain))
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.executor:
+        env["GESTURE_HRI_EXECUTOR"] = args.executor
     cmd = [str(REPO / "scripts" / "run_pipeline.sh"), "--scenario", str(scenario), "--rate", str(rate),
-           "--models", models, "--run-dir", str(run_dir), "--no-image"]
+           "--models", args.models, "--run-dir", str(run_dir), "--no-image"]
+    cmd += ["--composed"] if mode == "composed" else []
+    cmd += ["--set", f"fusion:policy:={args.fusion_policy}"] if args.fusion_policy else []
+    load_before = os.getloadavg()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    cpu, procs = {}, {}
+    cpu = {}
     started, last = None, time.monotonic()
     while proc.poll() is None:
         for child in psutil.Process(proc.pid).children(recursive=True) if psutil.pid_exists(proc.pid) else []:
             try:
-                name = node_name(child.cmdline())
+                name = process_name(child.cmdline())
                 if name:
-                    procs.setdefault(child.pid, (name, child))
                     t = child.cpu_times()
                     cpu[child.pid] = (name, t.user + t.system)
             except psutil.Error:
@@ -72,21 +89,55 @@ def run_once(rate: float, scenario: Path, models: str, run_dir: Path, domain: in
         time.sleep(0.25)
     out = proc.stdout.read()
     if proc.returncode != 0:
-        raise RuntimeError(f"run at rate {rate} failed ({proc.returncode}):\n{out[-3000:]}")
+        raise RuntimeError(f"{mode} run at rate {rate} failed ({proc.returncode}):\n{out[-3000:]}")
     summary = json.loads((run_dir / "summary.json").read_text())
     ready = json.loads((run_dir / "ready.json").read_text())
     replay_s = ready["duration_s"] / rate
     base, t_ready = started if started else ({}, last)
     window_s = max(last - t_ready, 1e-3)  # graph up -> end of the run: start delay, replay, settle
-    per_node = {}
+    per_process, cpu_s = {}, 0.0
     for pid, (name, total) in cpu.items():
-        per_node[name] = per_node.get(name, 0.0) + 100.0 * (total - base.get(pid, 0.0)) / window_s
-    return {"rate": rate, "summary": summary, "cpu_percent": per_node, "replay_s": replay_s, "window_s": window_s}
+        used = total - base.get(pid, 0.0)
+        cpu_s += used if name != "monitor" else 0.0
+        per_process[name] = per_process.get(name, 0.0) + 100.0 * used / window_s
+    return {"mode": mode, "rate": rate, "summary": summary, "cpu_percent": per_process, "replay_s": replay_s,
+            "window_s": window_s, "graph_cpu_s": cpu_s, "load_before": load_before, "load_after": os.getloadavg()}
+
+
+def decided(result) -> list[str]:
+    return result["summary"]["gestures"]["decided"]
+
+
+def report(r: dict, reference: dict | None, separate: dict | None) -> None:
+    s = r["summary"]
+    lat, frames = s["latency"], s["frames"]
+    print(f"\n{r['mode']} {r['rate']:g}x ({r['replay_s']:.1f} s replay; load average {r['load_before'][0]:.1f} "
+          f"before, {r['load_after'][0]:.1f} after): decided {' '.join(decided(r))}")
+    same = "reference" if reference is None else ("yes" if decided(r) == decided(reference) else "NO")
+    vs = "" if separate is None else f"; equal to separate at {r['rate']:g}x: " + \
+        ("yes" if decided(r) == decided(separate) else "NO")
+    print(f"  correct {s['gestures'].get('true_positives', 0)}/{s['gestures'].get('events', 0)}, dropped frames "
+          f"{frames.get('dropped_frames')} of {frames['expected_glove_frames']}; decisions equal to "
+          f"{r['mode']} {r.get('reference_rate', r['rate']):g}x: {same}{vs}")
+    for key in ("frame_to_decision", "frame_to_twist", "frame_to_motion"):
+        e = lat[key]
+        if e["n"]:
+            print(f"  {key:<18} p50 {e['p50_ms']:6.1f} ms  p99 {e['p99_ms']:6.1f} ms  (n={e['n']})")
+    print(f"  CPU % of one core over the {r['window_s']:.1f} s from graph up to the end: "
+          + ", ".join(f"{k} {v:.0f}" for k, v in sorted(r["cpu_percent"].items()))
+          + f"; graph total {sum(v for k, v in r['cpu_percent'].items() if k != 'monitor'):.0f} "
+            f"(monitor excluded), {r['graph_cpu_s']:.1f} CPU-s")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rates", type=float, nargs="+", default=[1.0, 2.0, 5.0, 10.0])
+    parser.add_argument("--modes", nargs="+", choices=["separate", "composed"], default=["separate", "composed"])
+    parser.add_argument("--rates", type=float, nargs="+", default=[1.0, 5.0, 10.0, 20.0],
+                        help="replay rates; the first is each mode's reference (default 1 5 10 20)")
+    parser.add_argument("--executor", choices=["events", "single"], default=None,
+                        help="GESTURE_HRI_EXECUTOR of every node (default: the nodes' default)")
+    parser.add_argument("--fusion-policy", choices=["nearest", "latest"], default=None,
+                        help="fusion's policy parameter (default: the node's default)")
     parser.add_argument("--models", default=str(REPO / "models"))
     parser.add_argument("--domain", type=int, default=64)
     parser.add_argument("--out", default=None, help="keep the run directories here")
@@ -95,42 +146,38 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     scenario = out / "bench_pipeline.yaml"
     scenario.write_text(SCENARIO)
-    print(f"machine: {os.cpu_count()} CPUs, {psutil.cpu_freq().max if psutil.cpu_freq() else '?'} MHz; "
-          f"date {time.strftime('%Y-%m-%d %H:%M')}; runs in {out}")
-    results = []
+    freq = psutil.cpu_freq()
+    print(f"machine: {os.cpu_count()} CPUs, {freq.max if freq else '?'} MHz; load average "
+          f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}; date {time.strftime('%Y-%m-%d %H:%M')}; executor "
+          f"{args.executor or 'default'}, fusion policy {args.fusion_policy or 'default'}; runs in {out}")
+    results = {mode: [] for mode in args.modes}
     for rate in args.rates:
-        results.append(run_once(rate, scenario, args.models, out / f"rate_{rate:g}", args.domain))
-        r = results[-1]
-        s = r["summary"]
-        lat, frames = s["latency"], s["frames"]
-        print(f"\nrate {rate:g}x ({r['replay_s']:.1f} s replay): decided {' '.join(s['gestures']['decided'])}")
-        print(f"  correct {s['gestures'].get('true_positives', 0)}/{s['gestures'].get('events', 0)}, "
-              f"dropped frames {frames.get('dropped_frames')} of {frames['expected_glove_frames']}")
-        for key in ("frame_to_decision", "frame_to_twist", "frame_to_motion"):
-            e = lat[key]
-            if e["n"]:
-                print(f"  {key:<18} p50 {e['p50_ms']:6.1f} ms  p99 {e['p99_ms']:6.1f} ms  (n={e['n']})")
-        print(f"  CPU % of one core over the {r['window_s']:.1f} s from graph up to the end: " + ", ".join(f"{k} {v:.0f}" for k, v in sorted(r["cpu_percent"].items())))
-    reference = results[0]["summary"]["gestures"]["decided"]
-    held = [r["rate"] for r in results
-            if r["summary"]["frames"].get("dropped_frames", 1) == 0 and r["summary"]["gestures"]["decided"] == reference]
-    real = results[0]["summary"]
-    p99 = real["latency"]["frame_to_motion"]["p99_ms"]
-    print("\nagainst the targets (rate %gx is the reference):" % results[0]["rate"])
-    print(f"  triggering frame -> robot motion p99 at real time: {p99 if p99 is None else round(p99, 1)} ms "
-          f"(target <= {TARGETS['latency_p99_ms']:g} ms; paper ~300 ms)")
-    p50 = real["latency"]["frame_to_decision"]["p50_ms"]
-    print(f"  triggering frame -> decision p50 at real time: {p50 if p50 is None else round(p50, 1)} ms "
-          f"(target <= {TARGETS['decision_p50_ms']:g} ms)")
-    print(f"  dropped frames at real time: {real['frames'].get('dropped_frames')} "
-          f"(target {TARGETS['dropped_at_real_time']})")
-    print(f"  rates held (no drop, same decisions as real time): {held}; fastest {max(held) if held else None}x "
-          f"(target >= {TARGETS['rate_held']:g}x)")
+        for mode in args.modes:
+            r = run_once(mode, rate, scenario, args, out / f"{mode}_rate_{rate:g}")
+            reference = results[mode][0] if results[mode] else None
+            r["reference_rate"] = args.rates[0]
+            separate = next((s for s in results.get("separate", []) if s["rate"] == rate), None) \
+                if mode == "composed" else None
+            results[mode].append(r)
+            report(r, reference, separate)
+    print(f"\nagainst the targets (each mode's reference rate {args.rates[0]:g}x):")
+    for mode, runs in results.items():
+        ref = runs[0]
+        held = [r["rate"] for r in runs
+                if r["summary"]["frames"].get("dropped_frames", 1) == 0 and decided(r) == decided(ref)]
+        lat = ref["summary"]["latency"]
+        motion, decision = lat["frame_to_motion"]["p99_ms"], lat["frame_to_decision"]["p99_ms"]
+        cpu = sum(v for k, v in ref["cpu_percent"].items() if k != "monitor")
+        print(f"  {mode}: frame -> robot motion p99 {motion if motion is None else round(motion, 1)} ms "
+              f"(target <= {TARGETS['motion_p99_ms']:g}); frame -> decision p99 "
+              f"{decision if decision is None else round(decision, 1)} ms (target <= "
+              f"{TARGETS['decision_p99_ms'][mode]:g}); graph CPU {cpu:.0f} % of a core (target <= "
+              f"{TARGETS['cpu_1x'][mode]:g}); rates held {held}, fastest {max(held) if held else None}x "
+              f"(target >= {TARGETS['rate_held'][mode]:g}x)")
     (out / "bench_pipeline.json").write_text(json.dumps(
         [{k: v for k, v in r.items() if k != "summary"} | {"latency": r["summary"]["latency"],
-                                                            "frames": r["summary"]["frames"],
-                                                            "decided": r["summary"]["gestures"]["decided"]}
-         for r in results], indent=2))
+                                                            "frames": r["summary"]["frames"], "decided": decided(r)}
+         for runs in results.values() for r in runs], indent=2))
     return 0
 
 

@@ -1,8 +1,9 @@
-"""Nearest-in-time fusion of the glove (100 Hz) and tracker (120 Hz) streams.
+"""Fusion of the glove (100 Hz) and tracker (120 Hz) streams: nearest in time, or latest.
 
 Pure Python: the fusion node is a thin adapter around :class:`NearestFrameFusion`.
 
-Each glove frame is paired with the tracker frame nearest to it in sensor time.
+Two policies (``policy``). ``nearest`` (the paper's): each glove frame is paired
+with the tracker frame nearest to it in sensor time.
 Because the nearer tracker frame may arrive *after* the glove frame, a glove frame
 waits until a tracker frame stamped at or after it has arrived (then the nearest
 is known) or until ``max_wait_s`` of wall time has passed (then the nearest seen
@@ -12,7 +13,9 @@ tracker stream lagging behind the glove stream — as when replaying many times
 faster than real time on a loaded machine — is still paired correctly. If no
 tracker frame lies within ``stale_timeout_s`` of the glove frame, the fused frame
 is marked stale and its tracker channels are NaN: fusion never invents tracker
-data.
+data. ``latest``: each glove frame is fused at once with the newest tracker frame
+received, if it lies within ``stale_timeout_s`` (else stale): no wait, and a
+tracker frame up to one tracker period (8.3 ms) older than the nearest one.
 
 Bad frames are dropped and counted by cause: wrong size, NaN, glove readings
 outside 0..255, and stamps out of order or too far in the future. Each stream's
@@ -57,13 +60,20 @@ def fused_frame_problem(frame) -> str | None:
     return None
 
 
+POLICIES = ("nearest", "latest")
+DEFAULT_POLICY = "nearest"
+
+
 class NearestFrameFusion:
     """Pairs glove frames with the nearest tracker frame; see the module docstring."""
 
     def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.1, buffer_s: float = 2.0,
-                 stamps: StampLimits | None = None):
+                 stamps: StampLimits | None = None, policy: str = DEFAULT_POLICY):
         if stale_timeout_s <= 0 or max_wait_s < 0 or buffer_s <= 0:
             raise ValueError("stale_timeout_s and buffer_s must be > 0, max_wait_s >= 0")
+        if policy not in POLICIES:
+            raise ValueError(f"fusion policy {policy!r}: expected one of {', '.join(POLICIES)}")
+        self.policy = policy
         self.stamps = stamps or StampLimits()
         self._glove_gate, self._tracker_gate = StampGate(self.stamps), StampGate(self.stamps)
         self.stale_timeout_ns = int(stale_timeout_s * 1e9)
@@ -137,12 +147,14 @@ class NearestFrameFusion:
 
     # -- output ----------------------------------------------------------------
     def release(self, now_ns: int) -> list[FusedFrame]:
-        """Fuse every queued glove frame whose nearest tracker frame is now known or that waited long enough."""
+        """Fuse every queued glove frame whose nearest tracker frame is now known or that waited long enough
+        (policy ``latest``: every queued glove frame)."""
         out = []
         newest = self._tracker_stamps[-1] if self._tracker_stamps else None
+        wait = self.policy == "nearest"
         while self._pending:
             stamp, values, arrival = self._pending[0]
-            if not ((newest is not None and newest >= stamp) or now_ns - arrival >= self.max_wait_ns):
+            if wait and not ((newest is not None and newest >= stamp) or now_ns - arrival >= self.max_wait_ns):
                 break
             self._pending.popleft()
             out.append(self._fuse(stamp, values))
@@ -158,10 +170,12 @@ class NearestFrameFusion:
     def pending(self) -> int:
         return len(self._pending)
 
-    def _nearest_tracker(self, stamp_ns: int):
+    def _tracker_for(self, stamp_ns: int):
         stamps = self._tracker_stamps
         if not stamps:
             return None
+        if self.policy == "latest":
+            return stamps[-1], self._tracker_values[-1]
         i = bisect.bisect_left(stamps, stamp_ns)
         candidates = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
         j = min(candidates, key=lambda k: abs(stamps[k] - stamp_ns))
@@ -170,7 +184,7 @@ class NearestFrameFusion:
     def _fuse(self, stamp_ns: int, glove: np.ndarray) -> FusedFrame:
         frame = np.full(channels.N_CHANNELS, np.nan)
         frame[channels.GLOVE] = glove
-        nearest = self._nearest_tracker(stamp_ns)
+        nearest = self._tracker_for(stamp_ns)
         tracker_stamp, offset, stale = 0, float("nan"), True
         if nearest is not None:
             tracker_stamp, values = nearest

@@ -3,6 +3,8 @@
 # node has none), `models: true` = gets `-p models_dir:=<--models DIR>`, and the topics it
 # publishes / subscribes to: the graph counts as up when every one of them is matched
 # (docs/pipeline.md). The drivers start last, once the graph is up, with a common start_at.
+# `groups`: with `scripts/run_pipeline.sh --composed` the nodes of each group run in one process
+# (`gesture-hri run-group`, one executor), constructed in the order listed here.
 nodes:
   - name: iiwa_sim
     params: params/iiwa_sim.yaml
@@ -38,3 +40,6 @@ drivers:
     publishes: [/glove/raw, /ground_truth]
   - name: tracker_driver
     publishes: [/tracker/pose]
+groups:
+  recognition: [fusion, segmentation, sg_classifier, dg_classifier, decision]
+  robot: [iiwa_sim, task_manager]

@@ -17,6 +17,7 @@
 #                    trained there if missing)
 #   --run-dir DIR    where logs, bags and the summary go (default runs/<timestamp>)
 #   --pipeline FILE  node list (default params/pipeline.yaml)
+#   --composed       run each group of the pipeline file in one process (gesture-hri run-group)
 #   --set N:P:=V     extra parameter P of node N (repeatable), e.g. --set task_manager:jog_hold_time:=2.0
 #   --record         also record /glove/raw /tracker/pose /ground_truth to <run-dir>/recorded
 #   --start-delay S  seconds between the graph being up and the first frame (default 5)
@@ -34,7 +35,7 @@ usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
 die() { echo "run_pipeline: $*" >&2; exit 2; }
 
 MODE=scenario SCENARIO=default BAG="" DATA="" RATE=1 MODELS="" RUN_DIR="" PIPELINE="" RECORD=0
-START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 STOP_TIMEOUT=5 CHECK_ARGS=0
+START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 STOP_TIMEOUT=5 CHECK_ARGS=0 COMPOSED=()
 SETS=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -48,6 +49,7 @@ while [ $# -gt 0 ]; do
     --pipeline) PIPELINE="${2:?--pipeline needs a value}"; shift 2 ;;
     --set) SETS+=(--set "${2:?--set needs NODE:NAME:=VALUE}"); shift 2 ;;
     --record) RECORD=1; shift ;;
+    --composed) COMPOSED=(--composed); shift ;;
     --start-delay) START_DELAY="${2:?}"; shift 2 ;;
     --ready-timeout) READY_TIMEOUT="${2:?}"; shift 2 ;;
     --no-image) NO_IMAGE=1; shift ;;
@@ -104,7 +106,7 @@ echo "[pipeline] run directory $RUN_DIR (ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, disc
 
 PIPELINE_ARGS=()
 [ -z "$PIPELINE" ] || PIPELINE_ARGS=(--pipeline "$PIPELINE")
-NODE_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" "${SETS[@]}")" || exit 2
+NODE_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" "${COMPOSED[@]}" --models "$MODELS" "${SETS[@]}")" || exit 2
 DRIVER_LINES="$("$GH" pipeline nodes "${PIPELINE_ARGS[@]}" --models "$MODELS" --drivers "${SETS[@]}")" || exit 2
 
 # 0 when the SG model in $MODELS was trained on SYNTHETIC static data (its model.json says so).
@@ -138,6 +140,7 @@ if [ "$MODE" = scenario ]; then
 fi
 
 declare -A PID=()      # name -> pid of every process this script started
+declare -A GROUP_OF=() # group name -> its nodes (--composed)
 NAMES=()               # graph nodes and drivers, in start order
 DRIVERS=()
 INTERRUPTED=""
@@ -214,16 +217,21 @@ check_nodes() {
 }
 
 report_failure() {  # report_failure NAME RC
-  local name="$1" rc="$2"
+  local name="$1" rc="$2" log="$RUN_DIR/logs/$1.log" node="$1" group=""
+  if [ -n "${GROUP_OF[$name]:-}" ]; then  # a group: the node it names as failed (gesture_hri/ros/node_main.py)
+    group=" (in group '$name': ${GROUP_OF[$name]})"
+    node="$(sed -n "s/^run-group $name: node '\(.*\)' failed$/\1/p" "$log" | tail -n 1)"
+    node="${node:-$name}"
+  fi
   {
-    echo "run_pipeline: node '$name' died (exit status $rc); last lines of $RUN_DIR/logs/$name.log:"
-    tail -n 25 "$RUN_DIR/logs/$name.log" | sed 's/^/  | /'
+    echo "run_pipeline: node '$node'$group died (exit status $rc); last lines of $log:"
+    tail -n 25 "$log" | sed 's/^/  | /'
   } >&2
-  echo "node $name died (exit status $rc)" > "$RUN_DIR/failure.txt"
+  echo "node $node$group died (exit status $rc)" > "$RUN_DIR/failure.txt"
   sleep 1  # the robot halts on stale commands by itself; let the monitor record it
   stop_monitor
   print_summary
-  echo "run_pipeline: FAILED: node '$name' died" >&2
+  echo "run_pipeline: FAILED: node '$node'$group died" >&2
   exit 1
 }
 
@@ -232,6 +240,11 @@ while IFS=$'\t' read -r -a fields; do
   name="${fields[0]}"
   start "$name" "$RUN_DIR/logs/$name.log" "${fields[@]:1}"
   NAMES+=("$name")
+  if [ "${fields[2]}" = run-group ]; then  # gesture-hri run-group --name NAME NODE... --ros-args ...
+    members=""
+    for field in "${fields[@]:5}"; do [ "$field" != --ros-args ] || break; members+="${members:+ }$field"; done
+    GROUP_OF[$name]="$members"
+  fi
 done <<<"$NODE_LINES"
 echo "[pipeline] started ${#NAMES[@]} nodes: ${NAMES[*]}"
 

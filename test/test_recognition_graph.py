@@ -16,8 +16,6 @@ import numpy as np
 import pytest
 from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, SegmentEvent
 
-from gesture_hri.data.sources import static_data
-from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.online.decision import DecisionParams
 from gesture_hri.online.offline import fuse_stream
 from gesture_hri.online.params_file import read_node_parameters
@@ -25,15 +23,12 @@ from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.online.segmentation import SegmentationParams
 from gesture_hri.recognition.deployed import load_deployed
-from gesture_hri.recognition.full_models import FullGestureClassifier
-from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
-from gesture_hri.recognition.static_models import StaticGestureClassifier
-from gesture_hri.recognition.training import write_index
 from gesture_hri.ros import qos
 from gesture_hri.ros.graph import REPO
 from gesture_hri.ros.time import to_ns
 from gesture_hri.stream.compose import compose
 from gesture_hri.stream.stream_bag import write_stream_bag
+from graph_models import train_small_models
 
 pytestmark = pytest.mark.ros
 
@@ -67,20 +62,7 @@ def stream_with_dropout(tmp_path_factory):
 def models_dir(tmp_path_factory, stream_with_dropout):
     """Small, fast models of the deployed kinds, trained without the stream's subjects (6 and 7, or the
     synthetic subjects that play them)."""
-    out = tmp_path_factory.mktemp("models")
-    static = static_data(log=lambda message: None)  # the static set compose used
-    unseen = list(stream_with_dropout[0].subject_map)
-    assert unseen and np.isin(unseen, static.subjects).all()
-    static = static.subset(~np.isin(static.subjects, unseen))
-    StaticGestureClassifier(method="knn").fit(static.frames, static.labels).save(
-        out / "sg", class_names=static.class_names, role="sg")
-    dynamic = generate_dynamic(n_subjects=3, reps_per_class=8, seed=0, static_set=static)
-    RocketOnlineClassifier(kernels_per_dilation=6, prefix_stride=10).fit(dynamic.samples, dynamic.labels).save(
-        out / "dg_online", class_names=dynamic.class_names, role="dg_online", synthetic=True)
-    FullGestureClassifier(features="ci", method="lda").fit(dynamic.samples, dynamic.labels).save(
-        out / "dg_full", class_names=dynamic.class_names, role="dg_full", synthetic=True)
-    write_index(out)
-    return out
+    return train_small_models(tmp_path_factory.mktemp("models"), stream_with_dropout[0].subject_map)
 
 
 def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nodes, probe, models_dir,

@@ -17,6 +17,7 @@ from gesture_hri.errors import DEBUG_ENV, report_user_error, user_errors
 # Sub-command modules, in the order `gesture-hri --help` lists them.
 COMMAND_MODULES = [
     "gesture_hri.cli.run_cmd",
+    "gesture_hri.cli.run_group_cmd",
     "gesture_hri.cli.data_cmd",
     "gesture_hri.cli.compose_cmd",
     "gesture_hri.cli.topic_cmd",

@@ -1,7 +1,8 @@
 """`gesture-hri pipeline nodes|monitor|summary`: the Python side of scripts/run_pipeline.sh.
 
 - ``nodes``: the command line of every node of params/pipeline.yaml, one per line
-  (``NAME<TAB>ARG<TAB>ARG...``), for the script to start;
+  (``NAME<TAB>ARG<TAB>ARG...``), for the script to start (``--composed``: one line per
+  group, ``gesture-hri run-group``, in place of its nodes);
 - ``monitor``: waits until every expected endpoint of the graph is matched, picks
   the replay's common ``start_at`` (written to ``<run-dir>/ready.json``), records
   what the summary needs until the replay is over (or TERM / Ctrl-C), then saves
@@ -28,6 +29,8 @@ def register(subparsers):
     p.add_argument("--pipeline", default=None, help="pipeline file (default params/pipeline.yaml)")
     p.add_argument("--models", default="models", help="models directory for the nodes marked `models: true`")
     p.add_argument("--drivers", action="store_true", help="list the drivers instead of the graph's nodes")
+    p.add_argument("--composed", action="store_true",
+                   help="one `gesture-hri run-group` line per group of the pipeline file instead of its nodes")
     p.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="extra parameter of one node (repeatable)")
     p.set_defaults(func=nodes_cmd)
@@ -72,7 +75,7 @@ def nodes_cmd(args) -> int:
     except (PipelineConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    specs = config.drivers if args.drivers else config.nodes
+    specs = config.drivers if args.drivers else config.processes(composed=args.composed)
     unknown = set(overrides) - {s.name for s in config.nodes + config.drivers}
     if unknown:
         print(f"error: --set names node(s) not in {config.source}: {sorted(unknown)}", file=sys.stderr)

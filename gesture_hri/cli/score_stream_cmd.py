@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gesture_hri.fusion import DEFAULT_POLICY, POLICIES
 from gesture_hri.online.calibration import score_segmentation
 from gesture_hri.online.decision import DecisionParams
 from gesture_hri.online.offline import fuse_stream
@@ -34,6 +35,8 @@ def register(subparsers):
     p.add_argument("--decision", default=None, help="decision parameter file (default: the shipped params/decision.yaml)")
     p.add_argument("--offline", action="store_true", help="run the pipeline in-process instead of the live nodes")
     p.add_argument("--domain-id", type=int, default=57, help="ROS_DOMAIN_ID of the live run (default 57)")
+    p.add_argument("--fusion-policy", choices=POLICIES, default=DEFAULT_POLICY,
+                   help=f"fusion's policy parameter (default {DEFAULT_POLICY}; docs/pipeline.md)")
     p.add_argument("--tolerance", type=float, default=1.0, help="s after a gesture's end a decision still matches")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=run)
@@ -45,7 +48,7 @@ def run(args) -> int:
     stream = read_stream_bag(args.bag)
     seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
     dec = decision_params(args.decision)
-    fused = fuse_stream(stream)
+    fused = fuse_stream(stream, policy=args.fusion_policy)
     results = {"bag": str(args.bag), "duration_s": stream.duration_s, "mode": "offline" if args.offline else "live",
                "segmentation": score_segmentation(segment_frames(fused.frames, seg), stream.truth.phase).as_dict()}
     blocks = None
@@ -94,7 +97,7 @@ def live_decisions(args, stream):
         frames = probe.collect(HandFrame, "/hand/frame", qos.SENSOR)
         states = probe.collect(MotionState, "/motion/state", qos.SENSOR)
         models = str(Path(args.models).resolve())
-        procs.start("fusion", "fusion")
+        procs.start("fusion", "fusion", params={"policy": args.fusion_policy})
         procs.start("segmentation", "segmentation", "--params-file", str(Path(args.segmentation).resolve()))
         procs.start("sg_classifier", "sg_classifier", params={"models_dir": models})
         procs.start("dg_classifier", "dg_classifier", params={"models_dir": models})

@@ -1,4 +1,4 @@
-"""Fusion node: one 28-channel hand frame per glove frame, with the nearest tracker frame.
+"""Fusion node: one 28-channel hand frame per glove frame, with the nearest (or latest) tracker frame.
 
 Subscribes ``/glove/raw`` (GloveFrame) and ``/tracker/pose`` (PoseStamped), publishes
 ``/hand/frame`` (gesture_hri_msgs/HandFrame), all with sensor-data QoS. The logic
@@ -13,7 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from gesture_hri_msgs.msg import GloveFrame, HandFrame
 from rclpy.node import Node
 
-from gesture_hri.fusion import NearestFrameFusion
+from gesture_hri.fusion import DEFAULT_POLICY, POLICIES, NearestFrameFusion
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
@@ -38,8 +38,10 @@ class Fusion(Node):
             resync_frames=declare(self, "resync_frames", defaults.resync_frames,
                                   "consecutive frames with rejected stamps after which a stream is "
                                   "resynchronised to the next frame's stamp", read_only=True))
+        policy = declare(self, "policy", DEFAULT_POLICY, f"which tracker frame a glove frame gets: {POLICIES[0]} (in "
+                         f"time, waiting for it) or {POLICIES[1]} (the newest received, no wait)", read_only=True)
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
-        self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps)
+        self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps, policy=policy)
         self.drops = DropLog(self.get_logger())
         self.pub = self.create_publisher(HandFrame, "hand/frame", qos.SENSOR)
         subscribe_checked(self, GloveFrame, "glove/raw", self.on_glove, qos.SENSOR,

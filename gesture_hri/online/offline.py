@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from gesture_hri.fusion import NearestFrameFusion
+from gesture_hri.fusion import DEFAULT_POLICY, NearestFrameFusion
 from gesture_hri.stream.scenario import scenario_path
 
 
@@ -22,14 +22,15 @@ class FusedStream:
         return len(self.stamps_ns)
 
 
-def fuse_stream(stream, stale_timeout_s: float = 0.05, max_wait_s: float = 0.012) -> FusedStream:
+def fuse_stream(stream, stale_timeout_s: float = 0.05, max_wait_s: float = 0.012,
+                policy: str = DEFAULT_POLICY) -> FusedStream:
     """Fuse a `ComposedStream` as the fusion node does at real time.
 
     Messages are fed in stamp order with arrival time = sensor stamp (no transport delay).
     """
     glove_stamps = np.asarray(stream.glove_stamps, dtype=np.int64)
     tracker_stamps = np.asarray(stream.tracker_stamps, dtype=np.int64)
-    fusion = NearestFrameFusion(stale_timeout_s=stale_timeout_s, max_wait_s=max_wait_s)
+    fusion = NearestFrameFusion(stale_timeout_s=stale_timeout_s, max_wait_s=max_wait_s, policy=policy)
     order = np.argsort(np.r_[glove_stamps, tracker_stamps], kind="stable")
     n_glove = len(glove_stamps)
     fused = []

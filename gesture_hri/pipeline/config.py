@@ -27,24 +27,58 @@ class NodeSpec:
 
     def command(self, models_dir: str | Path | None = None, overrides: dict | None = None) -> list[str]:
         """``gesture-hri run NAME --ros-args [--params-file FILE] [-p models_dir:=DIR] [-p k:=v ...]``."""
-        cmd = ["gesture-hri", "run", self.name, "--ros-args"]
+        return ["gesture-hri", "run", self.name, "--ros-args", *self.ros_args(models_dir, overrides)]
+
+    def ros_args(self, models_dir=None, overrides: dict | None = None, prefix: str = "") -> list[str]:
+        """Its ``--params-file`` and ``-p`` arguments; with ``prefix`` ``NODE:``, ``-p`` applies to this node only."""
+        args = []
         if self.params is not None:
-            cmd += ["--params-file", str(self.params)]
+            args += ["--params-file", str(self.params)]
         if self.models and models_dir is not None:
-            cmd += ["-p", f"models_dir:={models_dir}"]
+            args += ["-p", f"{prefix}models_dir:={models_dir}"]
         for key, value in (overrides or {}).items():
-            cmd += ["-p", f"{key}:={value}"]
+            args += ["-p", f"{prefix}{key}:={value}"]
+        return args
+
+
+@dataclass(frozen=True)
+class GroupSpec:
+    """Nodes that run in one process (``gesture-hri run-group``) when the pipeline runs composed."""
+
+    name: str
+    nodes: tuple[NodeSpec, ...]
+
+    def command(self, models_dir: str | Path | None = None, overrides: dict | None = None) -> list[str]:
+        """``gesture-hri run-group --name NAME NODE... --ros-args`` + every node's arguments, ``-p`` per node."""
+        cmd = ["gesture-hri", "run-group", "--name", self.name, *(s.name for s in self.nodes), "--ros-args"]
+        for spec in self.nodes:
+            cmd += spec.ros_args(models_dir, (overrides or {}).get(spec.name), prefix=f"{spec.name}:")
         return cmd
 
 
 @dataclass(frozen=True)
 class PipelineConfig:
-    """The graph's nodes (started in order) and the two drivers (started last)."""
+    """The graph's nodes (started in order), the two drivers (started last) and the composed groups."""
 
     nodes: tuple[NodeSpec, ...]
     drivers: tuple[NodeSpec, ...]
     source: str = ""
     root: Path = field(default=REPO_ROOT)
+    groups: tuple[GroupSpec, ...] = ()
+
+    def processes(self, composed: bool = False) -> list[NodeSpec | GroupSpec]:
+        """What to start, in order: every node, or (composed) each group in place of its first node and
+        the nodes of no group."""
+        if not composed:
+            return list(self.nodes)
+        out = []
+        for spec in self.nodes:
+            group = next((g for g in self.groups if spec in g.nodes), None)
+            if group is None:
+                out.append(spec)
+            elif group not in out:
+                out.append(group)
+        return out
 
     def node(self, name: str) -> NodeSpec:
         for spec in self.nodes + self.drivers:
@@ -103,7 +137,7 @@ def load_pipeline(path: str | Path | None = None, root: str | Path = REPO_ROOT) 
         raise PipelineConfigError(f"{path}: not valid YAML ({exc})") from None
     if not isinstance(data, dict) or not isinstance(data.get("nodes"), list) or not data["nodes"]:
         raise PipelineConfigError(f"{path}: expected a mapping with a non-empty 'nodes' list")
-    unknown = set(data) - {"nodes", "drivers"}
+    unknown = set(data) - {"nodes", "drivers", "groups"}
     if unknown:
         raise PipelineConfigError(f"{path}: unknown field(s) {sorted(unknown)}")
     root = Path(root)
@@ -115,4 +149,28 @@ def load_pipeline(path: str | Path | None = None, root: str | Path = REPO_ROOT) 
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise PipelineConfigError(f"{path}: node(s) listed twice: {duplicates}")
-    return PipelineConfig(nodes, drivers, str(path), root)
+    return PipelineConfig(nodes, drivers, str(path), root, _groups(data.get("groups"), path.name, nodes))
+
+
+def _groups(value, where: str, nodes: tuple[NodeSpec, ...]) -> tuple[GroupSpec, ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, dict):
+        raise PipelineConfigError(f"{where}: groups: expected a mapping GROUP: [NODE, ...], got {value!r}")
+    by_name = {s.name: s for s in nodes}
+    groups, seen = [], {}
+    for name, members in value.items():
+        here = f"{where}: groups.{name}"
+        if not isinstance(members, list) or not members:
+            raise PipelineConfigError(f"{here}: expected a non-empty list of node names, got {members!r}")
+        for member in members:
+            if member not in by_name:
+                raise PipelineConfigError(f"{here}: {member!r} is not one of the pipeline's nodes "
+                                          f"({sorted(by_name)})")
+            if member in seen:
+                raise PipelineConfigError(f"{here}: {member!r} is already in group {seen[member]!r}")
+            seen[member] = name
+        if name in by_name:
+            raise PipelineConfigError(f"{here}: a group may not have a node's name")
+        groups.append(GroupSpec(str(name), tuple(by_name[m] for m in members)))
+    return tuple(groups)

@@ -1,12 +1,21 @@
 """The ``main()`` shared by every node: init, spin, clean shutdown on Ctrl-C / TERM.
 
-A bad configuration (models directory, parameter file or value) ends the node with
-one line ``<node>: error: <cause>`` and exit status 1 (:mod:`gesture_hri.errors`;
-the traceback only with GESTURE_HRI_DEBUG=1).
+One process runs one node (``gesture-hri run NODE``) or a group of nodes on one
+executor (``gesture-hri run-group NODE...``, ROS 2's composition without
+components). The executor is ``events`` (rclpy.experimental.EventsExecutor, the
+default: about a quarter of the CPU of the other) or ``single``
+(SingleThreadedExecutor), chosen by ``--executor`` or ``GESTURE_HRI_EXECUTOR``.
+
+A bad configuration (models directory, parameter file or value) ends the process
+with one line ``<node>: error: <cause>`` and exit status 1 (:mod:`gesture_hri.errors`;
+the traceback only with GESTURE_HRI_DEBUG=1); any other exception of a node ends it
+with its traceback. In a group the failing node is named on a last line
+``run-group GROUP: node 'NAME' failed`` and every other node of the group is closed.
 """
 import os
 import signal
 import sys
+import traceback
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -15,45 +24,120 @@ from rclpy.signals import SignalHandlerOptions
 from gesture_hri.errors import report_user_error, user_errors
 from gesture_hri.ros.parent_watch import start_parent_watch
 
+EXECUTORS = ("events", "single")
+EXECUTOR_ENV = "GESTURE_HRI_EXECUTOR"
+DEFAULT_EXECUTOR = "events"
+FAILED_LINE = "run-group {group}: node '{node}' failed"
+
 
 def loopback_default() -> None:
     """Keep DDS discovery on this machine unless the user chose otherwise."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
+def executor_kind(kind: str | None = None) -> str:
+    """``kind``, else ``$GESTURE_HRI_EXECUTOR``, else the default; a ValueError names the choices."""
+    kind = kind or os.environ.get(EXECUTOR_ENV) or DEFAULT_EXECUTOR
+    if kind not in EXECUTORS:
+        raise ValueError(f"executor {kind!r}: expected one of {', '.join(EXECUTORS)} "
+                         f"(--executor or {EXECUTOR_ENV})")
+    return kind
+
+
+def make_executor(kind: str):
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def _raise_keyboard_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def spin_node(node_class, args=None) -> int:
-    """Create ``node_class()``, spin it until shutdown and clean up; return an exit code."""
+def failing_node(exc: BaseException, nodes) -> object | None:
+    """The node among ``nodes`` whose method raised ``exc`` (the innermost in its traceback), if any."""
+    found, tb = None, exc.__traceback__
+    while tb is not None:
+        owner = tb.tb_frame.f_locals.get("self")
+        if any(owner is node for node in nodes):
+            found = owner
+        tb = tb.tb_next
+    return found
+
+
+def spin_nodes(node_classes, args=None, executor: str | None = None, group: str | None = None) -> int:
+    """Create each of ``node_classes`` in one process, spin them on one executor until shutdown,
+    close them; return an exit code (see the module docstring)."""
     loopback_default()
-    # Ctrl-C and TERM (as run_pipeline.sh sends) both raise KeyboardInterrupt in the
-    # spinning thread, so the node's close() still runs with a valid context.
-    node = None
+    # (named in errors before a node exists: a lone node by its default name, a group by the group)
+    nodes, constructing = [], node_classes[0] if group is None else None
+    stop = {"flag": False}
+    spinner = None
     try:
+        kind = executor_kind(executor)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # fails on bad --ros-args
+        # Until the nodes are up Ctrl-C and TERM (as run_pipeline.sh sends) raise KeyboardInterrupt (a
+        # constructor may wait for a service); while spinning they only set a flag seen within 0.1 s, so
+        # that no callback is cut short and every node's close() runs with a valid context.
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
         start_parent_watch(log=lambda text: print(text, file=sys.stderr, flush=True))  # SIGINT if the launcher dies
-        node = node_class()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        # Short waits, so that a signal is seen within 0.1 s even by a node with no timer.
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        staging = rclpy.get_global_executor()
+        for node_class in node_classes:
+            constructing = node_class
+            nodes.append(node_class())
+            # A later constructor may call a service of an earlier node (task_manager reads iiwa_sim's
+            # parameters with rclpy.spin_until_future_complete, i.e. the global executor): serve it there.
+            staging.add_node(nodes[-1])
+        constructing = None
+        for node in nodes:
+            staging.remove_node(node)
+        spinner = make_executor(kind)
+
+        def on_signal(signum, frame):
+            stop["flag"] = True
+            spinner.wake()
+
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+        for node in nodes:
+            spinner.add_node(node)
+        # Short waits, so that the flag is seen within 0.1 s even by nodes with no timer.
+        while rclpy.ok() and not stop["flag"]:
+            spinner.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except user_errors() as exc:
-        return report_user_error(node_name(node_class, node), exc)
+    except Exception as exc:  # noqa: BLE001 - reported (one line or traceback), then every node is closed
+        owner = failing_node(exc, nodes)
+        name = (owner.get_name() if owner is not None else node_name(constructing) if constructing is not None
+                else f"run-group {group}")
+        if isinstance(exc, user_errors()):
+            rc = report_user_error(name, exc)
+        else:
+            traceback.print_exception(exc)
+            rc = 1
+        if group is not None:
+            print(FAILED_LINE.format(group=group, node=name), file=sys.stderr, flush=True)
+        return rc
     finally:
-        if node is not None:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+        for node in nodes:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
             node.destroy_node()
+        if spinner is not None:
+            spinner.shutdown()
         rclpy.try_shutdown()
     return 0
+
+
+def spin_node(node_class, args=None, executor: str | None = None) -> int:
+    """Create ``node_class()``, spin it until shutdown and clean up; return an exit code."""
+    return spin_nodes([node_class], args=args, executor=executor)
 
 
 def node_name(node_class, node=None) -> str:
@@ -62,10 +146,11 @@ def node_name(node_class, node=None) -> str:
 
 
 def node_entry(node_class):
-    """Build a console-script ``main`` for ``node_class``."""
+    """Build a console-script ``main`` for ``node_class`` (``main.node_class`` is the class)."""
 
     def main(args=None):
         sys.exit(spin_node(node_class, args=args))
 
     main.__doc__ = f"Run the {node_class.__name__} node."
+    main.node_class = node_class
     return main

@@ -1,0 +1,112 @@
+"""The executor of a node process: events (EventsExecutor, default) or single, by option or environment.
+
+Checked with a real node under each executor: its subscriptions, timers (fusion's flush
+timer releases a glove frame that has no tracker frame after it) and parameter services
+work, and Ctrl-C closes it cleanly. The nodes' own integration tests run with the default.
+"""
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from gesture_hri.ros.graph import REPO, Probe, fresh_domain_id, ros_env
+from gesture_hri.ros.node_main import DEFAULT_EXECUTOR, EXECUTOR_ENV, executor_kind, failing_node
+
+
+def test_executor_kind_from_option_environment_or_default(monkeypatch):
+    monkeypatch.delenv(EXECUTOR_ENV, raising=False)
+    assert executor_kind() == DEFAULT_EXECUTOR == "events"
+    monkeypatch.setenv(EXECUTOR_ENV, "single")
+    assert executor_kind() == "single"
+    assert executor_kind("events") == "events"  # the option wins
+    monkeypatch.setenv(EXECUTOR_ENV, "multi")
+    with pytest.raises(ValueError, match="executor 'multi': expected one of events, single"):
+        executor_kind()
+
+
+def test_failing_node_is_the_innermost_node_in_the_traceback():
+    class Part:
+        def work(self):
+            raise RuntimeError("deep")
+
+    class Owner:
+        def __init__(self, other=None):
+            self.part, self.other = Part(), other
+
+        def callback(self):
+            if self.other is not None:
+                return self.other.callback()
+            return self.part.work()
+
+    inner = Owner()
+    outer = Owner(inner)
+    try:
+        outer.callback()
+    except RuntimeError as exc:
+        assert failing_node(exc, [outer, inner]) is inner
+        assert failing_node(exc, [outer]) is outer
+        assert failing_node(exc, []) is None
+
+
+def test_run_rejects_an_unknown_executor():
+    result = subprocess.run([sys.executable, "-m", "gesture_hri.cli.main", "run", "fusion"], cwd=REPO,
+                            env=dict(ros_env(fresh_domain_id()), **{EXECUTOR_ENV: "fast"}), capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 1 and "fusion: error: executor 'fast'" in result.stderr, result.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_executor(executor, tmp_path):
+    from geometry_msgs.msg import PoseStamped
+    from gesture_hri_msgs.msg import GloveFrame, HandFrame
+    from rcl_interfaces.srv import GetParameters
+
+    from gesture_hri.ros import qos
+    from gesture_hri.ros.time import from_ns
+
+    domain = fresh_domain_id()
+    log = open(tmp_path / "fusion.log", "w")
+    proc = subprocess.Popen([sys.executable, "-m", "gesture_hri.cli.main", "run", "--executor", executor, "fusion",
+                             "--ros-args", "-p", "max_wait:=0.02"], env=ros_env(domain), stdout=log,
+                            stderr=subprocess.STDOUT, cwd=REPO)
+    probe = Probe(domain)
+    try:
+        frames = probe.collect(HandFrame, "/hand/frame", qos.SENSOR)
+        glove = probe.node.create_publisher(GloveFrame, "/glove/raw", qos.SENSOR)
+        tracker = probe.node.create_publisher(PoseStamped, "/tracker/pose", qos.SENSOR)
+        assert probe.wait_for(lambda: glove.get_subscription_count() and tracker.get_subscription_count()
+                              and probe.node.count_publishers("/hand/frame"), timeout=60), \
+            (tmp_path / "fusion.log").read_text()
+        now = time.time_ns()
+        pose = PoseStamped()
+        pose.header.stamp = from_ns(now)
+        pose.pose.orientation.w = 1.0
+        tracker.publish(pose)
+        # one glove frame paired at once (a tracker frame stamped after it), one only by the flush timer
+        for k, stamp in enumerate((now - 1_000_000, now + 3_000_000)):
+            msg = GloveFrame()
+            msg.header.stamp = from_ns(stamp)
+            msg.sensors = [float(100 + k)] * 22
+            glove.publish(msg)
+        assert probe.wait_for(lambda: len(frames) >= 2, timeout=10), (tmp_path / "fusion.log").read_text()
+        assert [m.seq for _, m in frames[:2]] == [0, 1]
+        client = probe.node.create_client(GetParameters, "/fusion/get_parameters")
+        assert client.wait_for_service(timeout_sec=20)
+        future = client.call_async(GetParameters.Request(names=["policy", "max_wait"]))
+        assert probe.wait_for(future.done, timeout=10)
+        values = future.result().values
+        assert (values[0].string_value, values[1].double_value) == ("nearest", 0.02)
+    finally:
+        probe.close()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=30)
+        log.close()
+    text = (tmp_path / "fusion.log").read_text()
+    assert rc == 0, text
+    assert "fusion counters at exit: {'fused': 2" in text, text
+    assert "Traceback" not in text and "FATAL" not in text, text
