@@ -59,6 +59,17 @@ def test_groups_of_the_pipeline_file_and_their_command_lines():
     assert str(REPO / "params" / "segmentation.yaml") in cmd and str(REPO / "params" / "decision.yaml") in cmd
 
 
+def test_nodes_command_prints_the_groups_with_the_overrides_of_their_nodes(capsys):
+    from gesture_hri.cli.main import main as cli_main
+
+    assert cli_main(["pipeline", "nodes", "--composed", "--models", "/m", "--set", "task_manager:jog_hold_time:=2.0",
+                     "--set", "fusion:policy:=latest"]) == 0
+    lines = {fields[0]: fields[1:] for fields in (line.split("\t") for line in capsys.readouterr().out.splitlines())}
+    assert list(lines) == ["robot", "recognition"]
+    assert "task_manager:jog_hold_time:=2.0" in lines["robot"] and "fusion:policy:=latest" in lines["recognition"]
+    assert "fusion:policy:=latest" not in lines["robot"]
+
+
 def test_group_errors_name_the_file_and_the_group(tmp_path):
     nodes = "nodes: [{name: fusion}, {name: decision}]\n"
     cases = {
@@ -228,7 +239,15 @@ groups:
 """
 
 
+def cmdline(process) -> list[str]:
+    try:
+        return process.cmdline()
+    except psutil.NoSuchProcess:  # one of the script's short-lived helpers, gone (or a zombie) meanwhile
+        return []
+
+
 def start_script(tmp_path, *args):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     pipeline = tmp_path / "robot_group.yaml"
     pipeline.write_text(ROBOT_GROUP)
     env = dict(ros_env(fresh_domain_id()))
@@ -247,7 +266,7 @@ def test_composed_script_comes_up_stops_on_term_and_names_a_node_that_fails(tmp_
         assert wait_until(lambda: (run_dir / "ready.json").exists() or proc.poll() is not None, 100, 0.2), \
             "graph not up"
         assert proc.poll() is None, proc.communicate()
-        group = [c for c in psutil.Process(proc.pid).children(recursive=True) if "run-group" in c.cmdline()]
+        group = [c for c in psutil.Process(proc.pid).children(recursive=True) if "run-group" in cmdline(c)]
         assert len(group) == 1
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=60)

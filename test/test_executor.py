@@ -2,7 +2,7 @@
 
 Checked with a real node under each executor: its subscriptions, timers (fusion's flush
 timer releases a glove frame that has no tracker frame after it) and parameter services
-work, and Ctrl-C closes it cleanly. The nodes' own integration tests run with the default.
+work, and Ctrl-C closes it cleanly (its close() logs the counters at exit). The nodes' own integration tests run with the default.
 """
 import signal
 import subprocess
@@ -66,7 +66,7 @@ def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_ex
     from rcl_interfaces.srv import GetParameters
 
     from gesture_hri.ros import qos
-    from gesture_hri.ros.time import from_ns
+    from gesture_hri.ros.time import from_ns, to_ns
 
     domain = fresh_domain_id()
     log = open(tmp_path / "fusion.log", "w")
@@ -81,19 +81,36 @@ def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_ex
         assert probe.wait_for(lambda: glove.get_subscription_count() and tracker.get_subscription_count()
                               and probe.node.count_publishers("/hand/frame"), timeout=60), \
             (tmp_path / "fusion.log").read_text()
-        now = time.time_ns()
-        pose = PoseStamped()
-        pose.header.stamp = from_ns(now)
-        pose.pose.orientation.w = 1.0
-        tracker.publish(pose)
-        # one glove frame paired at once (a tracker frame stamped after it), one only by the flush timer
-        for k, stamp in enumerate((now - 1_000_000, now + 3_000_000)):
+        ms = 1_000_000
+        t0 = time.time_ns()
+
+        def send(glove_ns, pose_ns=None):
+            if pose_ns is not None:
+                pose = PoseStamped()
+                pose.header.stamp = from_ns(pose_ns)
+                pose.pose.orientation.w = 1.0
+                tracker.publish(pose)
             msg = GloveFrame()
-            msg.header.stamp = from_ns(stamp)
-            msg.sensors = [float(100 + k)] * 22
+            msg.header.stamp = from_ns(glove_ns)
+            msg.sensors = [100.0] * 22
             glove.publish(msg)
-        assert probe.wait_for(lambda: len(frames) >= 2, timeout=10), (tmp_path / "fusion.log").read_text()
-        assert [m.seq for _, m in frames[:2]] == [0, 1]
+
+        # warm-up, stamped before the test frames: once its frame comes back, both directions are matched
+        for k in range(100):
+            send(t0 - 500 * ms + 2 * k * ms, t0 - 500 * ms + 2 * k * ms + ms)
+            if probe.wait_for(lambda: len(frames) > 0, timeout=0.2):
+                break
+        assert frames, (tmp_path / "fusion.log").read_text()
+        send(t0 - 1 * ms, t0)  # paired at once: a tracker frame stamped after it
+        send(t0 + 3 * ms)      # no tracker frame after it: released by the flush timer (max_wait)
+
+        def tested():
+            return [m for _, m in list(frames) if to_ns(m.header.stamp) >= t0 - 1 * ms]
+
+        assert probe.wait_for(lambda: len(tested()) >= 2, timeout=10), (tmp_path / "fusion.log").read_text()
+        first, second = tested()
+        assert second.seq == first.seq + 1 and not first.tracker_stale and first.tracker_offset == pytest.approx(0.001)
+        assert to_ns(second.header.stamp) == t0 + 3 * ms and second.tracker_offset == pytest.approx(0.003)
         client = probe.node.create_client(GetParameters, "/fusion/get_parameters")
         assert client.wait_for_service(timeout_sec=20)
         future = client.call_async(GetParameters.Request(names=["policy", "max_wait"]))
@@ -108,5 +125,5 @@ def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_ex
         log.close()
     text = (tmp_path / "fusion.log").read_text()
     assert rc == 0, text
-    assert "fusion counters at exit: {'fused': 2" in text, text
+    assert f"fusion counters at exit: {{'fused': {second.seq + 1}, 'stale': 0}}" in text, text
     assert "Traceback" not in text and "FATAL" not in text, text

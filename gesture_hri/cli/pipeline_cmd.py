@@ -81,7 +81,7 @@ def nodes_cmd(args) -> int:
         print(f"error: --set names node(s) not in {config.source}: {sorted(unknown)}", file=sys.stderr)
         return 2
     for spec in specs:
-        print("\t".join([spec.name, *spec.command(args.models, overrides.get(spec.name))]))
+        print("\t".join([spec.name, *spec.command(args.models, overrides)]))
     return 0
 
 

@@ -26,8 +26,10 @@ class NodeSpec:
     subscribes: tuple[str, ...] = ()
 
     def command(self, models_dir: str | Path | None = None, overrides: dict | None = None) -> list[str]:
-        """``gesture-hri run NAME --ros-args [--params-file FILE] [-p models_dir:=DIR] [-p k:=v ...]``."""
-        return ["gesture-hri", "run", self.name, "--ros-args", *self.ros_args(models_dir, overrides)]
+        """``gesture-hri run NAME --ros-args [--params-file FILE] [-p models_dir:=DIR] [-p k:=v ...]``;
+        ``overrides``: ``{node: {name: value}}``, this node's apply."""
+        return ["gesture-hri", "run", self.name, "--ros-args",
+                *self.ros_args(models_dir, (overrides or {}).get(self.name))]
 
     def ros_args(self, models_dir=None, overrides: dict | None = None, prefix: str = "") -> list[str]:
         """Its ``--params-file`` and ``-p`` arguments; with ``prefix`` ``NODE:``, ``-p`` applies to this node only."""
@@ -49,7 +51,8 @@ class GroupSpec:
     nodes: tuple[NodeSpec, ...]
 
     def command(self, models_dir: str | Path | None = None, overrides: dict | None = None) -> list[str]:
-        """``gesture-hri run-group --name NAME NODE... --ros-args`` + every node's arguments, ``-p`` per node."""
+        """``gesture-hri run-group --name NAME NODE... --ros-args`` + every node's arguments, ``-p`` per node;
+        ``overrides``: ``{node: {name: value}}``."""
         cmd = ["gesture-hri", "run-group", "--name", self.name, *(s.name for s in self.nodes), "--ros-args"]
         for spec in self.nodes:
             cmd += spec.ros_args(models_dir, (overrides or {}).get(spec.name), prefix=f"{spec.name}:")

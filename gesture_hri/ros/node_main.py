@@ -74,7 +74,7 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
     # (named in errors before a node exists: a lone node by its default name, a group by the group)
     nodes, constructing = [], node_classes[0] if group is None else None
     stop = {"flag": False}
-    spinner = None
+    spinner, failed, rc = None, None, 0
     try:
         kind = executor_kind(executor)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # fails on bad --ros-args
@@ -118,9 +118,7 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         else:
             traceback.print_exception(exc)
             rc = 1
-        if group is not None:
-            print(FAILED_LINE.format(group=group, node=name), file=sys.stderr, flush=True)
-        return rc
+        failed = name
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
@@ -132,7 +130,9 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         if spinner is not None:
             spinner.shutdown()
         rclpy.try_shutdown()
-    return 0
+    if failed is not None and group is not None:  # last, after the other nodes' closing lines
+        print(FAILED_LINE.format(group=group, node=failed), file=sys.stderr, flush=True)
+    return rc
 
 
 def spin_node(node_class, args=None, executor: str | None = None) -> int:
