@@ -171,11 +171,12 @@ def runs(bag_and_models, tmp_path_factory):
 @pytest.mark.timeout(400)
 def test_recognition_group_decides_as_separate_processes(runs):
     separate, composed = runs["separate"], runs["composed"]
-    assert len(separate["decisions"]) >= 2, separate["decisions"]
+    seen = {mode: {k: r[k] for k in ("decisions", "frames", "n")} for mode, r in runs.items()}
+    assert len(separate["decisions"]) >= 2, seen
     if separate["frames"] == composed["frames"] == separate["n"]:
         assert composed["decisions"] == separate["decisions"]
     else:  # a frame lost (best-effort sensor QoS on a loaded machine) may move a decision by a frame or two
-        assert [d[:2] for d in composed["decisions"]] == [d[:2] for d in separate["decisions"]], runs
+        assert [d[:2] for d in composed["decisions"]] == [d[:2] for d in separate["decisions"]], seen
         assert np.allclose([d[2] for d in composed["decisions"]], [d[2] for d in separate["decisions"]], atol=5e7)
     assert composed["graph"].poll() is None, composed["nodes"].log("recognition")[-3000:]
 

@@ -121,7 +121,7 @@ def monitor_cmd(args) -> int:
     from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
     from gesture_hri.pipeline.summary import DecisionRecord, RunRecord
     from gesture_hri.ros import qos
-    from gesture_hri.ros.node_main import loopback_default
+    from gesture_hri.ros.node_main import executor_kind, loopback_default, make_executor
     from gesture_hri.ros.parent_watch import start_parent_watch
     from gesture_hri.ros.time import to_ns
 
@@ -158,6 +158,9 @@ def monitor_cmd(args) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     start_parent_watch(log=lambda text: print(f"[monitor] {text}", flush=True))  # SIGINT when the script dies
     node = rclpy.create_node("pipeline_monitor", start_parameter_services=False)
+    # one executor for the whole run (rclpy.spin_once(node) would add and remove the node at every call)
+    executor = make_executor(executor_kind())
+    executor.add_node(node)
     record = RunRecord(rate=args.rate, source=f"bag {args.bag}" if args.bag else "live input",
                        expected_frames=expected_frames)
 
@@ -218,7 +221,7 @@ def monitor_cmd(args) -> int:
             if time.monotonic() > next_report:
                 log("waiting for: " + "; ".join(missing))
                 next_report += 5.0
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         if rc == 0 and not stop["flag"]:
             start_at = 0.0 if args.live else time.time() + args.start_delay
             record.start_wall_ns = int(start_at * 1e9)
@@ -230,7 +233,7 @@ def monitor_cmd(args) -> int:
             end = None if args.live else start_at + duration_s / args.rate + args.settle
             drivers = [] if args.live else [(s.name, "pub", t) for s in config.drivers for t in s.publishes]
             while not stop["flag"] and (end is None or time.time() < end):
-                rclpy.spin_once(node, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
                 if drivers and time.time() >= start_at:
                     late = missing_endpoints(node, drivers)
                     if late:
@@ -241,14 +244,15 @@ def monitor_cmd(args) -> int:
         if stop["flag"] and not args.live:  # TERM / Ctrl-C (for a live run: its normal end)
             started = record.start_wall_ns and time.time_ns() >= record.start_wall_ns
             record.interrupted = "during_replay" if started else "before_replay"
-        drain(node, record)
+        drain(executor, record)
         record.end_ns = time.time_ns()
         failure = run_dir / FAILURE_FILE
         if failure.exists():
             record.failure = failure.read_text().strip()
         if rc == 0 and not args.no_image:
-            save_scene(node, run_dir / "final_scene.png", log)
+            save_scene(node, executor, run_dir / "final_scene.png", log)
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     if rc == 0 or record.decisions or record.tool:
@@ -256,20 +260,17 @@ def monitor_cmd(args) -> int:
     return rc
 
 
-def drain(node, record, limit_s: float = 2.0) -> None:
+def drain(executor, record, limit_s: float = 2.0) -> None:
     """Catch up with what is still queued when the run stops (a loaded machine lets the
     monitor fall behind): spin until a tool pose stamped after the stop has arrived."""
-    import rclpy
-
     stop_ns = time.time_ns()
     deadline = time.monotonic() + limit_s
     while record.tool and record.tool[-1][0] < stop_ns and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.05)
 
 
-def save_scene(node, path: Path, log, timeout: float = 5.0) -> bool:
+def save_scene(node, executor, path: Path, log, timeout: float = 5.0) -> bool:
     """Ask iiwa_sim (/save_image) for a PNG of the scene."""
-    import rclpy
     from gesture_hri_msgs.srv import SaveImage
 
     client = node.create_client(SaveImage, "/save_image")
@@ -277,7 +278,7 @@ def save_scene(node, path: Path, log, timeout: float = 5.0) -> bool:
         log("no /save_image service: no final scene image")
         return False
     future = client.call_async(SaveImage.Request(path=str(path.resolve())))
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    executor.spin_until_future_complete(future, timeout_sec=timeout)
     result = future.result()
     if result is None or not result.success:
         log(f"final scene image failed: {result.message if result else 'no answer'}")

@@ -22,12 +22,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from gesture_hri_msgs.msg import ServoStatus
 from gesture_hri_msgs.srv import SaveImage
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
@@ -235,15 +235,16 @@ class IiwaSim(Node):
         step = self.controller.step(self.command, now, dt)
         self.sim.step(step.q, step.qdot)
         stamp = from_ns(int(now * 1e9))
-        joints = JointState()
-        joints.header.stamp = stamp
-        joints.header.frame_id = self.params.base_frame
-        joints.name = self.model.joint_names
-        joints.position = step.q.tolist()
-        joints.velocity = step.qdot.tolist()
-        self.joint_pub.publish(joints)
-        self.pose_pub.publish(self.pose_message(stamp, self.controller.tool_pose.translation,
-                                                Rotation.from_matrix(self.controller.tool_pose.rotation).as_quat()))
+        if self.joint_pub.get_subscription_count():  # none in the pipeline: no message to build every period
+            joints = JointState()
+            joints.header.stamp = stamp
+            joints.header.frame_id = self.params.base_frame
+            joints.name = self.model.joint_names
+            joints.position = step.q.tolist()
+            joints.velocity = step.qdot.tolist()
+            self.joint_pub.publish(joints)
+        tool = self.controller.tool_pose
+        self.pose_pub.publish(self.pose_message(stamp, tool.translation, pin.Quaternion(tool.rotation).coeffs()))
         self.publish_status(step.code, step.message)
         if now - self._last_object_time >= self.object_period:
             self._last_object_time = now
