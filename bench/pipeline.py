@@ -13,7 +13,7 @@ understates the load during the replay itself; the whole graph's CPU is also giv
 per second of replay.
 
     .venv/bin/python bench/pipeline.py [--modes separate composed] [--rates 1 5 10 20]
-        [--executor events|single] [--fusion-policy nearest|latest] [--models models] [--out DIR]
+        [--executor events|single] [--fusion-policy nearest|latest] [--start-delay S] [--models models] [--out DIR]
 """
 import argparse
 import json
@@ -67,7 +67,7 @@ def run_once(mode: str, rate: float, scenario: Path, args, run_dir: Path) -> dic
     if args.executor:
         env["GESTURE_HRI_EXECUTOR"] = args.executor
     cmd = [str(REPO / "scripts" / "run_pipeline.sh"), "--scenario", str(scenario), "--rate", str(rate),
-           "--models", args.models, "--run-dir", str(run_dir), "--no-image"]
+           "--models", args.models, "--run-dir", str(run_dir), "--no-image", "--start-delay", str(args.start_delay)]
     cmd += ["--composed"] if mode == "composed" else []
     cmd += ["--set", f"fusion:policy:={args.fusion_policy}"] if args.fusion_policy else []
     load_before = os.getloadavg()
@@ -108,14 +108,25 @@ def decided(result) -> list[str]:
     return result["summary"]["gestures"]["decided"]
 
 
+def equal(r: dict, reference: dict) -> str:
+    """Whether ``r`` decided what ``reference`` did ("no decisions" when neither decided anything: no evidence)."""
+    if not decided(reference) and not decided(r):
+        return "no decisions"
+    return "yes" if decided(r) == decided(reference) else "NO"
+
+
+def held(r: dict, reference: dict) -> bool:
+    """No frame dropped, and the reference's decisions (there were some)."""
+    return r["summary"]["frames"].get("dropped_frames", 1) == 0 and equal(r, reference) == "yes"
+
+
 def report(r: dict, reference: dict | None, separate: dict | None) -> None:
     s = r["summary"]
     lat, frames = s["latency"], s["frames"]
     print(f"\n{r['mode']} {r['rate']:g}x ({r['replay_s']:.1f} s replay; load average {r['load_before'][0]:.1f} "
           f"before, {r['load_after'][0]:.1f} after): decided {' '.join(decided(r))}")
-    same = "reference" if reference is None else ("yes" if decided(r) == decided(reference) else "NO")
-    vs = "" if separate is None else f"; equal to separate at {r['rate']:g}x: " + \
-        ("yes" if decided(r) == decided(separate) else "NO")
+    same = "reference" if reference is None else equal(r, reference)
+    vs = "" if separate is None else f"; equal to separate at {r['rate']:g}x: {equal(r, separate)}"
     print(f"  correct {s['gestures'].get('true_positives', 0)}/{s['gestures'].get('events', 0)}, dropped frames "
           f"{frames.get('dropped_frames')} of {frames['expected_glove_frames']}; decisions equal to "
           f"{r['mode']} {r.get('reference_rate', r['rate']):g}x: {same}{vs}")
@@ -138,6 +149,9 @@ def main(argv=None) -> int:
                         help="GESTURE_HRI_EXECUTOR of every node (default: the nodes' default)")
     parser.add_argument("--fusion-policy", choices=["nearest", "latest"], default=None,
                         help="fusion's policy parameter (default: the node's default)")
+    parser.add_argument("--start-delay", type=float, default=5.0,
+                        help="run_pipeline.sh --start-delay: s from the graph up to the first frame (raise it on a "
+                             "loaded machine, where the drivers start slowly and miss the first frames)")
     parser.add_argument("--models", default=str(REPO / "models"))
     parser.add_argument("--domain", type=int, default=64)
     parser.add_argument("--out", default=None, help="keep the run directories here")
@@ -163,8 +177,7 @@ def main(argv=None) -> int:
     print(f"\nagainst the targets (each mode's reference rate {args.rates[0]:g}x):")
     for mode, runs in results.items():
         ref = runs[0]
-        held = [r["rate"] for r in runs
-                if r["summary"]["frames"].get("dropped_frames", 1) == 0 and decided(r) == decided(ref)]
+        rates = [r["rate"] for r in runs if held(r, ref)]
         lat = ref["summary"]["latency"]
         motion, decision = lat["frame_to_motion"]["p99_ms"], lat["frame_to_decision"]["p99_ms"]
         cpu = sum(v for k, v in ref["cpu_percent"].items() if k != "monitor")
@@ -172,7 +185,7 @@ def main(argv=None) -> int:
               f"(target <= {TARGETS['motion_p99_ms']:g}); frame -> decision p99 "
               f"{decision if decision is None else round(decision, 1)} ms (target <= "
               f"{TARGETS['decision_p99_ms'][mode]:g}); graph CPU {cpu:.0f} % of a core (target <= "
-              f"{TARGETS['cpu_1x'][mode]:g}); rates held {held}, fastest {max(held) if held else None}x "
+              f"{TARGETS['cpu_1x'][mode]:g}); rates held {rates}, fastest {max(rates) if rates else None}x "
               f"(target >= {TARGETS['rate_held'][mode]:g}x)")
     (out / "bench_pipeline.json").write_text(json.dumps(
         [{k: v for k, v in r.items() if k != "summary"} | {"latency": r["summary"]["latency"],

@@ -7,7 +7,6 @@
   and the other nodes of the group are closed.
 """
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -247,10 +246,19 @@ def cmdline(process) -> list[str]:
         return []
 
 
-def start_script(tmp_path, *args):
+LIGHT_GROUP = """
+nodes:
+  - {name: segmentation, params: params/segmentation.yaml, publishes: [/motion/state], subscribes: [/hand/frame]}
+  - {name: fusion, publishes: [/hand/frame], subscribes: [/glove/raw]}
+groups:
+  light: [segmentation, fusion]
+"""
+
+
+def start_script(tmp_path, *args, pipeline_text=ROBOT_GROUP):
     tmp_path.mkdir(parents=True, exist_ok=True)
-    pipeline = tmp_path / "robot_group.yaml"
-    pipeline.write_text(ROBOT_GROUP)
+    pipeline = tmp_path / "pipeline.yaml"
+    pipeline.write_text(pipeline_text)
     env = dict(ros_env(fresh_domain_id()))
     return subprocess.Popen([str(SCRIPT), "--pipeline", str(pipeline), "--run-dir", str(tmp_path / "run"),
                              "--composed", "--no-image", "--live", *args], env=env, stdout=subprocess.PIPE,
@@ -280,11 +288,11 @@ def test_composed_script_comes_up_stops_on_term_and_names_a_node_that_fails(tmp_
     log = (run_dir / "logs" / "robot.log").read_text()
     assert "[iiwa_sim]" in log and "[task_manager]" in log and "fusion counters at exit" in log, log[-3000:]
     # a node of the group that cannot start: reported by name, like a dead process
-    proc = start_script(tmp_path / "bad", "--set", "fusion:policy:=newest")
+    proc = start_script(tmp_path / "bad", "--set", "fusion:policy:=newest", pipeline_text=LIGHT_GROUP)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, out + err
-    assert "node 'fusion' (in group 'robot': iiwa_sim task_manager fusion) died (exit status 1)" in err, err
+    assert "node 'fusion' (in group 'light': segmentation fusion) died (exit status 1)" in err, err
     assert "fusion: error: fusion policy 'newest'" in err  # the log tail
+    assert "segmentation counters at exit" in err  # the other node of the group was closed
     failure = json.loads((tmp_path / "bad" / "run" / "summary.json").read_text())["failure"]
-    assert "fusion" in failure and "robot" in failure
-    assert os.path.exists(tmp_path / "bad" / "run" / "logs" / "robot.log")
+    assert "fusion" in failure and "light" in failure

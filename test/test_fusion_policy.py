@@ -45,10 +45,15 @@ def test_policy_is_checked():
 
 
 def test_offline_fusion_of_a_stream_with_each_policy():
-    from gesture_hri.online.offline import fuse_stream
-    from gesture_hri.stream.compose import compose
+    from types import SimpleNamespace
 
-    stream = compose({"name": "policy", "subjects": [1], "seed": 1, "sequence": [{"static": "SG1", "hold_s": 1.0}]})
+    from gesture_hri.online.offline import fuse_stream
+
+    rng = np.random.default_rng(0)  # 1 s of glove (100 Hz) and tracker (120 Hz, 3 ms late) frames with 1 ms jitter
+    glove_stamps = (np.arange(100) * 10 * MS + rng.uniform(-1, 1, 100) * MS).astype(np.int64)
+    tracker_stamps = (3 * MS + np.arange(120) * 1e9 / 120 + rng.uniform(-1, 1, 120) * MS).astype(np.int64)
+    stream = SimpleNamespace(glove_stamps=glove_stamps, glove=rng.uniform(0, 255, (100, 22)),
+                             tracker_stamps=tracker_stamps, tracker=rng.normal(size=(120, 6)))
     nearest, latest = fuse_stream(stream, policy="nearest"), fuse_stream(stream, policy="latest")
     assert len(nearest) == len(latest) == len(stream.glove_stamps)
     assert not nearest.stale.any()
