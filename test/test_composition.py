@@ -18,7 +18,7 @@ import numpy as np
 import psutil
 import pytest
 
-from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
+from gesture_hri.pipeline.config import load_pipeline
 from gesture_hri.ros.graph import REPO, NodeProcesses, Probe, fresh_domain_id, ros_env, wait_until
 from gesture_hri.ros.node_main import FAILED_LINE
 
@@ -67,23 +67,6 @@ def test_nodes_command_prints_the_groups_with_the_overrides_of_their_nodes(capsy
     assert list(lines) == ["robot", "recognition"]
     assert "task_manager:jog_hold_time:=2.0" in lines["robot"] and "fusion:policy:=latest" in lines["recognition"]
     assert "fusion:policy:=latest" not in lines["robot"]
-
-
-def test_group_errors_name_the_file_and_the_group(tmp_path):
-    nodes = "nodes: [{name: fusion}, {name: decision}]\n"
-    cases = {
-        "groups: [fusion]": "expected a mapping",
-        "groups: {g: [fusion, iiwa_sim]}": "'iiwa_sim' is not one of the pipeline's nodes",
-        "groups: {g: [fusion], h: [fusion]}": "already in group 'g'",
-        "groups: {g: []}": "non-empty list",
-        "groups: {fusion: [decision]}": "may not have a node's name",
-    }
-    for text, expected in cases.items():
-        path = tmp_path / "bad.yaml"
-        path.write_text(nodes + text)
-        with pytest.raises(PipelineConfigError, match="bad.yaml") as info:
-            load_pipeline(path)
-        assert expected in str(info.value), (text, str(info.value))
 
 
 # -- the recognition group against separate processes --------------------------------------------------------

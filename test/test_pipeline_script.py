@@ -44,6 +44,11 @@ def test_pipeline_file_errors_name_the_file_and_the_field(tmp_path):
         "nodes: [{name: fusion, colour: red}]": "unknown field",
         "nodes: [{name: fusion}, {name: fusion}]": "listed twice",
         "drivers: []": "non-empty 'nodes'",
+        "nodes: [{name: fusion}]\ngroups: [fusion]": "expected a mapping",
+        "nodes: [{name: fusion}]\ngroups: {g: [fusion, iiwa_sim]}": "'iiwa_sim' is not one of the pipeline's nodes",
+        "nodes: [{name: fusion}]\ngroups: {g: [fusion], h: [fusion]}": "already in group 'g'",
+        "nodes: [{name: fusion}]\ngroups: {g: []}": "non-empty list",
+        "nodes: [{name: fusion}, {name: decision}]\ngroups: {fusion: [decision]}": "may not have a node's name",
     }
     for text, expected in cases.items():
         path = tmp_path / "bad.yaml"
