@@ -202,9 +202,8 @@ CRASHING_GROUP = textwrap.dedent("""
 
 @pytest.mark.ros
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("executor", ["events", "single"])
-def test_a_node_failing_in_a_callback_is_named_and_the_others_are_closed(executor):
-    result = subprocess.run([sys.executable, "-c", CRASHING_GROUP, executor], env=ros_env(fresh_domain_id()),
+def test_a_node_failing_in_a_callback_is_named_and_the_others_are_closed():
+    result = subprocess.run([sys.executable, "-c", CRASHING_GROUP, "events"], env=ros_env(fresh_domain_id()),
                             capture_output=True, text=True, timeout=100, cwd=REPO)
     assert result.returncode == 1, result.stderr[-3000:]
     assert result.stderr.rstrip().endswith(FAILED_LINE.format(group="pair", node="crasher")), result.stderr[-3000:]

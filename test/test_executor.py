@@ -50,11 +50,12 @@ def test_failing_node_is_the_innermost_node_in_the_traceback():
         assert failing_node(exc, []) is None
 
 
-def test_run_rejects_an_unknown_executor():
-    result = subprocess.run([sys.executable, "-m", "gesture_hri.cli.main", "run", "fusion"], cwd=REPO,
-                            env=dict(ros_env(fresh_domain_id()), **{EXECUTOR_ENV: "fast"}), capture_output=True,
-                            text=True, timeout=60)
-    assert result.returncode == 1 and "fusion: error: executor 'fast'" in result.stderr, result.stderr
+def test_run_rejects_an_unknown_executor_before_starting_anything(monkeypatch, capsys):
+    from gesture_hri.cli.main import main as cli_main
+
+    monkeypatch.setenv(EXECUTOR_ENV, "fast")
+    assert cli_main(["run", "fusion"]) == 1
+    assert "fusion: error: executor 'fast': expected one of events, single" in capsys.readouterr().err
 
 
 @pytest.mark.ros
