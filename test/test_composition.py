@@ -24,15 +24,6 @@ from gesture_hri.ros.node_main import FAILED_LINE
 
 SCRIPT = REPO / "scripts" / "run_pipeline.sh"
 RECOGNITION = ("fusion", "segmentation", "sg_classifier", "dg_classifier", "decision")
-SCENARIO = {
-    "name": "composition", "subjects": [6], "dg_subjects": [105], "seed": 4,
-    "start": {"position_cm": [90.0, -10.0, 10.0], "yaw_deg": -80.0},
-    "transition": {"rest_after_dynamic_s": [0.3, 0.5]},
-    "sequence": [{"idle": 0.8}, {"static": "SG2", "hold_s": 1.5}, {"dynamic": "DG3"},
-                 {"static": "SG7", "hold_s": 1.5}, {"static": "SG24", "hold_s": 1.2}, {"idle": 0.8}],
-}
-
-
 def gh_command(cmd: list[str]) -> list[str]:
     """A ``gesture-hri ...`` command line with this interpreter (as NodeProcesses starts nodes)."""
     assert cmd[0] == "gesture-hri"
@@ -76,6 +67,7 @@ def bag_and_models(tmp_path_factory):
     from gesture_hri.stream.compose import compose
     from gesture_hri.stream.stream_bag import write_stream_bag
     from graph_models import train_small_models
+    from test_recognition_graph import SCENARIO  # (its stream without the tracker dropout)
 
     stream = compose(SCENARIO)
     bag = tmp_path_factory.mktemp("bag") / "stream"
@@ -154,7 +146,7 @@ def runs(bag_and_models, tmp_path_factory):
 def test_recognition_group_decides_as_separate_processes(runs):
     separate, composed = runs["separate"], runs["composed"]
     seen = {mode: {k: r[k] for k in ("decisions", "frames", "n")} for mode, r in runs.items()}
-    assert len(separate["decisions"]) >= 2, seen
+    assert len(separate["decisions"]) >= 4, seen
     if separate["frames"] == composed["frames"] == separate["n"]:
         assert composed["decisions"] == separate["decisions"]
     else:  # a frame lost (best-effort sensor QoS on a loaded machine) may move a decision by a frame or two
