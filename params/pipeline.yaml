@@ -40,6 +40,10 @@ drivers:
     publishes: [/glove/raw, /ground_truth]
   - name: tracker_driver
     publishes: [/tracker/pose]
+operator:   # run_pipeline.sh --operator TASK: the simulated operator in place of the drivers
+  name: operator
+  publishes: [/glove/raw, /tracker/pose, /ground_truth, /operator/events]
+  subscribes: [/tool_pose, /task/state, /gripper/grasped]
 groups:
   recognition: [fusion, segmentation, sg_classifier, dg_classifier, decision]
   robot: [iiwa_sim, task_manager]

@@ -68,6 +68,7 @@ class PipelineConfig:
     source: str = ""
     root: Path = field(default=REPO_ROOT)
     groups: tuple[GroupSpec, ...] = ()
+    operator: NodeSpec | None = None  # the simulated operator, in place of the drivers (run_pipeline.sh --operator)
 
     def processes(self, composed: bool = False) -> list[NodeSpec | GroupSpec]:
         """What to start, in order: every node, or (composed) each group in place of its first node and
@@ -83,8 +84,27 @@ class PipelineConfig:
                 out.append(group)
         return out
 
+    def without_recognition(self) -> "PipelineConfig":
+        """The graph for perfect recognition: without the nodes that feed /gesture/decision (the operator
+        publishes the decisions itself)."""
+        upstream, topics = set(), {"/gesture/decision"}
+        while True:
+            more = {s.name for s in self.nodes if set(s.publishes) & topics} - upstream
+            if not more:
+                break
+            upstream |= more
+            topics |= {t for s in self.nodes if s.name in more for t in s.subscribes}
+        operator = self.operator
+        if operator is not None:
+            operator = NodeSpec(operator.name, operator.params, operator.models,
+                                tuple(dict.fromkeys(operator.publishes + ("/gesture/decision",))), operator.subscribes)
+        nodes = tuple(s for s in self.nodes if s.name not in upstream)
+        groups = tuple(GroupSpec(g.name, tuple(s for s in g.nodes if s in nodes)) for g in self.groups)
+        return PipelineConfig(nodes, self.drivers, self.source, self.root, tuple(g for g in groups if g.nodes),
+                              operator)
+
     def node(self, name: str) -> NodeSpec:
-        for spec in self.nodes + self.drivers:
+        for spec in self.nodes + self.drivers + ((self.operator,) if self.operator else ()):
             if spec.name == name:
                 return spec
         raise KeyError(f"{self.source}: no node {name!r}")
@@ -140,7 +160,7 @@ def load_pipeline(path: str | Path | None = None, root: str | Path = REPO_ROOT) 
         raise PipelineConfigError(f"{path}: not valid YAML ({exc})") from None
     if not isinstance(data, dict) or not isinstance(data.get("nodes"), list) or not data["nodes"]:
         raise PipelineConfigError(f"{path}: expected a mapping with a non-empty 'nodes' list")
-    unknown = set(data) - {"nodes", "drivers", "groups"}
+    unknown = set(data) - {"nodes", "drivers", "groups", "operator"}
     if unknown:
         raise PipelineConfigError(f"{path}: unknown field(s) {sorted(unknown)}")
     root = Path(root)
@@ -148,11 +168,13 @@ def load_pipeline(path: str | Path | None = None, root: str | Path = REPO_ROOT) 
     nodes = tuple(_node(e, f"{path.name}: nodes[{i}]", root, known) for i, e in enumerate(data["nodes"]))
     drivers = tuple(_node(e, f"{path.name}: drivers[{i}]", root, known)
                     for i, e in enumerate(data.get("drivers") or []))
+    operator = _node(data["operator"], f"{path.name}: operator", root, known) if data.get("operator") else None
     names = [s.name for s in nodes + drivers]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise PipelineConfigError(f"{path}: node(s) listed twice: {duplicates}")
-    return PipelineConfig(nodes, drivers, str(path), root, _groups(data.get("groups"), path.name, nodes))
+    return PipelineConfig(nodes, drivers, str(path), root, _groups(data.get("groups"), path.name, nodes),
+                          operator)
 
 
 def _groups(value, where: str, nodes: tuple[NodeSpec, ...]) -> tuple[GroupSpec, ...]:

@@ -2,7 +2,8 @@
 
 A robot is named by a :class:`RobotSpec`: the URDF (``pybullet_data:<relative path>``,
 ``example_robot_data:<relative path>`` or a plain file path), the flange link, a tool
-offset from the flange and a home configuration. :data:`ROBOTS` lists the built-in ones;
+offset from the flange (the gripper: a cylinder of ``tool_radius`` from the flange to the tool
+point), a home configuration and the link pairs never checked against each other. :data:`ROBOTS` lists the built-in ones;
 the KUKA iiwa of pybullet_data is the default.
 """
 from dataclasses import dataclass, field
@@ -27,6 +28,8 @@ class RobotSpec:
     home: tuple = ()
     max_joint_velocity: tuple = ()
     controlled_joints: tuple = field(default=())
+    tool_radius: float = 0.03
+    self_collision_disabled: tuple = field(default=())
 
 
 ROBOTS = {
@@ -36,6 +39,14 @@ ROBOTS = {
         tool_offset=(0.0, 0.0, 0.15),
         home=(0.0, 0.55, 0.0, -1.45, 0.0, 1.15, 0.0),
         max_joint_velocity=IIWA_MAX_JOINT_VELOCITY,
+        # like an SRDF's disable_collisions: the convex hulls of link 5 and link 7 overlap in 6 % of
+        # random joint positions (2000 samples) where the real wrist's meshes do not; the other pairs
+        # never came closer than 10 cm in 3000 uniformly random joint positions (MoveIt Setup
+        # Assistant's "never in collision", with twice the largest proximity threshold as margin)
+        self_collision_disabled=(("lbr_iiwa_link_5", "lbr_iiwa_link_7"),) + tuple(
+            (f"lbr_iiwa_link_{a}", b if b == "gripper" else f"lbr_iiwa_link_{b}")
+            for a, b in ((1, 4), (1, 6), (1, 7), (1, "gripper"), (2, 6), (2, 7), (3, 6), (3, 7), (3, "gripper"),
+                         (4, 6), (4, 7), (4, "gripper"))),
     ),
     "panda": RobotSpec(
         urdf="example_robot_data:panda_description/urdf/panda.urdf",
