@@ -1,7 +1,8 @@
 """`gesture-hri pipeline nodes|monitor|summary`: the Python side of scripts/run_pipeline.sh.
 
 - ``nodes``: the command line of every node of params/pipeline.yaml, one per line
-  (``NAME<TAB>ARG<TAB>ARG...``), for the script to start;
+  (``NAME<TAB>ARG<TAB>ARG...``), for the script to start (``--composed``: one line per
+  group, ``gesture-hri run-group``, in place of its nodes);
 - ``monitor``: waits until every expected endpoint of the graph is matched, picks
   the replay's common ``start_at`` (written to ``<run-dir>/ready.json``), records
   what the summary needs until the replay is over (or TERM / Ctrl-C), then saves
@@ -30,6 +31,8 @@ def register(subparsers):
     p.add_argument("--pipeline", default=None, help="pipeline file (default params/pipeline.yaml)")
     p.add_argument("--models", default="models", help="models directory for the nodes marked `models: true`")
     p.add_argument("--drivers", action="store_true", help="list the drivers instead of the graph's nodes")
+    p.add_argument("--composed", action="store_true",
+                   help="one `gesture-hri run-group` line per group of the pipeline file instead of its nodes")
     p.add_argument("--operator", action="store_true", help="list the operator node instead of the graph's nodes")
     p.add_argument("--perfect", action="store_true", help="without the recognition nodes (perfect recognition)")
     p.add_argument("--task", default=None, help="operator task script: its task_manager parameters are applied")
@@ -90,14 +93,15 @@ def nodes_cmd(args) -> int:
         return 2
     for name, value in (task.task_manager.items() if task else ()):  # an explicit --set wins
         overrides.setdefault("task_manager", {}).setdefault(name, str(value))
-    specs = (config.operator,) if args.operator else config.drivers if args.drivers else config.nodes
+    specs = (config.operator,) if args.operator else config.drivers if args.drivers else \
+        config.processes(composed=args.composed)
     known = config.nodes + config.drivers + ((config.operator,) if config.operator else ())
     unknown = set(overrides) - {s.name for s in known}
     if unknown:
         print(f"error: --set names node(s) not in {config.source}: {sorted(unknown)}", file=sys.stderr)
         return 2
     for spec in specs:
-        print("\t".join([spec.name, *spec.command(args.models, overrides.get(spec.name))]))
+        print("\t".join([spec.name, *spec.command(args.models, overrides)]))
     return 0
 
 
@@ -150,7 +154,7 @@ def monitor_cmd(args) -> int:
     from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
     from gesture_hri.pipeline.summary import DecisionRecord, RunRecord
     from gesture_hri.ros import qos
-    from gesture_hri.ros.node_main import loopback_default
+    from gesture_hri.ros.node_main import executor_kind, loopback_default, make_executor
     from gesture_hri.ros.parent_watch import start_parent_watch
     from gesture_hri.ros.time import to_ns
 
@@ -193,6 +197,9 @@ def monitor_cmd(args) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     start_parent_watch(log=lambda text: print(f"[monitor] {text}", flush=True))  # SIGINT when the script dies
     node = rclpy.create_node("pipeline_monitor", start_parameter_services=False)
+    # one executor for the whole run (rclpy.spin_once(node) would add and remove the node at every call)
+    executor = make_executor(executor_kind())
+    executor.add_node(node)
     source = f"bag {args.bag}" if args.bag else f"operator, task {args.operator}" + (
         " (perfect recognition)" if args.perfect else "") if args.operator else "live input"
     record = RunRecord(rate=args.rate, source=source, expected_frames=expected_frames)
@@ -269,7 +276,7 @@ def monitor_cmd(args) -> int:
             if time.monotonic() > next_report:
                 log("waiting for: " + "; ".join(missing))
                 next_report += 5.0
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         if rc == 0 and not stop["flag"]:
             start_at = 0.0 if args.live else time.time() + args.start_delay
             record.start_wall_ns = int(start_at * 1e9)
@@ -283,7 +290,7 @@ def monitor_cmd(args) -> int:
             drivers = [] if args.live else [(s.name, "pub", t) for s in inputs for t in s.publishes]
             done_seen = False
             while not stop["flag"] and (end is None or time.time() < end):
-                rclpy.spin_once(node, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
                 if args.operator and not done_seen and any(e["event"] == "task_done" for e in record.operator_events):
                     done_seen, end = True, min(end, time.time() + args.settle)
                 if drivers and time.time() >= start_at and not args.operator:  # the operator starts when ready
@@ -296,7 +303,7 @@ def monitor_cmd(args) -> int:
         if stop["flag"] and not args.live:  # TERM / Ctrl-C (for a live run: its normal end)
             started = record.start_wall_ns and time.time_ns() >= record.start_wall_ns
             record.interrupted = "during_replay" if started else "before_replay"
-        drain(node, record)
+        drain(executor, record)
         record.end_ns = time.time_ns()
         if record.operator_events:  # the operator's own start (later than start_at when it was slow to load)
             record.start_wall_ns = int(record.operator_events[0].get("start_ns", record.start_wall_ns))
@@ -304,8 +311,9 @@ def monitor_cmd(args) -> int:
         if failure.exists():
             record.failure = failure.read_text().strip()
         if rc == 0 and not args.no_image:
-            save_scene(node, run_dir / "final_scene.png", log)
+            save_scene(node, executor, run_dir / "final_scene.png", log)
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     if rc == 0 or record.decisions or record.tool:
@@ -319,20 +327,17 @@ def monitor_cmd(args) -> int:
     return rc
 
 
-def drain(node, record, limit_s: float = 2.0) -> None:
+def drain(executor, record, limit_s: float = 2.0) -> None:
     """Catch up with what is still queued when the run stops (a loaded machine lets the
     monitor fall behind): spin until a tool pose stamped after the stop has arrived."""
-    import rclpy
-
     stop_ns = time.time_ns()
     deadline = time.monotonic() + limit_s
     while record.tool and record.tool[-1][0] < stop_ns and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.05)
 
 
-def save_scene(node, path: Path, log, timeout: float = 5.0) -> bool:
+def save_scene(node, executor, path: Path, log, timeout: float = 5.0) -> bool:
     """Ask iiwa_sim (/save_image) for a PNG of the scene."""
-    import rclpy
     from gesture_hri_msgs.srv import SaveImage
 
     client = node.create_client(SaveImage, "/save_image")
@@ -340,7 +345,7 @@ def save_scene(node, path: Path, log, timeout: float = 5.0) -> bool:
         log("no /save_image service: no final scene image")
         return False
     future = client.call_async(SaveImage.Request(path=str(path.resolve())))
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    executor.spin_until_future_complete(future, timeout_sec=timeout)
     result = future.result()
     if result is None or not result.success:
         log(f"final scene image failed: {result.message if result else 'no answer'}")
