@@ -1,6 +1,5 @@
 """Shared fixtures: DDS on loopback and a fresh ROS domain per test."""
 import os
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -66,18 +65,33 @@ def static_set():
         return generate_static(seed=0)
 
 
+def graph_test_models(role, seed, online):
+    """The deployed SG model (the whole-graph tests decide static gestures of trained subjects) and small,
+    fast DG models of the deployed kinds (their streams hold no dynamic gesture that must be recognised)."""
+    from gesture_hri.recognition.full_models import FullGestureClassifier
+    from gesture_hri.recognition.online_sequence import SequenceNetClassifier
+    from gesture_hri.recognition.training import make_deployable
+
+    if role == "sg":
+        return make_deployable("sg", seed)
+    if role == "dg_online":
+        return SequenceNetClassifier("lstm", dense=16, hidden=16, epochs=2, lr=3e-3, seed=seed)
+    return FullGestureClassifier("ci", "lr", seed=seed)
+
+
 @pytest.fixture(scope="session")
 def deployed_models_dir(tmp_path_factory):
-    """Deployable models for the whole-graph tests, trained at most once per test session:
-    $GESTURE_HRI_TEST_MODELS, else the repository's models if trained, else models trained here on
-    clean samples (the graph is under test there; training on segmented streams has its own tests)."""
+    """A models directory for the whole-graph tests, made at most once per test session:
+    $GESTURE_HRI_TEST_MODELS, else the repository's models if trained, else models written here by
+    `train_deployable` (the code of `gesture-hri train`) on clean samples with `graph_test_models`."""
     from gesture_hri.data.sources import default_models_dir
+    from gesture_hri.recognition.training import train_deployable
 
     repo = Path(__file__).resolve().parents[1]
     explicit = os.environ.get("GESTURE_HRI_TEST_MODELS")
     path = Path(explicit) if explicit else repo / default_models_dir()
     if not (path / "deployed.json").is_file():
         path = tmp_path_factory.mktemp("deployed") / "models"
-        subprocess.run([str(repo / ".venv" / "bin" / "gesture-hri"), "train", "--out", str(path), "--no-progress",
-                        "--no-segmented"], check=True, cwd=repo, timeout=600)
+        train_deployable(None, path, seed=0, progress=False, log=lambda *_: None, make_model=graph_test_models,
+                         segmented=False)
     return path

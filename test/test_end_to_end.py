@@ -5,8 +5,9 @@
 - a node killed mid-run: the robot halts and the script names the node and exits non-zero.
 
 Models: $GESTURE_HRI_TEST_MODELS, else models/ (models-synthetic/ without the UC2017 files: the
-stream is then composed on the SYNTHETIC static set), trained there with `gesture-hri train` if
-missing, as scripts/run_pipeline.sh would. Latencies are measured by bench/pipeline.py and
+stream is then composed on the SYNTHETIC static set) if trained, else the session's models of
+`deployed_models_dir` (test/conftest.py: the deployed SG model, small DG models; these streams
+hold static gestures only). Latencies are measured by bench/pipeline.py and
 bench/robot.py, not asserted here.
 """
 import json

@@ -117,6 +117,7 @@ class Decision(Node):
             msg.segment_id = int(d.segment_id)
             msg.early = bool(d.early)
             msg.elapsed_frames = int(d.elapsed_frames)
+            msg.decided_at = self.get_clock().now().to_msg()
             self.pub.publish(msg)
             self.decisions += 1
             self.get_logger().info(f"decision {d.label} ({d.score:.3f}) segment {d.segment_id}"

@@ -138,6 +138,7 @@ class Operator(Node):
                 msg = GestureDecision(label=d.label, kind=GestureDecision.DYNAMIC if d.kind == "dynamic"
                                       else GestureDecision.STATIC, score=1.0)
                 msg.header.stamp = self.stamp(d.t)
+                msg.decided_at = self.get_clock().now().to_msg()
                 self.decision_pub.publish(msg)
         if self.done_at is not None and self.exit_when_done and t > self.done_at + self.linger:
             self.get_logger().info("task done: exiting")

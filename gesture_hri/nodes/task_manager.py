@@ -10,9 +10,10 @@ Publishes
   ``servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable) at ``command_rate`` while a motion
   gesture is active (and at once on each decision); ``gripper/command`` (std_msgs/Bool,
   reliable); ``task/state`` (gesture_hri_msgs/TaskState, latched) on every change and at 1 Hz.
-A decision acted on later than ``decision_timeout`` after it was published (its DDS source
-timestamp: e.g. queued by the reliable transport while a link was down, and delivered when it came
-back) is dropped and counted, never executed late (docs/deployment.md).
+A decision acted on later than ``decision_timeout`` after it was published (its ``decided_at``:
+e.g. queued by the reliable transport while a link was down, and delivered when it came back) is
+dropped and counted, never executed late (docs/deployment.md) - except a stop, which is always
+safe to execute, late or not.
 The mapping is the ``gestures.<command>`` parameters (lists of labels); see
 :mod:`gesture_hri.robot.task_logic` for the commands and the state machine.
 Parameters: :func:`schema` (one table); the writable ones are validated when set and apply at
@@ -40,7 +41,7 @@ from gesture_hri.robot.task_logic import COMMANDS, DEFAULT_GESTURES, TaskConfig,
 from gesture_hri.ros import qos
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import Param, declare_schema, parameter_values
-from gesture_hri.ros.time import from_ns, to_sec
+from gesture_hri.ros.time import from_ns, to_ns, to_sec
 
 _TASK = TaskConfig()
 # Writable parameters: each a TaskConfig field, validated by TaskConfig when set and applied at once.
@@ -81,8 +82,8 @@ def schema() -> tuple:
         Param("servo_timeout", 60.0, "s to wait at start-up for the servo node's parameters", (0.1, 3600.0),
               read_only=True),
         Param("command_rate", 50.0, "Hz; rate of jog twists while a gesture is active", (1.0, 1000.0), read_only=True),
-        Param("decision_timeout", 0.5, "s; a decision acted on later than this after it was published (DDS source "
-              "time; the hosts' clocks must agree) is dropped and counted", (0.01, 60.0)),
+        Param("decision_timeout", 0.5, "s; a decision acted on later than this after it was published (its "
+              "decided_at; the hosts' clocks must agree) is dropped and counted, a stop excepted", (0.01, 60.0)),
         *(Param(name, default(name), description, range_) for name, description, range_ in _CONFIG_PARAMS),
         *(Param(f"{_GESTURE_PREFIX}{command}", list(DEFAULT_GESTURES[command]), f"gesture labels that trigger {command}")
           for command in COMMANDS),
@@ -166,9 +167,11 @@ class TaskManager(Node):
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def on_decision(self, msg: GestureDecision, info):
-        age = (time.time_ns() - info["source_timestamp"]) * 1e-9
-        if age > self.decision_timeout:
+    def on_decision(self, msg: GestureDecision):
+        # decided_at rather than the DDS source timestamp: rclpy's EventsExecutor gives no message info
+        decided_ns = to_ns(msg.decided_at)
+        age = (self.get_clock().now().nanoseconds - decided_ns) * 1e-9 if decided_ns else 0.0
+        if age > self.decision_timeout and self.logic.labels.get(msg.label) != "stop":
             since_line = self.late.add("late_decision", time.monotonic())
             if since_line is not None:
                 self.get_logger().warning(f"dropped decision {msg.label} x{since_line}: acted on {age:.3f} s after it "

@@ -88,7 +88,7 @@ def main(argv=None) -> int:
                     now = time.time_ns()
                     msg = GestureDecision(label=label, kind=GestureDecision.STATIC, score=1.0,
                                           segment_id=counter["n"])
-                    msg.header.stamp = from_ns(now)
+                    msg.header.stamp = msg.decided_at = from_ns(now)
                     pub.publish(msg)
                     _emit("fed", label=label, id=counter["n"], stamp=now)
                     counter["n"] += 1
