@@ -31,7 +31,7 @@ def sample_messages(k: int) -> dict:
     return {
         "gesture_hri_msgs/msg/GestureDecision": M["GestureDecision"](
             header=header(nanosec=k), kind=1, label=f"DG{k % 10 + 1}", score=np.float32(0.75), segment_id=k,
-            early=bool(k % 2), elapsed_frames=40 + k),
+            early=bool(k % 2), elapsed_frames=40 + k, decided_at=time_(1_700_000_001, k)),
         "gesture_hri_msgs/msg/GestureScores": M["GestureScores"](
             header=header(nanosec=k), kind=0, class_names=[f"SG{i}" for i in range(1, 25)],
             scores=rng.dirichlet(np.ones(24)).astype(np.float32), segment_id=k, elapsed_frames=1, final=True,
