@@ -105,15 +105,27 @@ def test_the_real_interface_watch_counts_frames_of_the_test_subnet_and_rtps_only
     assert not match(b"\x00" * 12 + b"\x86\xdd" + b"\x00" * 60, subnet)  # IPv6
 
 
-def test_run_hosts_without_root_says_so_and_changes_nothing(tmp_path):
+def _others_can_run(path: Path) -> bool:
+    """Whether a user other than the owner can reach and run ``path`` (every parent directory searchable)."""
+    return all(p.stat().st_mode & 0o001 for p in path.parents) and path.stat().st_mode & 0o005 == 0o005
+
+
+@pytest.mark.parametrize("who", ["nobody", "root without capabilities"])
+def test_run_hosts_without_root_says_so_and_changes_nothing(tmp_path, who):
     if os.geteuid() != 0:
-        pytest.skip("runs the script as nobody from root")
-    result = subprocess.run(["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", str(SCRIPT),
-                             "--scenario", "short", "--run-dir", str(tmp_path / "run")],
+        pytest.skip("runs the script with fewer privileges than root's")
+    if who == "nobody" and not _others_can_run(SCRIPT):
+        pytest.skip(f"{SCRIPT} is not reachable by other users here (a private checkout)")
+    drop = (["--reuid=65534", "--regid=65534", "--clear-groups"] if who == "nobody"
+            else ["--bounding-set=-all", "--inh-caps=-all"])  # uid 0 without CAP_NET_ADMIN
+    before = set(netns.existing_namespaces())
+    result = subprocess.run(["setpriv", *drop, str(SCRIPT), "--scenario", "short", "--run-dir", str(tmp_path / "run")],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 4, result.stdout + result.stderr
-    assert "need root" in result.stderr and "not started" in result.stderr
+    assert "not started" in result.stderr
+    assert ("need root" if who == "nobody" else "could not build the hosts") in result.stderr
     assert not (tmp_path / "run").exists()
+    assert set(netns.existing_namespaces()) <= before, "the script left a namespace behind"
 
 
 # ---- the whole graph across hosts ----
