@@ -108,8 +108,14 @@ def test_bad_score_messages_are_dropped_counted_and_logged_throttled_and_the_nod
         scores(static, GestureScores.STATIC, ["SG1", "SG2"], [0.2, 0.8], static_segment)
         scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2", "NG"], [0.1, 0.8, 0.1], dynamic_segment, final=True)
 
-    good(5, 6)  # both topics delivered both ways before the bad messages
-    assert probe.wait_for(lambda: len(decisions) == 2, timeout=10), decisions
+    # both topics delivered both ways before the bad messages. Our publishers can see the node's subscriptions
+    # before the node has matched them (a sample sent then is lost): send again until both are decided (a
+    # segment is decided at most once per kind, so a repeat gives no second decision)
+    for _ in range(10):
+        good(5, 6)
+        if probe.wait_for(lambda: len(decisions) == 2, timeout=2):
+            break
+    assert len(decisions) == 2, decisions
     for _ in range(N_BAD):
         for names, values, kind in BAD_STATIC.values():
             scores(static, kind, names, values, 0)
