@@ -28,6 +28,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
+from gesture_hri.atomic_io import write_text_atomic  # noqa: E402
 from gesture_hri.data.synthetic import generate_dynamic  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
 from gesture_hri.recognition.enrollment import EnrollmentParams, UserSamples, enroll  # noqa: E402
@@ -118,7 +119,7 @@ def main() -> int:
                 print(json.dumps(rows[-1]), flush=True)
     print_table(rows)
     if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
+        write_text_atomic(args.json, json.dumps(rows, indent=1) + "\n")
     return 0
 
 

@@ -54,6 +54,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from enrollment import enrolment_picks, measure, unseen_users  # noqa: E402 (bench/enrollment.py)
 
+from gesture_hri.atomic_io import write_text_atomic  # noqa: E402
 from gesture_hri.cli.enroll_cmd import session_user  # noqa: E402
 from gesture_hri.cli.main import main as cli_main  # noqa: E402
 from gesture_hri.data.locate import find_data_dir, static_file  # noqa: E402
@@ -203,7 +204,7 @@ def main() -> int:
 
 def write_json(path, results) -> None:
     if path:
-        Path(path).write_text(json.dumps(results, indent=1, default=float) + "\n")
+        write_text_atomic(path, json.dumps(results, indent=1, default=float) + "\n")
 
 
 # -- enrolment (issue 9) -------------------------------------------------------------------------------------------

@@ -141,6 +141,8 @@ def report(r: dict, reference: dict | None, separate: dict | None) -> None:
 
 
 def main(argv=None) -> int:
+    from gesture_hri.atomic_io import write_text_atomic
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--modes", nargs="+", choices=["separate", "composed"], default=["separate", "composed"])
     parser.add_argument("--rates", type=float, nargs="+", default=[1.0, 5.0, 10.0, 20.0],
@@ -187,7 +189,7 @@ def main(argv=None) -> int:
               f"{TARGETS['decision_p99_ms'][mode]:g}); graph CPU {cpu:.0f} % of a core (target <= "
               f"{TARGETS['cpu_1x'][mode]:g}); rates held {rates}, fastest {max(rates) if rates else None}x "
               f"(target >= {TARGETS['rate_held'][mode]:g}x)")
-    (out / "bench_pipeline.json").write_text(json.dumps(
+    write_text_atomic(out / "bench_pipeline.json", json.dumps(
         [{k: v for k, v in r.items() if k != "summary"} | {"latency": r["summary"]["latency"],
                                                             "frames": r["summary"]["frames"], "decided": decided(r)}
          for runs in results.values() for r in runs], indent=2))

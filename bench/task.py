@@ -92,6 +92,8 @@ CONDITIONS = ("real", "perfect")
 
 
 def main(argv=None) -> int:
+    from gesture_hri.atomic_io import write_text_atomic
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", default="models-unseen-5-6-7",
                         help="models trained without --users (gesture-hri train --exclude-subjects ...)")
@@ -116,7 +118,7 @@ def main(argv=None) -> int:
                     results.append(result_of(condition, seed, args.users[seed % len(args.users)], 0, 0.0, run_dir))
         print(table(results))
         if args.json:
-            Path(args.json).write_text(json.dumps(results, indent=2))
+            write_text_atomic(args.json, json.dumps(results, indent=2))
         return 0
     if "real" in args.conditions and not (REPO / args.models / "deployed.json").exists() \
             and not (Path(args.models) / "deployed.json").exists():
@@ -137,7 +139,7 @@ def main(argv=None) -> int:
                 f"{t['repeats']} repeats, {t['wrong_commands']} wrong commands, F1 {result['f1']}"
                 if t else f"no summary (rc {result['rc']})") + f" [{result['wall_s']:.0f} s wall]", flush=True)
             if args.json:
-                Path(args.json).write_text(json.dumps(results, indent=2))
+                write_text_atomic(args.json, json.dumps(results, indent=2))
     print()
     print(table(results))
     return 0
