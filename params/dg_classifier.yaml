@@ -4,3 +4,4 @@ dg_classifier:
     models_dir: models            # written by `gesture-hri train --out models`
     buffer_frames: 64             # recent frames kept to step a block from its first frame (> detection lag)
     min_excursion_cm: 8.0         # a block is scored only once the hand moved this far from its start
+    final_online_weight: 0.5      # weight of the online model in a block's final scores (0: full-gesture model alone)

@@ -36,7 +36,7 @@ def register(subparsers):
     d.add_argument("--segmentation", default="params/segmentation.yaml", help="segmentation parameters to use")
     d.add_argument("--online-weight", type=float, default=None,
                    help="weight of the online model in a block's final scores, as the dg_classifier's "
-                        "final_online_weight (default: the node's default)")
+                        "final_online_weight (default: params/dg_classifier.yaml's, else the node's default)")
     d.add_argument("--min-early-precision", type=float, default=0.95,
                    help="fraction of early commits that must be correct (default 0.95)")
     p.set_defaults(func=run)
@@ -88,7 +88,7 @@ def run_decision(args) -> int:
     from gesture_hri.data.locate import find_data_dir, static_file
     from gesture_hri.data.uc2017 import load_static
     from gesture_hri.online.decision_calibration import cross_fitted_static, fit_decision_params, record_scores
-    from gesture_hri.online.dynamic_block import ONLINE_WEIGHT
+    from gesture_hri.online.dynamic_block import shipped_block_settings
     from gesture_hri.online.params_file import read_node_parameters
     from gesture_hri.recognition.deployed import load_deployed
     from gesture_hri.recognition.training import make_deployable
@@ -98,7 +98,10 @@ def run_decision(args) -> int:
     if len(subjects) < 3 or len(args.dg_subjects) < 2:
         raise SystemExit("calibrate --decision: needs at least 3 --subjects and 2 --dg-subjects")
     seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
-    online_weight = ONLINE_WEIGHT if args.online_weight is None else args.online_weight
+    block = shipped_block_settings()
+    if args.online_weight is not None:
+        block["online_weight"] = args.online_weight
+    online_weight = block["online_weight"]
     if not 0.0 <= online_weight <= 1.0:
         raise SystemExit(f"calibrate --decision: --online-weight must be in [0, 1], got {online_weight}")
     models = load_deployed(args.models)
@@ -110,7 +113,7 @@ def run_decision(args) -> int:
         dg_pair = [args.dg_subjects[i % len(args.dg_subjects)], args.dg_subjects[(i + 1) % len(args.dg_subjects)]]
         stream = compose(scenario_variant(scenario, seed=seed, subjects=pair, dg_subjects=dg_pair), args.data)
         fold = cross_fitted_static(models, static_set, subjects, pair, lambda: make_deployable("sg"))
-        records.append(record_scores(fold, seg, stream, fuse_stream(stream), online_weight=online_weight))
+        records.append(record_scores(fold, seg, stream, fuse_stream(stream), **block))
         names.append(f"{stream.name} (seed {seed}, subjects {pair}, DG subjects {dg_pair}, {stream.duration_s:.0f} s)")
         print(f"  recorded {names[-1]}")
     fit = fit_decision_params(records, min_early_precision=args.min_early_precision)

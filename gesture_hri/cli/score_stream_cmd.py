@@ -74,9 +74,11 @@ def decision_params(path) -> DecisionParams:
 
 def offline_decisions(models_dir, seg, dec, fused):
     """Decisions of the in-process pipeline (latency = compute time of the triggering frame), extras, segment events."""
+    from gesture_hri.online.dynamic_block import shipped_block_settings
     from gesture_hri.recognition.deployed import load_deployed
 
-    out = OnlineRecognizer(load_deployed(models_dir), seg, dec).run(fused.stamps_ns, fused.frames)
+    out = OnlineRecognizer(load_deployed(models_dir), seg, dec, **shipped_block_settings()).run(
+        fused.stamps_ns, fused.frames)
     decisions = [ScoredDecision(d.stamp_ns, d.label, d.early, t, d.segment_id)
                  for d, t in zip(out.decisions, out.processing_s)]
     return decisions, {"frames_in": len(fused), "frames_dropped": 0}, out.events

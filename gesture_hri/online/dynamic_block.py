@@ -50,6 +50,17 @@ ONLINE_WEIGHT = 0.5  # weight of the online model in a block's final scores (cho
 _PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm
 
 
+def shipped_block_settings() -> dict:
+    """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight) of the shipped
+    params/dg_classifier.yaml, the node's defaults where the file sets none: what the offline tools run with."""
+    from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
+
+    values = read_node_parameters(shipped_params_file("dg_classifier.yaml"), "dg_classifier")
+    return {"buffer_frames": int(values.get("buffer_frames", BUFFER_FRAMES)),
+            "min_excursion_cm": float(values.get("min_excursion_cm", MIN_EXCURSION_CM)),
+            "online_weight": float(values.get("final_online_weight", ONLINE_WEIGHT))}
+
+
 def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
     """Weighted geometric mean of two probability vectors, renormalised (``online_weight`` of the second)."""
     full = np.log(np.clip(np.asarray(full_proba, dtype=np.float64), _PROBA_FLOOR, 1.0))

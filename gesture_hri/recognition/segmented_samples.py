@@ -22,7 +22,7 @@ from joblib import Parallel, delayed
 
 from gesture_hri.data.uc2017 import NON_GESTURE, DynamicSet, StaticSet
 from gesture_hri.online.decision import DecisionParams
-from gesture_hri.online.dynamic_block import BUFFER_FRAMES, MIN_EXCURSION_CM
+from gesture_hri.online.dynamic_block import BUFFER_FRAMES, MIN_EXCURSION_CM, shipped_block_settings
 from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 from gesture_hri.online.pipeline import OnlineRecognizer
@@ -49,11 +49,10 @@ class LiveSettings:
     @classmethod
     def shipped(cls) -> "LiveSettings":
         """params/segmentation.yaml and params/dg_classifier.yaml."""
-        seg_path, dg_path = shipped_params_file("segmentation.yaml"), shipped_params_file("dg_classifier.yaml")
+        seg_path = shipped_params_file("segmentation.yaml")
         seg = SegmentationParams.from_dict(read_node_parameters(seg_path, "segmentation"), str(seg_path))
-        dg = read_node_parameters(dg_path, "dg_classifier")
-        return cls(seg, int(dg.get("buffer_frames", BUFFER_FRAMES)),
-                   float(dg.get("min_excursion_cm", MIN_EXCURSION_CM)))
+        block = shipped_block_settings()
+        return cls(seg, block["buffer_frames"], block["min_excursion_cm"])
 
 
 @dataclass
