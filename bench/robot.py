@@ -324,6 +324,7 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
             gap = 0.0 if onto else rng.uniform(0.015, 0.04)
             ahead = linear / np.linalg.norm(linear) * (model.spec.tool_radius + gap + size * np.sqrt(3) / 2)
             sim.add_obstacle("intrusion", (size, size, size), controller.tool_pose.translation + ahead)
+            guard.check_now()  # as iiwa_sim does on its set_obstacle service
             body = sim.obstacles["intrusion"]
             if any(pb.getClosestPoints(body, other, 0.0, physicsClientId=sim.client)
                    for name, other in sim.scene_bodies().items() if name != "intrusion"):
@@ -331,9 +332,12 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
             else:  # ahead of the tool point may still cut the gripper or a link higher up: then it is pushed onto it
                 gap = min((p.distance for p in sim.closest_pairs(0.1, 0.0, 0.0) if p.obstacle == "intrusion"),
                           default=1.0)
-                intrusion = {"placed": now, "braking": None, "halted": None, "onto": gap < 0.015}
+                # one placed beyond the threshold (the gripper is wider than its tool point) is approached, not intruding
+                intrusion = {"placed": now, "braking": None, "halted": None, "onto": gap < 0.015,
+                             "inside": gap < guard.params.scene_collision_proximity_threshold}
         pending_contact = None
         for k in range(steps):
+            checks = guard.checks
             step = controller.step(JogCommand(linear, angular, BASE, now), now, DT)
             if pending_contact is not None:  # tripped after the last period: this one is still, or moves away
                 away = step.qdot.any() and np.all(pending_contact @ step.qdot > 0)
@@ -349,7 +353,7 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
                 fast = rows.point_speeds(step.q, touching, step.qdot) > 0.02
                 for pair in np.asarray(touching, object)[fast]:
                     collisions[pair.kind] += 1
-            for pair in guard.scaler.pairs:
+            for pair in guard.scaler.pairs if guard.checks > checks else ():  # measured this period, not predicted
                 if pair.kind != "grasp" and pair.obstacle != pushed_onto and pair.distance < min_distance[pair.kind]:
                     min_distance[pair.kind], closest[pair.kind] = pair.distance, f"{pair.link} - {pair.obstacle}"
             if intrusion and intrusion["halted"] is None:
@@ -362,7 +366,8 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
             now += DT
         if intrusion:
             sim.remove_obstacle("intrusion")
-            if intrusion["halted"] is not None and not intrusion["onto"]:
+            guard.check_now()
+            if intrusion["halted"] is not None and not intrusion["onto"] and intrusion["inside"]:
                 intrusion_halts.append((intrusion["halted"] - intrusion["placed"],
                                         intrusion["halted"] - (intrusion["braking"] or intrusion["placed"])))
         controller.step(JogCommand(np.zeros(3), np.zeros(3), BASE, now), now, DT)  # a stop command
@@ -383,7 +388,7 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
     print(f"  closest pairs: {closest}")
     halts = np.asarray(intrusion_halts).reshape(-1, 2) * 1e3
     if halts.size:  # the arm goes on to the stop distance: from the intrusion's appearance that takes longer
-        line("  intrusion 1.5-4 cm ahead -> closing <= 0.02 m/s, median / max", f"{np.median(halts[:, 0]):.0f} / "
+        line("  intrusion inside the threshold -> closing <= 0.02 m/s, median / max", f"{np.median(halts[:, 0]):.0f} / "
              f"{halts[:, 0].max():.0f} ms ({len(halts)})", "<= 50 ms", halts[:, 0].max() <= 50)
         line("  ... from its first limiting the speed (braking), median / max", f"{np.median(halts[:, 1]):.0f} / "
              f"{halts[:, 1].max():.0f} ms", "<= 50 ms", halts[:, 1].max() <= 50)

@@ -1,5 +1,7 @@
 """Collision awareness without ROS: the scaling law, the contact-stop latch, distance rows, and the
 jog controller with pybullet (in one process)."""
+import re
+
 import numpy as np
 import pytest
 
@@ -47,11 +49,11 @@ def test_inconsistent_collision_parameters_are_refused_with_the_reason(changes, 
 @pytest.mark.parametrize("law", SCALING_LAWS)
 def test_closing_motion_is_scaled_to_zero_at_the_stop_distance_and_motion_away_never(law):
     params = CollisionParameters(collision_scaling_law=law)
-    scaler = ProximityScaler(params)
     rows = np.array([[1.0, 0.0]])  # d_dot = qdot[0]
     closing, away, along = np.array([-0.2, 0.0]), np.array([0.2, 0.0]), np.array([0.0, 0.3])
     scales = []
-    for d in (0.2, 0.04, 0.02, 0.0101, 0.01, 0.0):
+    for d in (0.2, 0.04, 0.02, 0.0102, 0.01, 0.0):
+        scaler = ProximityScaler(params)  # a first check each time: the law alone, no intrusion
         scaler.update([scene_pair(d)], rows)
         scale, index = scaler.scale(closing, DT, 0.25)
         scales.append(scale)
@@ -68,18 +70,19 @@ def test_predicted_distances_follow_the_motion_between_checks():
     assert scaler.min_distance == pytest.approx(0.02)
 
 
-def test_contact_stop_latches_until_a_stop_command_or_motion_away():
+def test_contact_stop_latches_until_a_deliberate_release_or_motion_away():
     stop = ContactStop()
     rows = np.array([[0.0, 1.0]])  # the contact's distance grows with qdot[1]
-    assert not stop.observe([scene_pair(-0.001)], rows, 5.0, 20.0) and stop.allows(np.array([1.0, 0.0]), False)
+    assert not stop.observe([scene_pair(-0.001)], rows, 5.0, 20.0) and stop.allows(np.array([1.0, 0.0]))
     assert stop.observe([scene_pair(-0.001)], rows, 35.0, 20.0) and stop.trips == 1
     for qdot in (np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([1.0, 1e-9]), np.zeros(2)):
-        assert not stop.allows(qdot, False)  # along, into, barely away, nothing: held
-    assert stop.allows(np.zeros(2), True) and not stop.active  # a stop command releases
+        assert not stop.allows(qdot)  # along, into, barely away, nothing (a zero twist): held
+    stop.release()  # deliberate (the servo's release service)
+    assert not stop.active and stop.allows(np.zeros(2))
     # the same contact persisting is acknowledged; twice the force trips again
     assert not stop.observe([scene_pair(-0.001)], rows, 40.0, 20.0) and not stop.active
     assert stop.observe([scene_pair(-0.002)], rows, 80.0, 20.0) and stop.trips == 2
-    assert stop.allows(np.array([0.3, 0.1]), False) and not stop.active  # motion away releases
+    assert stop.allows(np.array([0.3, 0.1])) and not stop.active  # motion away releases
     assert not stop.observe([], np.zeros((0, 2)), 0.0, 20.0) and stop.acknowledged == 0.0
     assert stop.observe([scene_pair(-0.001)], rows, 25.0, 20.0)  # a fresh contact after it had ended
 
@@ -109,6 +112,12 @@ def run(controller, sim, linear, steps, angular=(0.0, 0.0, 0.0), t0=0.0):
         controller.guard.after_step(step.q)
         out.append(step)
     return out
+
+
+def at_stop(message, obstacle, stop_mm=10.0):
+    """The status message says the gripper halted at the stop distance (within the 0.1 mm hold band) from ``obstacle``."""
+    found = re.fullmatch(rf"gripper at ([0-9.]+) mm from {obstacle}", message)
+    return bool(found) and stop_mm <= float(found[1]) <= stop_mm + 0.15
 
 
 def guarded(model, q0=None, jog=None, **collision):
@@ -163,13 +172,15 @@ def test_a_jog_into_the_table_halts_at_the_stop_distance_without_touching_it(mod
         sim.close()
 
 
-def test_an_intrusion_in_the_path_halts_the_arm_and_a_contact_needs_a_deliberate_command(model):
+def test_an_obstacle_in_the_path_halts_the_arm_and_a_contact_needs_a_deliberate_command(model):
     controller, sim = guarded(model)
     try:
         run(controller, sim, [0.0, 0.1, 0.0], 50)
-        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.12, 0.0])
-        steps = run(controller, sim, [0.0, 0.1, 0.0], 500, t0=1.0)
-        assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and "gripper at 10.0 mm from hand" in steps[-1].message
+        # beyond the threshold and the query margin: approached, it halts the arm at the stop distance
+        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.2, 0.0])
+        controller.guard.check_now()
+        steps = run(controller, sim, [0.0, 0.1, 0.0], 1000, t0=1.0)
+        assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and at_stop(steps[-1].message, "hand")
         assert not sim.contacts(0.06)
         # a box pushed onto the gripper: contact force -> CONTACT_STOP from the next period on
         assert sim.remove_obstacle("hand") and not sim.remove_obstacle("hand")
@@ -186,14 +197,46 @@ def test_an_intrusion_in_the_path_halts_the_arm_and_a_contact_needs_a_deliberate
         sim.close()
 
 
-def test_a_stop_command_releases_the_contact_stop(model):
+def test_an_intrusion_inside_the_threshold_halts_the_arm_at_once_and_frees_it_once_left(model):
+    controller, sim = guarded(model)
+    try:
+        steps = run(controller, sim, [0.0, 0.1, 0.0], 100)
+        assert np.linalg.norm(steps[-1].twist[:3]) == pytest.approx(0.1, abs=1e-3)
+        # a hand put 2 cm from the gripper (inside the 5 cm threshold) while it moves toward it at 0.1 m/s
+        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.03 + 0.02 + 0.05, 0.0])
+        controller.guard.check_now()
+        steps = run(controller, sim, [0.0, 0.1, 0.0], 100, t0=1.0)
+        speeds = np.array([np.linalg.norm(s.twist[:3]) for s in steps])
+        # braking at collision_deceleration from 0.1 m/s: still within 0.1 / 5 = 20 ms and one period
+        assert np.all(speeds[int(np.ceil((0.1 / 5.0 + DT) / DT)) + 1:] < 1e-9), speeds[:12]
+        assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and "from hand" in steps[-1].message
+        gap = min(p.distance for p in sim.closest_pairs(0.1, 0.0, 0.0) if p.obstacle == "hand")
+        assert gap > 0.018  # it came no nearer than its braking distance (1 mm), far from the 1 cm stop
+        # out of the threshold and back: an approach now, to the stop distance
+        run(controller, sim, [0.0, -0.1, 0.0], 300, t0=2.0)
+        steps = run(controller, sim, [0.0, 0.1, 0.0], 1000, t0=4.0)
+        assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and at_stop(steps[-1].message, "hand")
+    finally:
+        sim.close()
+
+
+def test_only_a_deliberate_release_frees_a_contact_stop_not_zero_twists_nor_disabling_the_checks(model):
+    from dataclasses import replace
+
     controller, sim = guarded(model)
     try:
         sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.07, 0.05])
         assert run(controller, sim, [0.1, 0.0, 0.0], 5)[-1].code == ServoCode.CONTACT_STOP
-        assert run(controller, sim, [0.0, 0.0, 0.0], 1, t0=1.0)[-1].code == ServoCode.NO_WARNING
         sim.remove_obstacle("hand")
-        assert np.any(run(controller, sim, [0.1, 0.0, 0.0], 5, t0=1.1)[-1].qdot)
+        # the zero twists that end every motion (the task manager's stop_messages) do not release it
+        assert run(controller, sim, [0.0, 0.0, 0.0], 5, t0=1.0)[-1].code == ServoCode.CONTACT_STOP
+        guard = controller.guard
+        guard.params = replace(guard.params, check_collisions=False)
+        held = run(controller, sim, [0.1, 0.0, 0.0], 5, t0=1.1)[-1]
+        assert held.code == ServoCode.CONTACT_STOP and not np.any(held.qdot)
+        assert guard.release_contact_stop() and not guard.release_contact_stop()  # released once; none left
+        guard.params = replace(guard.params, check_collisions=True)
+        assert np.any(run(controller, sim, [0.1, 0.0, 0.0], 5, t0=1.2)[-1].qdot)
     finally:
         sim.close()
 

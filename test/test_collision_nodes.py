@@ -1,13 +1,13 @@
 """Collision checks of iiwa_sim with real nodes (iiwa_sim + task_manager as processes, one graph
 for the module): a jog into the table halts before contact, an intrusion halts the arm, a contact
-stop needs a deliberate command, and the task state says why the robot halted."""
+stop needs the stop gesture, and the task state says why the robot halted."""
 import time
 
 import numpy as np
 import pytest
 from gesture_hri_msgs.msg import TaskState
 from gesture_hri_msgs.srv import SetObstacle
-from test_robot_nodes import BASE, Robot, param_cli
+from test_robot_nodes import BASE, LABEL, Robot, param_cli
 
 from gesture_hri.robot.status import ServoCode
 from gesture_hri.ros import qos
@@ -86,8 +86,9 @@ def test_an_intrusion_halts_the_arm_and_its_removal_frees_it(graph):
     nodes.assert_alive()
 
 
-def test_a_contact_stop_needs_a_stop_command_to_move_again(graph):
+def test_a_contact_stop_needs_the_stop_gesture_to_move_again(graph):
     nodes, probe, robot, obstacles = graph
+    robot.wait_task_manager(robot.states)
     # a box pushed onto the gripper from the side (as a hand would be)
     assert set_obstacle(probe, obstacles, "hand", (0.1, 0.1, 0.1), robot.position() + [0.0, 0.07, 0.05]).success
     t0 = time.time_ns()
@@ -95,17 +96,21 @@ def test_a_contact_stop_needs_a_stop_command_to_move_again(graph):
                         until=lambda: halted_with(robot, ServoCode.CONTACT_STOP, t0, "between gripper and hand"))
     assert probe.wait_for(lambda: robot.states[-1][1].robot_halt.startswith("CONTACT_STOP: contact force"), 5.0)
     assert set_obstacle(probe, obstacles, "hand", remove=True).success
-    # the contact is gone, but the stop holds: commands that do not move away do not move it, stale or not
+    # the contact is gone, but the stop holds: commands that do not move away do not move it, and
+    # zero twists (what the task manager sends whenever a motion ends) do not release it
     t1 = time.time_ns()
-    robot.stream([0.1, 0, 0], [0, 0, 0], BASE, 0.5)
+    robot.stream([0.1, 0, 0], [0, 0, 0], BASE, 0.3)
+    robot.stream([0, 0, 0], [0, 0, 0], BASE, 0.2)
+    robot.stream([0.1, 0, 0], [0, 0, 0], BASE, 0.3)
     assert probe.wait_for(lambda: len(robot.codes_since(t1)) >= 3 and robot.halted_since(t1), 5.0)
     assert set(robot.codes_since(t1)) == {ServoCode.CONTACT_STOP} and robot.still_since(t1)
-    # a stop command (zero twist) releases it; then the same jog moves the arm, and the task state clears
-    robot.stream([0, 0, 0], [0, 0, 0], BASE, 0.1)
+    # the stop gesture releases it (the task manager calls the servo's release service); then the
+    # same jog moves the arm, and the task state clears
+    robot.decide(LABEL["stop"])
+    assert probe.wait_for(lambda: robot.states[-1][1].last_command == "stop", 5.0)
     t2 = time.time_ns()
     start = robot.position()
     assert robot.stream([0.1, 0, 0], [0, 0, 0], BASE, 10.0, until=lambda: robot.position()[0] - start[0] > 0.02)
-    assert ServoCode.CONTACT_STOP not in robot.codes_since(t2)
     assert probe.wait_for(lambda: robot.states[-1][1].robot_halt == "", 5.0)
     back_up(robot, [-0.1, 0, 0])
     rc, out = param_cli(nodes, "set", "iiwa_sim", "scene_collision_stop_distance", "0.06")

@@ -4,6 +4,7 @@ Checked with a real node under each executor: its subscriptions, timers (fusion'
 timer releases a glove frame that has no tracker frame after it) and parameter services
 work, and Ctrl-C closes it cleanly (its close() logs the counters at exit). The nodes' own integration tests run with the default.
 """
+import re
 import signal
 import subprocess
 import sys
@@ -97,8 +98,10 @@ def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_ex
             glove.publish(msg)
 
         # warm-up, stamped before the test frames: once its frame comes back, both directions are matched
+        warmups = 0
         for k in range(100):
             send(t0 - 500 * ms + 2 * k * ms, t0 - 500 * ms + 2 * k * ms + ms)
+            warmups += 1
             if probe.wait_for(lambda: len(frames) > 0, timeout=0.2):
                 break
         assert frames, (tmp_path / "fusion.log").read_text()
@@ -126,5 +129,11 @@ def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_ex
         log.close()
     text = (tmp_path / "fusion.log").read_text()
     assert rc == 0, text
-    assert f"fusion counters at exit: {{'fused': {second.seq + 1}, 'stale': 0}}" in text, text
+    # warm-up frames sent before the node matched the tracker publisher are released stale (and may
+    # not reach the probe either): the counter holds every one the probe saw stale, and no more than were sent
+    counts = re.search(r"fusion counters at exit: \{'fused': (\d+), 'stale': (\d+)\}", text)
+    assert counts, text
+    fused, stale = int(counts[1]), int(counts[2])
+    seen_stale = sum(m.tracker_stale for _, m in list(frames))
+    assert fused == second.seq + 1 and seen_stale <= stale <= warmups, text
     assert "Traceback" not in text and "FATAL" not in text, text

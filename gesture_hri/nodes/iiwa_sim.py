@@ -18,7 +18,9 @@ Publishes
 Services
   ``save_image`` (gesture_hri_msgs/SaveImage): a PNG of the scene (TINY renderer);
   ``scene/set_obstacle`` (gesture_hri_msgs/SetObstacle): add (or replace) / remove a static box
-  obstacle at run time (an intrusion, e.g. a person's hand); it counts from the next control period on.
+  obstacle at run time (an intrusion, e.g. a person's hand); it counts from the next control period on;
+  ``servo/release_contact_stop`` (std_srvs/Trigger): the deliberate release of a latched contact
+  stop (the task manager calls it on the stop gesture); success False when none was latched.
 Parameters: :func:`schema` (one table). The writable ones are validated when set and apply
 from the next control period; what is read only at start-up is read-only.
 Status codes: see :mod:`gesture_hri.robot.status`.
@@ -35,6 +37,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
 
 from gesture_hri.robot.collision import SCALING_LAWS, CollisionGuard, CollisionParameters
 from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters, validate_command
@@ -161,6 +164,7 @@ class IiwaSim(Node):
         self.create_subscription(Bool, "gripper/command", self.on_gripper, qos.RELIABLE)
         self.create_service(SaveImage, "save_image", self.on_save_image)
         self.create_service(SetObstacle, "scene/set_obstacle", self.on_set_obstacle)
+        self.create_service(Trigger, "servo/release_contact_stop", self.on_release_contact_stop)
         self.command = None
         self.rejections = RejectionCounter(_REJECTION_LOG_PERIOD_S)
         self._reported = "none"
@@ -275,6 +279,13 @@ class IiwaSim(Node):
         except ValueError as exc:
             response.success, response.message = False, str(exc)
         self.get_logger().info(response.message)
+        return response
+
+    def on_release_contact_stop(self, request, response):
+        response.success = self.controller.guard.release_contact_stop()
+        response.message = "contact stop released" if response.success else "no contact stop latched"
+        if response.success:
+            self.get_logger().info(response.message)
         return response
 
     def on_tick(self):

@@ -10,6 +10,9 @@ Publishes
   ``servo/twist_cmd`` (geometry_msgs/TwistStamped, reliable) at ``command_rate`` while a motion
   gesture is active (and at once on each decision); ``gripper/command`` (std_msgs/Bool,
   reliable); ``task/state`` (gesture_hri_msgs/TaskState, latched) on every change and at 1 Hz.
+Calls
+  ``servo/release_contact_stop`` (std_srvs/Trigger) on each stop gesture: the stop is the
+  operator's deliberate release of a latched contact stop (the zero twists that end a motion are not).
 A decision acted on later than ``decision_timeout`` after it was published (its ``decided_at``:
 e.g. queued by the reliable transport while a link was down, and delivered when it came back) is
 dropped and counted, never executed late (docs/deployment.md) - except a stop, which is always
@@ -32,6 +35,7 @@ from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
 
 from gesture_hri.channels import POSITION
 from gesture_hri.robot.rejections import RejectionCounter
@@ -114,11 +118,13 @@ class TaskManager(Node):
         self.logic = TaskLogic(self.config)
         self.decision_timeout = values["decision_timeout"]
         self.late = RejectionCounter()
+        self.unreleased = RejectionCounter()
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
         self.twist_pub = self.create_publisher(TwistStamped, "servo/twist_cmd", qos.RELIABLE)
         self.gripper_pub = self.create_publisher(Bool, "gripper/command", qos.RELIABLE)
         self.state_pub = self.create_publisher(TaskState, "task/state", qos.LATCHED)
+        self.release_client = self.create_client(Trigger, "servo/release_contact_stop")
         self.create_subscription(GestureDecision, "gesture/decision", self.on_decision, qos.RELIABLE)
         self.create_subscription(HandFrame, "hand/frame", self.on_hand_frame, qos.SENSOR)
         self.create_subscription(PoseStamped, "tool_pose", self.on_tool_pose, qos.SENSOR)
@@ -182,10 +188,27 @@ class TaskManager(Node):
         result = self.logic.on_decision(msg.label, now)
         if result.gripper_close is not None:
             self.gripper_pub.publish(Bool(data=result.gripper_close))
+        if result.command == "stop":
+            self.release_contact_stop()
         self.send_twist(now)
         if result.command not in (None, "confirm") or result.message:
             self.get_logger().info(f"{msg.label}: {result.message}")
         self.publish_state(changed_only=True)
+
+    def release_contact_stop(self):
+        """Ask the servo to release a latched contact stop (answered asynchronously; nothing waits on it)."""
+        if not self.release_client.service_is_ready():
+            since_line = self.unreleased.add("no_release_service", time.monotonic())
+            if since_line is not None:
+                self.get_logger().warning(f"stop: no service {self.release_client.srv_name} to release a contact "
+                                          f"stop (x{since_line})")
+            return
+        self.release_client.call_async(Trigger.Request()).add_done_callback(self.on_release_answer)
+
+    def on_release_answer(self, future):
+        response = future.result()
+        if response is not None and response.success:
+            self.get_logger().info(f"stop: {response.message}")
 
     def on_hand_frame(self, msg: HandFrame):
         self.logic.on_hand_frame(np.asarray(msg.channels[POSITION], float), to_sec(msg.header.stamp))

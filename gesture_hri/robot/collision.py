@@ -14,16 +14,24 @@ allowed speed of ``collision_scaling_law``:
   shape), times ``max_linear_speed``, x = (d - stop) / (threshold - stop) clipped to [0, 1]
   (these approach the stop distance asymptotically);
 
-and so that one period never closes more than ``d - stop``: zero at the stop distance
-(HALT_FOR_COLLISION), slowed otherwise (DECELERATE_FOR_COLLISION). Motion
+and so that one period never closes more than ``d - stop``: zero at the stop distance (within
+``HOLD_BAND``, 0.1 mm: HALT_FOR_COLLISION), slowed otherwise (DECELERATE_FOR_COLLISION). Motion
 that keeps or increases every distance is never scaled (the way out). Between two checks the
 distances are predicted to first order (``d += g . qdot dt``).
+
+Intrusions (an obstacle put or moved inside the threshold, e.g. a person's hand, rather than
+approached by the arm): the arm does not drive on to the stop distance; it brakes at
+``collision_deceleration`` from where it is and halts there (see :class:`ProximityScaler`), and
+may approach that obstacle again only after leaving its threshold.
 
 Contact stop (a cobot's collision detection): when the simulation reports a normal force above
 ``contact_force_threshold`` between the robot and anything but the grasped object,
 :class:`ContactStop` latches: the arm is held still from that control period on (CONTACT_STOP)
-until a stop command (a zero twist) arrives, or a command whose motion moves away from every
-contact that tripped it.
+until it is released deliberately (:meth:`CollisionGuard.release_contact_stop`: the servo's
+``release_contact_stop`` service, which the task manager calls on the stop gesture), or a command
+arrives whose motion moves away from every contact that tripped it. A zero twist does not
+release it (the task manager sends those by itself whenever a motion ends), and neither does
+turning ``check_collisions`` off.
 """
 import math
 import time
@@ -36,6 +44,10 @@ from gesture_hri.robot.status import ServoCode
 
 SCALING_LAWS = ("braking", "linear", "smoothstep", "exponential")
 _EXP_BASE = 1000.0  # exponential law: 1/1000 of the full speed at x = 0+, as MoveIt Servo's 0.001
+# a pair this close to its stop distance is at it (m): each new check measures a halted arm's
+# distances slightly differently (pybullet's closest points, ~1e-7 m), and without the band the
+# arm would creep by that much after each check instead of holding still
+HOLD_BAND = 1e-4
 
 
 @dataclass
@@ -173,23 +185,65 @@ class ProximityRows:
 
 
 class ProximityScaler:
-    """The latest pairs and their rows; scales each period's joint velocity (see the module docstring)."""
+    """The latest pairs and their rows; scales each period's joint velocity (see the module docstring).
+
+    Intrusions: a scene pair inside its threshold at a check whose obstacle no pair of the
+    last check had in the query margin (an obstacle put there, not one the arm approached), or
+    that is more than ``INTRUSION_JUMP`` closer than predicted (it moved), is an intrusion: its stop distance
+    moves out to where the arm, braking at ``collision_deceleration`` from the approach speed of
+    the first command after it, comes to rest (a halt within v / a, <= 50 ms at the default
+    limits), until the pair leaves the threshold.
+    """
+
+    INTRUSION_JUMP = 0.005  # m: closer than predicted by more than this: the obstacle moved
 
     def __init__(self, params: CollisionParameters):
         self.params = params
         self.clear()
 
     def clear(self) -> None:
+        """Forget every pair (start-up, reset, checks off): the next check sees no intrusion."""
         self.pairs, self.rows = [], np.zeros((0, 0))
         self.distances = np.zeros(0)
         self.stops = self.thresholds = np.zeros(0)
+        self.seen = None  # obstacles of the last check's pairs; None: no check since the last clear
+        self.intrusions = {}  # key -> stop distance moved out (None until the first command after it)
+
+    @staticmethod
+    def key(pair) -> tuple:
+        return pair.link, pair.obstacle, pair.other_link
 
     def update(self, pairs: list, rows: np.ndarray) -> None:
         """New measurement (pairs at the current q, their rows)."""
+        predicted = dict(zip(map(self.key, self.pairs), self.distances))
         self.pairs, self.rows = list(pairs), np.asarray(rows, float)
         self.distances = np.array([p.distance for p in pairs], float)
         bands = np.array([self.params.band(p.kind) for p in pairs], float).reshape(-1, 2)
         self.stops, self.thresholds = bands[:, 0], bands[:, 1]
+        keys = [self.key(p) for p in pairs]
+        inside = {k for k, p, d, t in zip(keys, pairs, self.distances, self.thresholds) if p.kind == "scene" and d < t}
+        if self.seen is not None:
+            for k, p in zip(keys, pairs):
+                if k in inside and k not in self.intrusions and (
+                        p.obstacle not in self.seen or p.distance < predicted.get(k, math.inf) - self.INTRUSION_JUMP):
+                    self.intrusions[k] = None
+        self.intrusions = {k: v for k, v in self.intrusions.items() if k in inside}
+        self.seen = {p.obstacle for p in pairs}
+
+    def _intrusion_stops(self, approach: np.ndarray) -> np.ndarray:
+        """The stop distance of each pair, moved out for intrusions (fixed at the first command after one)."""
+        stops = self.stops.copy()
+        if not self.intrusions:
+            return stops
+        a = self.params.collision_deceleration
+        for i, pair in enumerate(self.pairs):
+            k = self.key(pair)
+            if k in self.intrusions:
+                if self.intrusions[k] is None:
+                    v = max(float(approach[i]), 0.0)
+                    self.intrusions[k] = max(float(self.stops[i]), float(self.distances[i]) - v * v / (2.0 * a))
+                stops[i] = self.intrusions[k]
+        return stops
 
     @property
     def min_distance(self) -> float:
@@ -203,8 +257,14 @@ class ProximityScaler:
         closing = approach > 1e-9
         if not closing.any():
             return 1.0, -1
-        allowed = allowed_speed(self.distances, self.stops, self.thresholds, self.params, speed_limit)
-        allowed = np.minimum(allowed, np.maximum(self.distances - self.stops, 0.0) / dt)
+        stops = self._intrusion_stops(approach)
+        allowed = allowed_speed(self.distances, stops, self.thresholds, self.params, speed_limit)
+        room = self.distances - stops
+        if self.intrusions:  # braking to the moved stop whatever the law (the linear laws would jump to zero)
+            braking = np.sqrt(2.0 * self.params.collision_deceleration * np.maximum(room, 0.0))
+            moved = stops > self.stops
+            allowed = np.where(moved, np.minimum(braking, speed_limit), allowed)
+        allowed = np.minimum(allowed, np.where(room > HOLD_BAND, room, 0.0) / dt)
         ratios = np.where(closing, allowed / np.where(closing, approach, 1.0), np.inf)
         index = int(np.argmin(ratios))
         return (float(min(1.0, ratios[index])), index) if ratios[index] < 1.0 else (1.0, -1)
@@ -248,12 +308,12 @@ class ContactStop:
             self.acknowledged = self.force
         self.active, self.contacts, self.rows, self.force = False, [], np.zeros((0, 0)), 0.0
 
-    def allows(self, qdot: np.ndarray, stop_command: bool) -> bool:
-        """While latched: a stop command releases the latch (and stays still); motion moving away
-        from every tripping contact (each distance rate > 0) releases it and moves."""
+    def allows(self, qdot: np.ndarray) -> bool:
+        """While latched: motion moving away from every tripping contact (each distance rate > 0)
+        releases the latch and moves; anything else is held."""
         if not self.active:
             return True
-        if stop_command or (np.any(qdot) and self.rows.size and bool(np.all(self.rows @ qdot > 1e-6))):
+        if np.any(qdot) and self.rows.size and bool(np.all(self.rows @ qdot > 1e-6)):
             self.release()
             return True
         return False
@@ -295,8 +355,7 @@ class CollisionGuard:
             self.scaler.params = params
             self.check_now()  # thresholds changed
             if not params.check_collisions:
-                self.scaler.clear()
-                self.contact_stop.release()
+                self.scaler.clear()  # a latched contact stop holds: only a release or motion away ends it
 
     def before_step(self, q, now: float) -> None:
         """Measure the closest pairs at ``q`` when ``1 / collision_check_rate`` has passed since the last check."""
@@ -323,13 +382,19 @@ class CollisionGuard:
         self.contact_stop.acknowledged = 0.0
         self.check_now()
 
-    def limit(self, qdot, dt: float, stop_command: bool, speed_limit: float, flags: set) -> np.ndarray:
+    def release_contact_stop(self) -> bool:
+        """The deliberate release of a latched contact stop; False when none was latched."""
+        latched = self.contact_stop.active
+        self.contact_stop.release()
+        return latched
+
+    def limit(self, qdot, dt: float, speed_limit: float, flags: set) -> np.ndarray:
         """The joint velocity allowed this period; adds the collision status codes to ``flags``."""
-        if not self.params.check_collisions:
-            return qdot
-        if not self.contact_stop.allows(qdot, stop_command):
+        if not self.contact_stop.allows(qdot):
             flags.add(ServoCode.CONTACT_STOP)
             return np.zeros_like(qdot)
+        if not self.params.check_collisions:
+            return qdot
         scale, index = self.scaler.scale(qdot, dt, speed_limit)
         self.limiting = self.scaler.pairs[index] if index >= 0 else None
         if scale >= 1.0:
@@ -359,7 +424,7 @@ class CollisionGuard:
             c = self.contact_stop.contacts[0] if self.contact_stop.contacts else None
             where = f" between {c.link} and {c.obstacle}" if c else ""
             return (f"contact force {self.contact_stop.force:.1f} N{where} above contact_force_threshold "
-                    f"{self.params.contact_force_threshold:g} N: send a stop command or move away")
+                    f"{self.params.contact_force_threshold:g} N: release it (stop gesture) or move away")
         if self.limiting is not None:
             pair = self.limiting
             return f"{pair.link} at {pair.distance * 1000:.1f} mm from {pair.obstacle}"

@@ -404,10 +404,9 @@ class JogController:
         twist = self._workspace_clip(self._smooth(target * scale, dt), flags)
         qdot = self._hard_limits(self._joint_velocity(inverse, null, twist), dt, flags)
         if self.guard is not None:
-            stop_command = code == ServoCode.NO_WARNING and not np.any(command.linear) and not np.any(command.angular)
             if qdot.any():  # a still arm needs no distances (the next motion measures at once when due)
                 self.guard.before_step(self.q, now)
-            qdot = self.guard.limit(qdot, dt, stop_command, self.params.max_linear_speed, flags)
+            qdot = self.guard.limit(qdot, dt, self.params.max_linear_speed, flags)
         q_next = self.q + qdot * dt
         jac_now = self._jac
         allowed = self._step_allowed(q_next, condition, flags) if qdot.any() else None
