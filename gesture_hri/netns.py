@@ -36,6 +36,7 @@ NODE_HOSTS = {
     "fusion": "recognition", "segmentation": "recognition", "sg_classifier": "recognition",
     "dg_classifier": "recognition", "decision": "recognition",
     "task_manager": "robot", "iiwa_sim": "robot", "monitor": "robot",
+    "operator": "sensor",  # run_pipeline.sh --operator: the simulated person wears the sensors
 }
 """Which host runs each process of the graph. The monitor runs on the robot host: what the robot did (tool
 poses stamped by iiwa_sim, the twists as the robot received them, the final scene image) stays complete when the
@@ -147,6 +148,18 @@ class Topology:
     def exec_prefix(self, host: str) -> list[str]:
         """Run a command on ``host``: its namespace and the DDS environment of the namespaces."""
         return ["ip", "netns", "exec", self.netns(host), "env", *(f"{k}={v}" for k, v in DDS_ENV.items())]
+
+
+def process_hosts(groups=()) -> dict:
+    """:data:`NODE_HOSTS` plus each composed group (``run_pipeline.sh --composed``: a GroupSpec's name and
+    nodes) on the host of its nodes; a group whose nodes are planned for different hosts is an error."""
+    hosts = dict(NODE_HOSTS)
+    for group in groups:
+        members = {node.name: host_of(node.name) for node in group.nodes}
+        if len(set(members.values())) != 1:
+            raise ValueError(f"group {group.name!r} spans hosts {members}: a process runs on one host")
+        hosts[group.name] = next(iter(members.values()))
+    return hosts
 
 
 def host_of(name: str, mapping: dict | None = None) -> str:
@@ -316,7 +329,9 @@ def _main(argv=None) -> int:
     sub.add_parser("check", help="exit 0 if namespaces can be built here, else print why and exit 4")
     sub.add_parser("setup", help="build the hosts (removing topologies left by dead runs first)")
     sub.add_parser("cleanup", help="remove the hosts")
-    sub.add_parser("map", help="print NAME=NETNS for every process of the graph, then the namespaces' DDS environment")
+    p = sub.add_parser("map", help="print NAME=NETNS for every process of the graph (its groups included), "
+                                   "then the namespaces' DDS environment")
+    p.add_argument("--pipeline", default=None, help="pipeline file whose groups to place (default params/pipeline.yaml)")
     p = sub.add_parser("fault", help="a fault on a host's link")
     p.add_argument("host", choices=HOSTS)
     p.add_argument("action", choices=("down", "up", "throttle", "unthrottle"))
@@ -340,7 +355,13 @@ def _main(argv=None) -> int:
             for error in cleanup(topology):
                 print(f"netns: {error}", file=sys.stderr)
         elif args.cmd == "map":
-            print(" ".join(f"{name}={topology.netns(host)}" for name, host in NODE_HOSTS.items()))
+            from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
+
+            try:
+                groups = load_pipeline(args.pipeline).groups
+            except PipelineConfigError as exc:
+                raise ValueError(str(exc)) from None
+            print(" ".join(f"{name}={topology.netns(host)}" for name, host in process_hosts(groups).items()))
             print(" ".join(f"{k}={v}" for k, v in DDS_ENV.items()))
         elif args.action in ("down", "up"):
             run_commands(topology.link_commands(args.host, args.action == "up"))

@@ -39,6 +39,7 @@ if ! reason="$("${NETNS[@]}" check)"; then
 fi
 
 CHILD=""
+INTERRUPTED=""
 cleanup() {
   trap - EXIT INT TERM
   if [ -n "$CHILD" ] && kill -0 "$CHILD" 2>/dev/null; then
@@ -48,13 +49,18 @@ cleanup() {
   "${NETNS[@]}" cleanup || true
 }
 trap cleanup EXIT
-# Ctrl-C reaches run_pipeline.sh too (same process group): it stops the graph, we wait for it. TERM is ours alone.
-trap ':' INT
+# A background job of a script ignores SIGINT (bash), so Ctrl-C is passed on as TERM: run_pipeline.sh stops the
+# graph, we wait for it and exit 130. TERM is passed on as it is.
+trap 'INTERRUPTED=130; [ -z "$CHILD" ] || kill -TERM "$CHILD" 2>/dev/null || true' INT
 trap '[ -z "$CHILD" ] || kill -TERM "$CHILD" 2>/dev/null || true' TERM
 
 HOSTS="$("${NETNS[@]}" setup)" || { echo "run_hosts: could not build the hosts (see above): not started" >&2; exit 4; }
 echo "[hosts] building hosts ghri$$: $HOSTS (inside them: DDS discovery SUBNET, UDP only)"
-{ read -r HOST_MAP; read -r HOST_ENV; } < <("${NETNS[@]}" map)
+PIPELINE_FILE=""  # run_pipeline.sh's --pipeline, whose groups (--composed) need a host too
+for ((i = 1; i < $#; i++)); do [ "${!i}" != --pipeline ] || { j=$((i + 1)); PIPELINE_FILE="${!j}"; }; done
+MAP="$("${NETNS[@]}" map ${PIPELINE_FILE:+--pipeline "$PIPELINE_FILE"})" || {
+  echo "run_hosts: could not place the graph's processes on the hosts (see above): not started" >&2; exit 4; }
+{ read -r HOST_MAP; read -r HOST_ENV; } <<<"$MAP"
 export GESTURE_HRI_HOST_MAP="$HOST_MAP" GESTURE_HRI_HOST_ENV="$HOST_ENV"
 export GESTURE_HRI_HOST_EXEC="$GESTURE_HRI_ROOT/scripts/in_host.sh"
 
@@ -70,4 +76,4 @@ while :; do  # a trapped signal ends the wait early (status > 128): wait again w
   break
 done
 CHILD=""
-exit "$rc"
+exit "${INTERRUPTED:-$rc}"

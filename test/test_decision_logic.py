@@ -89,7 +89,7 @@ def frame(i, x_cm=0.0):
 
 def test_block_is_stepped_from_its_first_frame_then_once_per_frame():
     models = FakeModels()
-    dg = DynamicBlockClassifier(models, buffer_frames=32)
+    dg = DynamicBlockClassifier(models, buffer_frames=32, min_excursion_cm=0.0, online_weight=0.0)
     for i in range(20):  # block starts at frame 10, detected at frame 19
         assert dg.add_frame(i * MS, frame(i)) is None
     scores = dg.start(1, 10 * MS)
@@ -106,7 +106,7 @@ def test_block_is_stepped_from_its_first_frame_then_once_per_frame():
 
 def test_nan_frames_are_never_classified_and_abort_drops_the_block():
     models = FakeModels()
-    dg = DynamicBlockClassifier(models)
+    dg = DynamicBlockClassifier(models, min_excursion_cm=0.0)
     dg.start(1, 0)
     dg.add_frame(0, frame(0))
     bad = frame(1)
@@ -118,7 +118,7 @@ def test_nan_frames_are_never_classified_and_abort_drops_the_block():
 
 def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_blocks_last_frame():
     models = FakeModels()  # online score of class 0 after n frames: n / 100; full model: [0.9, 0.1]
-    dg = DynamicBlockClassifier(models, online_weight=0.75)
+    dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.75)
     dg.start(1, 0)
     for i in range(40):
         dg.add_frame(i * MS, frame(i))
@@ -126,7 +126,7 @@ def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_block
     expected = np.array([0.9, 0.1]) ** 0.25 * np.array([0.1, 0.9]) ** 0.75
     np.testing.assert_allclose(final.proba, expected / expected.sum())
     assert final.proba.argmax() == 1  # the fused scores can overturn the full model
-    alone = DynamicBlockClassifier(FakeModels(), online_weight=0.0)
+    alone = DynamicBlockClassifier(FakeModels(), min_excursion_cm=0.0, online_weight=0.0)
     alone.start(1, 0)
     for i in range(40):
         alone.add_frame(i * MS, frame(i))

@@ -16,6 +16,7 @@ and rediscovery times are measured by bench/hosts.py, not asserted here.
 import json
 import os
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -74,8 +75,22 @@ def test_every_process_of_the_pipeline_has_a_host_and_an_unknown_one_is_refused(
     from gesture_hri.pipeline.config import load_pipeline
 
     config = load_pipeline()
-    assert {s.name for s in config.nodes + config.drivers} | {"monitor", "recorder"} == set(netns.NODE_HOSTS)
+    processes = {s.name for s in config.nodes + config.drivers} | {config.operator.name, "monitor", "recorder"}
+    assert processes == set(netns.NODE_HOSTS)
     assert netns.host_of("iiwa_sim") == "robot" and netns.host_of("glove_driver") == "sensor"
+    # --composed: each group runs on the host of its nodes; one spanning hosts is refused
+    hosts = netns.process_hosts(config.groups)
+    assert {g.name: hosts[g.name] for g in config.groups} == {"recognition": "recognition", "robot": "robot"}
+    spanning = tmp_path / "pipeline.yaml"
+    spanning.write_text((REPO / "params" / "pipeline.yaml").read_text().replace(
+        "robot: [iiwa_sim, task_manager]", "robot: [iiwa_sim, task_manager, decision]").replace(
+        "recognition: [fusion, segmentation, sg_classifier, dg_classifier, decision]",
+        "recognition: [fusion, segmentation, sg_classifier, dg_classifier]"))
+    with pytest.raises(ValueError, match="group 'robot' spans hosts"):
+        netns.process_hosts(load_pipeline(spanning, root=REPO).groups)
+    mapped = subprocess.run([sys.executable, "-m", "gesture_hri.netns", "--tag", "ghri1", "map", "--pipeline",
+                             str(spanning)], capture_output=True, text=True, cwd=REPO)
+    assert mapped.returncode == 1 and "spans hosts" in mapped.stderr and not mapped.stdout
     with pytest.raises(ValueError, match="no host for 'intruder'"):
         netns.host_of("intruder")
     result = subprocess.run([str(REPO / "scripts" / "in_host.sh"), "intruder", "true"], capture_output=True,

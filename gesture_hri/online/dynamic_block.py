@@ -77,8 +77,8 @@ class DynamicBlockClassifier:
     `start`, `end` and `abort` follow the segment events.
     """
 
-    def __init__(self, models, buffer_frames: int = BUFFER_FRAMES, min_excursion_cm: float = 0.0,
-                 online_weight: float = 0.0):
+    def __init__(self, models, buffer_frames: int = BUFFER_FRAMES, min_excursion_cm: float = MIN_EXCURSION_CM,
+                 online_weight: float = ONLINE_WEIGHT):
         if buffer_frames < 1:
             raise ValueError(f"buffer_frames must be >= 1, got {buffer_frames}")
         if not min_excursion_cm >= 0:

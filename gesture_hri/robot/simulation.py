@@ -238,7 +238,10 @@ class BreakfastSim:
             raise ValueError(f"obstacle {name!r}: size {size.tolist()} must be 3 values > 0 and position "
                              f"{position.tolist()} 3 finite values")
         self.remove_obstacle(name)
-        self.obstacles[name] = self._add_box(size / 2, position, 0.0, (0.9, 0.2, 0.2, 0.8))
+        try:
+            self.obstacles[name] = self._add_box(size / 2, position, 0.0, (0.9, 0.2, 0.2, 0.8))
+        except pb.error as exc:  # the caller (the set_obstacle service) answers with the reason
+            raise ValueError(f"obstacle {name!r}: pybullet refused it ({exc})") from None
         self.shapes[name] = ("box", tuple(size))
 
     def remove_obstacle(self, name: str) -> bool:

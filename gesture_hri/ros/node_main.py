@@ -122,13 +122,18 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
-        for node in nodes:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        if spinner is not None:
+        if spinner is not None:  # first: no callback runs while (or after) a node closes
             spinner.shutdown()
+        for node in nodes:  # each one, even when another's close fails
+            try:
+                close = getattr(node, "close", None)
+                if close is not None:
+                    close()
+            except Exception as exc:  # noqa: BLE001 - one line, the others still close
+                print(f"{node.get_name()}: error while closing: {exc}", file=sys.stderr, flush=True)
+                rc = rc or 1
+            finally:
+                node.destroy_node()
         rclpy.try_shutdown()
     if failed is not None and group is not None:  # last, after the other nodes' closing lines
         print(FAILED_LINE.format(group=group, node=failed), file=sys.stderr, flush=True)
