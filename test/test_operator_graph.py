@@ -29,8 +29,6 @@ goals:
 TASK_MANAGER = {"linear_speed": 0.01, "angular_speed": 0.3, "jog_hold_time": 3.0, "confirm_timeout": 3.0}
 
 
-@pytest.mark.skip(reason="not passing yet (issue 10): the wrong jog runs at 0.05 m/s, not the task's 0.01 m/s, "
-                         "and is not cut short within 2.5 cm")
 def test_operator_repeats_a_missed_gesture_stops_a_wrong_jog_and_reports_a_time_out(nodes, probe, tmp_path):
     task = tmp_path / "reactions.yaml"
     task.write_text(TASK)
@@ -70,8 +68,9 @@ def test_operator_repeats_a_missed_gesture_stops_a_wrong_jog_and_reports_a_time_
     assert stop["reason"] == "robot moves the wrong way" and stop["t"] > wrong[0]["t"]
     assert any(m.last_command == "stop" for _, m in list(states)), "the task manager never executed the stop"
     wrong_ns = wrong[0]["start_ns"] + int(wrong[0]["t"] * 1e9)
-    z = np.array([m.pose.position.z for _, m in list(poses)])
-    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in list(poses)])
+    seen = list(poses)  # one snapshot: the probe goes on collecting
+    z = np.array([m.pose.position.z for _, m in seen])
+    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in seen])
     before, after = z[stamps <= wrong_ns], z[stamps > wrong_ns]
     dip = before[-200:].max() - after[:int(5 * 250)].min()  # within 5 s of 250 Hz tool poses
     assert 0.002 < dip < 0.025, f"the wrong jog was not cut short (went down {dip:.3f} m of 0.03)"

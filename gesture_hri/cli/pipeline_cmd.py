@@ -237,6 +237,12 @@ def monitor_cmd(args) -> int:
     def on_task(m):
         record.task.append((time.time_ns(), m.mode, m.last_gesture, m.last_command, m.pending))
 
+    last_frame = {"wall": 0.0}  # when the latest fused frame arrived: a replay is over once the graph caught up
+
+    def on_hand_frame(m):
+        record.hand_seq.append(int(m.seq))
+        last_frame["wall"] = time.time()
+
     subscriptions = [
         (GroundTruth, "/ground_truth", on_truth, qos.RELIABLE),
         (GestureDecision, "/gesture/decision", on_decision, qos.RELIABLE),
@@ -245,12 +251,13 @@ def monitor_cmd(args) -> int:
         (PoseStamped, "/tool_pose", on_tool, qos.SENSOR),
         (ServoStatus, "/servo/status", lambda m: record.status.append((time.time_ns(), int(m.code))), qos.RELIABLE),
         (TaskState, "/task/state", on_task, qos.LATCHED),
-        (HandFrame, "/hand/frame", lambda m: record.hand_seq.append(int(m.seq)), qos.SENSOR),
+        (HandFrame, "/hand/frame", on_hand_frame, qos.SENSOR),
         (String, "/operator/events", lambda m: record.operator_events.append(json.loads(m.data)), qos.RELIABLE),
-        (JointState, "/joint_states", on_joints, qos.SENSOR),
-        *((PoseStamped, f"/scene/{o.name}/pose", lambda m, name=o.name: on_object(name, m), qos.SENSOR)
-          for o in BREAKFAST.objects),
     ]
+    if args.operator and not args.no_image:  # the run's pictures and video: iiwa_sim builds joint states only for them
+        subscriptions += [(JointState, "/joint_states", on_joints, qos.SENSOR),
+                          *((PoseStamped, f"/scene/{o.name}/pose", lambda m, name=o.name: on_object(name, m),
+                             qos.SENSOR) for o in BREAKFAST.objects)]
     for msg_type, topic, callback, profile in subscriptions:
         node.create_subscription(msg_type, topic, callback, profile)
     expected = config.expected_endpoints()
@@ -289,7 +296,10 @@ def monitor_cmd(args) -> int:
                                                      duration_s / args.rate) + args.settle
             drivers = [] if args.live else [(s.name, "pub", t) for s in inputs for t in s.publishes]
             done_seen = False
-            while not stop["flag"] and (end is None or time.time() < end):
+            replay = not args.live and not args.operator
+            while not stop["flag"] and (end is None or time.time() < end
+                                        or (replay and time.time() < last_frame["wall"] + args.settle)):
+                # (a replay: until `settle` after the last fused frame too, which a loaded graph delivers late)
                 executor.spin_once(timeout_sec=0.05)
                 if args.operator and not done_seen and any(e["event"] == "task_done" for e in record.operator_events):
                     done_seen, end = True, min(end, time.time() + args.settle)

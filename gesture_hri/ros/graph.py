@@ -61,10 +61,11 @@ class NodeProcesses:
         self.procs = {}
 
     def start(self, name: str, node: str, *ros_args: str, params: dict | None = None):
-        cmd = [sys.executable, "-m", "gesture_hri.cli.main", "run", node, "--ros-args", "-r", f"__node:={name}"]
-        for key, value in (params or {}).items():
+        cmd = [sys.executable, "-m", "gesture_hri.cli.main", "run", node, "--ros-args", "-r", f"__node:={name}",
+               *ros_args]
+        for key, value in (params or {}).items():  # after any --params-file: rcl applies them in order, the last wins
             cmd += ["-p", f"{key}:={value}"]
-        return self.spawn(name, cmd + list(ros_args))
+        return self.spawn(name, cmd)
 
     def spawn(self, name: str, cmd: list, **popen):
         """Start any command as process ``name`` (through ``prefix``), logging to ``<log_dir>/<name>.log``."""
