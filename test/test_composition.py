@@ -1,8 +1,8 @@
 """Composition: several nodes in one process on one executor (`gesture-hri run-group`, run_pipeline.sh --composed).
 
 - the groups of params/pipeline.yaml and their command lines (pure);
-- the recognition group decides on a bag exactly as the same nodes as separate processes do,
-  and stops cleanly on Ctrl-C (one module-scoped pair of runs);
+- (the composed graph decides as the separate processes do and its stop closes every node of each
+  group: test_end_to_end's replay, which runs with run_pipeline.sh --composed);
 - a node failing in a group (in a callback, or at start-up under run_pipeline.sh) is named,
   and the other nodes of the group are closed.
 """
@@ -11,15 +11,12 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
-from pathlib import Path
 
-import numpy as np
 import psutil
 import pytest
 
 from gesture_hri.pipeline.config import load_pipeline
-from gesture_hri.ros.graph import REPO, NodeProcesses, Probe, fresh_domain_id, ros_env, wait_until
+from gesture_hri.ros.graph import REPO, fresh_domain_id, ros_env, wait_until
 from gesture_hri.ros.node_main import FAILED_LINE
 
 SCRIPT = REPO / "scripts" / "run_pipeline.sh"
@@ -58,115 +55,6 @@ def test_nodes_command_prints_the_groups_with_the_overrides_of_their_nodes(capsy
     assert list(lines) == ["robot", "recognition"]
     assert "task_manager:jog_hold_time:=2.0" in lines["robot"] and "fusion:policy:=latest" in lines["recognition"]
     assert "fusion:policy:=latest" not in lines["robot"]
-
-
-# -- the recognition group against separate processes --------------------------------------------------------
-
-@pytest.fixture(scope="module")
-def bag_and_models(tmp_path_factory):
-    from gesture_hri.stream.compose import compose
-    from gesture_hri.stream.stream_bag import write_stream_bag
-    from graph_models import train_small_models
-    from test_recognition_graph import SCENARIO  # (its stream without the tracker dropout)
-
-    stream = compose(SCENARIO)
-    bag = tmp_path_factory.mktemp("bag") / "stream"
-    write_stream_bag(stream, bag)
-    return stream, bag, train_small_models(tmp_path_factory.mktemp("models"), stream.subject_map)
-
-
-def replay(stream, bag, start_graph, log_dir: Path) -> dict:
-    """Start the recognition graph (``start_graph(nodes, models_args)``), replay ``bag`` at real time; the
-    decisions (stamps relative to the stream), frames segmented, and the graph's processes."""
-    from gesture_hri_msgs.msg import GestureDecision, MotionState
-
-    from gesture_hri.ros import qos
-    from gesture_hri.ros.time import to_ns
-
-    domain = fresh_domain_id()
-    nodes, probe = NodeProcesses(domain, log_dir), Probe(domain, "composition_probe")
-    try:
-        decisions = probe.collect(GestureDecision, "/gesture/decision", qos.RELIABLE)
-        states = probe.collect(MotionState, "/motion/state", qos.SENSOR)
-        graph = start_graph(nodes)
-        for topic in ("/gesture/decision", "/gesture/static_scores", "/gesture/dynamic_scores", "/motion/state",
-                      "/hand/frame"):
-            assert probe.wait_for_publishers(topic, timeout=90), (topic, [nodes.log(n)[-2000:] for n in nodes.procs])
-        start_at = time.time() + 3.0
-        drivers = {"bag": str(bag), "start_at": start_at, "exit_when_done": True}
-        replayed = [nodes.start(name, name, params=drivers) for name in ("glove_driver", "tracker_driver")]
-        n = len(stream.glove_stamps)
-        assert probe.wait_for(lambda: all(p.poll() is not None for p in replayed),
-                              timeout=start_at + stream.duration_s + 60 - time.time())
-        # every frame segmented (or the stream is over and nothing arrives any more), then the last decision
-        probe.wait_for(lambda: len(states) >= n, timeout=20)
-        last = stream.events[-1]
-        offset = int(start_at * 1e9) - min(int(stream.glove_stamps[0]), int(stream.tracker_stamps[0]))
-        probe.wait_for(lambda: any(to_ns(m.header.stamp) - offset >= last.start_stamp for _, m in list(decisions)),
-                       timeout=20)
-        return {"decisions": [(m.label, int(m.kind), to_ns(m.header.stamp) - offset, bool(m.early))
-                              for _, m in list(decisions)],
-                "frames": len({m.seq for _, m in list(states)}), "n": n, "graph": graph, "nodes": nodes}
-    finally:
-        probe.close()
-
-
-@pytest.fixture(scope="module")
-def runs(bag_and_models, tmp_path_factory):
-    """The same bag through the recognition nodes as separate processes, then as the pipeline's group."""
-    stream, bag, models = bag_and_models
-    params = {name: str(REPO / "params" / f"{name}.yaml") for name in ("segmentation", "decision")}
-
-    def separate(nodes):
-        nodes.start("fusion", "fusion")
-        nodes.start("segmentation", "segmentation", "--params-file", params["segmentation"])
-        nodes.start("sg_classifier", "sg_classifier", params={"models_dir": models})
-        nodes.start("dg_classifier", "dg_classifier", params={"models_dir": models})
-        nodes.start("decision", "decision", "--params-file", params["decision"])
-
-    def composed(nodes):
-        group = next(g for g in load_pipeline().groups if g.name == "recognition")
-        log = open(nodes.log_dir / "recognition.log", "w")
-        proc = subprocess.Popen(gh_command(group.command(models)), env=nodes.env, stdout=log,
-                                stderr=subprocess.STDOUT, cwd=REPO)
-        nodes.procs["recognition"] = (proc, log)
-        return proc
-
-    out = {}
-    for mode, start in (("separate", separate), ("composed", composed)):
-        out[mode] = replay(stream, bag, start, tmp_path_factory.mktemp(mode))
-        if mode == "separate":
-            out[mode]["nodes"].stop_all()
-    yield out
-    out["composed"]["nodes"].stop_all()
-
-
-@pytest.mark.ros
-@pytest.mark.timeout(400)
-def test_recognition_group_decides_as_separate_processes(runs):
-    separate, composed = runs["separate"], runs["composed"]
-    seen = {mode: {k: r[k] for k in ("decisions", "frames", "n")} for mode, r in runs.items()}
-    assert len(separate["decisions"]) >= 4, seen
-    if separate["frames"] == composed["frames"] == separate["n"]:
-        assert composed["decisions"] == separate["decisions"]
-    else:  # a frame lost (best-effort sensor QoS on a loaded machine) may move a decision by a frame or two
-        assert [d[:2] for d in composed["decisions"]] == [d[:2] for d in separate["decisions"]], seen
-        assert np.allclose([d[2] for d in composed["decisions"]], [d[2] for d in separate["decisions"]], atol=5e7)
-    assert composed["graph"].poll() is None, composed["nodes"].log("recognition")[-3000:]
-
-
-@pytest.mark.ros
-@pytest.mark.timeout(120)
-def test_ctrl_c_closes_every_node_of_the_group(runs):
-    composed = runs["composed"]
-    proc, nodes = composed["graph"], composed["nodes"]
-    assert nodes.stop("recognition", timeout=30) == 0
-    log = nodes.log("recognition")
-    for name in RECOGNITION:  # each node's close() ran: its counters at exit (decision: its report)
-        assert f"[{name}]" in log, name
-    for name in ("fusion", "segmentation", "sg_classifier", "dg_classifier"):
-        assert any(f"[{name}]" in line and "at exit" in line for line in log.splitlines()), (name, log[-3000:])
-    assert "Traceback" not in log and "FATAL" not in log, log[-3000:]
 
 
 # -- a node failing in a group ------------------------------------------------------------------------------

@@ -1,7 +1,8 @@
 """End to end: scripts/run_pipeline.sh runs the whole graph (separate processes) on a composed stream.
 
 - a short stream of gestures that map to robot moves: the recognised sequence and the motion;
-- the recorded sensor topics replayed into a fresh graph give the same decisions;
+- the recorded sensor topics replayed into a fresh graph, composed (each group of the pipeline file in one
+  process), give the same decisions, and the script's stop closes every node of each group;
 - a node killed mid-run: the robot halts and the script names the node and exits non-zero.
 
 Models: $GESTURE_HRI_TEST_MODELS, else models/ (models-synthetic/ without the UC2017 files: the
@@ -116,12 +117,20 @@ def test_recorded_run_replayed_into_a_fresh_graph_gives_the_same_decisions(first
     counts = {t: e["count"] for t, e in bag_info(recorded)["topics"].items()}
     original = {t: e["count"] for t, e in bag_info(run_dir / "stream")["topics"].items()}
     assert counts == original, "bag record lost messages"
+    # composed (each group of params/pipeline.yaml in one process): it decides as the separate processes did
     result = run_script(["--bag", str(recorded), "--models", str(models_dir), "--run-dir", str(tmp_path / "replay"),
-                         "--no-image"], domain_id)
+                         "--no-image", "--composed"], domain_id)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     replayed = json.loads((tmp_path / "replay" / "summary.json").read_text())
     before = json.loads((run_dir / "summary.json").read_text())
     assert replayed["gestures"]["decided"] == before["gestures"]["decided"]
+    # the script's stop reached every node of each group: each one's close() ran (its counters at exit)
+    logs = {group: (tmp_path / "replay" / "logs" / f"{group}.log").read_text() for group in ("recognition", "robot")}
+    for node in ("fusion", "segmentation", "sg_classifier", "dg_classifier"):
+        assert any(f"[{node}]" in line and "at exit" in line for line in logs["recognition"].splitlines()), \
+            (node, logs["recognition"][-3000:])
+    assert "[iiwa_sim]" in logs["robot"] and "control periods in" in logs["robot"], logs["robot"][-3000:]
+    assert not any("Traceback" in text or "FATAL" in text for text in logs.values()), logs
     # The robot's motion follows the decisions' wall-clock timing (jog hold time, stale-command
     # halts when a loaded machine delays the twist stream), so it matches to within half a jog (3 cm).
     np.testing.assert_allclose(replayed["robot"]["displacement_m"], before["robot"]["displacement_m"], atol=0.015)
