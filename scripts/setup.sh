@@ -19,7 +19,11 @@ fingerprint() {
       $(find msg_defs -type f | sort) | sha256sum | cut -d' ' -f1
 }
 want="$(fingerprint)"
+# Byte-compile the package (an editable install is not): every node process would otherwise compile the
+# modules it imports again when PYTHONDONTWRITEBYTECODE is set; only what changed is rewritten.
+compile_package() { "$VENV/bin/python" -m compileall -q gesture_hri >/dev/null || true; }
 if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ] && "$VENV/bin/python" -c "import gesture_hri, gesture_hri_msgs" 2>/dev/null; then
+  compile_package
   step "up to date ($VENV)"
   exit 0
 fi
@@ -52,6 +56,7 @@ CURRENT_STEP="install gesture_hri (editable)"
 step "$CURRENT_STEP"
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e . 2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
 
+compile_package
 CURRENT_STEP="check imports"
 "$VENV/bin/python" -c "import rclpy, gesture_hri_msgs.msg, gesture_hri, torch, pinocchio, pybullet_data, rosbags" >/dev/null
 echo "$want" > "$STAMP"

@@ -14,8 +14,8 @@ from gesture_hri.ros.time import from_ns
 pytestmark = pytest.mark.ros
 
 
-def param(domain_id, *args):
-    cmd = [sys.executable, "-m", "gesture_hri.cli.main", "param", *args, "--timeout", "8"]
+def param(domain_id, *args, timeout=8.0):
+    cmd = [sys.executable, "-m", "gesture_hri.cli.main", "param", *args, "--timeout", str(timeout)]
     return subprocess.run(cmd, env=ros_env(domain_id), cwd=REPO, capture_output=True, text=True, timeout=60)
 
 
@@ -54,6 +54,6 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     as_double = param(domain_id, "set", "decision", "tau_static", "1")  # YAML int for a double parameter
     assert as_double.returncode == 0, as_double.stdout
     assert float(param(domain_id, "get", "decision", "tau_static").stdout.strip()) == pytest.approx(1.0)
-    missing = param(domain_id, "get", "no_such_node", "tau_static")
+    missing = param(domain_id, "get", "no_such_node", "tau_static", timeout=2.0)  # (waits the whole timeout)
     assert missing.returncode == 1 and "not available" in missing.stdout
     nodes.assert_alive()
