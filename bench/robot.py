@@ -353,7 +353,8 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
                 fast = rows.point_speeds(step.q, touching, step.qdot) > 0.02
                 for pair in np.asarray(touching, object)[fast]:
                     collisions[pair.kind] += 1
-            for pair in guard.scaler.pairs if guard.checks > checks else ():  # measured this period, not predicted
+            # measured this period (at each check, 100 Hz), not predicted; contacts count as collisions above
+            for pair in guard.scaler.pairs if guard.checks > checks else ():
                 if pair.kind != "grasp" and pair.obstacle != pushed_onto and pair.distance < min_distance[pair.kind]:
                     min_distance[pair.kind], closest[pair.kind] = pair.distance, f"{pair.link} - {pair.obstacle}"
             if intrusion and intrusion["halted"] is None:
@@ -370,7 +371,8 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
             if intrusion["halted"] is not None and not intrusion["onto"] and intrusion["inside"]:
                 intrusion_halts.append((intrusion["halted"] - intrusion["placed"],
                                         intrusion["halted"] - (intrusion["braking"] or intrusion["placed"])))
-        controller.step(JogCommand(np.zeros(3), np.zeros(3), BASE, now), now, DT)  # a stop command
+        controller.step(JogCommand(np.zeros(3), np.zeros(3), BASE, now), now, DT)  # the stop gesture: a halt
+        guard.release_contact_stop()  # ... and the release of a contact stop it may have left latched
         now += DT
         if n % 20 == 19:  # back home now and then, so that the arm does not stay folded in a corner
             controller.reset(model.home)

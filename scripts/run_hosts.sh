@@ -51,8 +51,9 @@ cleanup() {
 trap cleanup EXIT
 # A background job of a script ignores SIGINT (bash), so Ctrl-C is passed on as TERM: run_pipeline.sh stops the
 # graph, we wait for it and exit 130. TERM is passed on as it is.
-trap 'INTERRUPTED=130; [ -z "$CHILD" ] || kill -TERM "$CHILD" 2>/dev/null || true' INT
-trap '[ -z "$CHILD" ] || kill -TERM "$CHILD" 2>/dev/null || true' TERM
+# Before run_pipeline.sh is started a signal ends the set-up at once (the EXIT trap removes the hosts).
+trap 'INTERRUPTED=130; if [ -n "$CHILD" ]; then kill -TERM "$CHILD" 2>/dev/null || true; else exit 130; fi' INT
+trap 'if [ -n "$CHILD" ]; then kill -TERM "$CHILD" 2>/dev/null || true; else exit 143; fi' TERM
 
 HOSTS="$("${NETNS[@]}" setup)" || { echo "run_hosts: could not build the hosts (see above): not started" >&2; exit 4; }
 echo "[hosts] building hosts ghri$$: $HOSTS (inside them: DDS discovery SUBNET, UDP only)"

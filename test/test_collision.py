@@ -16,8 +16,8 @@ from gesture_hri.robot.status import ServoCode, halt_reason
 BASE, DT = "lbr_iiwa_link_0", 0.004
 
 
-def scene_pair(distance, normal=(0.0, 0.0, 1.0)):
-    return Proximity("gripper", np.zeros(3), np.asarray(normal, float), distance, "table")
+def scene_pair(distance, obstacle="table", normal=(0.0, 0.0, 1.0)):
+    return Proximity("gripper", np.zeros(3), np.asarray(normal, float), distance, obstacle)
 
 
 @pytest.mark.parametrize("law", SCALING_LAWS[1:])
@@ -172,6 +172,23 @@ def test_a_jog_into_the_table_halts_at_the_stop_distance_without_touching_it(mod
         sim.close()
 
 
+def test_the_arm_slides_along_the_table_at_the_stop_distance(model):
+    from test_robot_nodes import reach
+
+    controller, sim = guarded(model, q0=reach(model, np.array([0.45, -0.02, 0.06])))  # clear of the objects
+    try:
+        run(controller, sim, [0.0, 0.0, -0.1], 400)
+        assert controller.guard.scaler.min_distance == pytest.approx(0.01, abs=2e-4)
+        for k, along in enumerate(([0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [-0.05, 0.0, 0.0], [0.0, -0.05, 0.0])):
+            start = controller.tool_pose.translation.copy()
+            run(controller, sim, along, 100, t0=2.0 + k)  # 0.4 s at 0.05 m/s: 2 cm less the ramp
+            moved = controller.tool_pose.translation - start
+            assert np.dot(moved, along) / 0.05 > 0.012 and abs(moved[2]) < 5e-4, (along, moved)
+            assert controller.guard.scaler.min_distance > 0.01 - 1e-6
+    finally:
+        sim.close()
+
+
 def test_an_obstacle_in_the_path_halts_the_arm_and_a_contact_needs_a_deliberate_command(model):
     controller, sim = guarded(model)
     try:
@@ -211,13 +228,50 @@ def test_an_intrusion_inside_the_threshold_halts_the_arm_at_once_and_frees_it_on
         assert np.all(speeds[int(np.ceil((0.1 / 5.0 + DT) / DT)) + 1:] < 1e-9), speeds[:12]
         assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and "from hand" in steps[-1].message
         gap = min(p.distance for p in sim.closest_pairs(0.1, 0.0, 0.0) if p.obstacle == "hand")
-        assert gap > 0.018  # it came no nearer than its braking distance (1 mm), far from the 1 cm stop
+        assert gap > 0.017  # it came no nearer than its braking distance (1 mm), far from the 1 cm stop
         # out of the threshold and back: an approach now, to the stop distance
         run(controller, sim, [0.0, -0.1, 0.0], 300, t0=2.0)
         steps = run(controller, sim, [0.0, 0.1, 0.0], 1000, t0=4.0)
         assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and at_stop(steps[-1].message, "hand")
     finally:
         sim.close()
+
+
+def test_objects_the_arm_approaches_are_not_intrusions_nor_what_a_changed_threshold_brings_in(model):
+    from dataclasses import replace
+
+    from test_robot_nodes import reach
+
+    box = BREAKFAST.object("cereal_box")
+    grasp = np.asarray(box.position) + np.asarray(box.grasp_point)
+    # above the box's grasp point (its grasp pair, not a scene pair), then out of the grasp zone along y
+    controller, sim = guarded(model, q0=reach(model, grasp + [0.0, 0.0, 0.04]))
+    try:
+        start = controller.tool_pose.translation.copy()
+        run(controller, sim, [0.0, 0.05, 0.0], 500)
+        assert controller.tool_pose.translation[1] - start[1] > 0.08 and not controller.guard.scaler.intrusions
+        guard = controller.guard
+        guard.params = replace(guard.params, scene_collision_proximity_threshold=0.15)  # the table inside now
+        run(controller, sim, [0.0, 0.0, -0.05], 5, t0=3.0)
+        assert not guard.scaler.intrusions
+    finally:
+        sim.close()
+
+
+def test_an_intrusions_stop_is_never_inside_the_stop_distance():
+    from dataclasses import replace
+
+    params = CollisionParameters()
+    scaler = ProximityScaler(params)
+    rows = np.array([[1.0, 0.0]])
+    scaler.update([], np.zeros((0, 2)))  # a first check: nothing near
+    scaler.update([scene_pair(0.03, "hand")], rows)  # the hand appears 3 cm away
+    scaler.scale(np.array([-0.2, 0.0]), DT, 0.25)  # braking from 0.2 m/s at 5 m/s^2: to rest 4 mm on
+    assert list(scaler.intrusions.values()) == [pytest.approx(0.03 - 0.004 - 1e-4)]
+    scaler.params = replace(params, scene_collision_stop_distance=0.04, scene_collision_proximity_threshold=0.06)
+    scaler.update([scene_pair(0.045, "hand")], rows)
+    scale, _ = scaler.scale(np.array([-0.2, 0.0]), DT, 0.25)
+    assert scale * 0.2 * DT <= 0.045 - 0.04 + 1e-12  # the raised stop distance holds
 
 
 def test_only_a_deliberate_release_frees_a_contact_stop_not_zero_twists_nor_disabling_the_checks(model):

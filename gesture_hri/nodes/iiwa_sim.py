@@ -90,7 +90,7 @@ _COLLISION_PARAMS = (  # name, description, range (all writable: validated by Co
      (0.0, 0.5)),
     ("collision_scaling_law", f"allowed closing speed over the distance: one of {', '.join(SCALING_LAWS)}", None),
     ("collision_deceleration", "m/s^2; deceleration of the braking law", (1e-3, 100.0)),
-    ("contact_force_threshold", "N; a contact force above this stops the arm until a stop command or motion away",
+    ("contact_force_threshold", "N; a contact force above this stops the arm until released (servo/release_contact_stop) or motion away",
      (1e-3, 1e4)),
     ("grasp_zone", "m; the gripper may touch an object whose grasp point is this close to the tool", (0.0, 0.5)),
 )

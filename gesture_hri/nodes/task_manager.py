@@ -11,8 +11,9 @@ Publishes
   gesture is active (and at once on each decision); ``gripper/command`` (std_msgs/Bool,
   reliable); ``task/state`` (gesture_hri_msgs/TaskState, latched) on every change and at 1 Hz.
 Calls
-  ``servo/release_contact_stop`` (std_srvs/Trigger) on each stop gesture: the stop is the
-  operator's deliberate release of a latched contact stop (the zero twists that end a motion are not).
+  ``servo/release_contact_stop`` (std_srvs/Trigger) on each stop gesture acted on within
+  ``decision_timeout``: the stop is the operator's deliberate release of a latched contact stop (the
+  zero twists that end a motion are not; a late stop halts but releases nothing).
 A decision acted on later than ``decision_timeout`` after it was published (its ``decided_at``:
 e.g. queued by the reliable transport while a link was down, and delivered when it came back) is
 dropped and counted, never executed late (docs/deployment.md) - except a stop, which is always
@@ -125,6 +126,7 @@ class TaskManager(Node):
         self.gripper_pub = self.create_publisher(Bool, "gripper/command", qos.RELIABLE)
         self.state_pub = self.create_publisher(TaskState, "task/state", qos.LATCHED)
         self.release_client = self.create_client(Trigger, "servo/release_contact_stop")
+        self._release_until = None  # a release asked for by a stop gesture, pending until then (monotonic s)
         self.create_subscription(GestureDecision, "gesture/decision", self.on_decision, qos.RELIABLE)
         self.create_subscription(HandFrame, "hand/frame", self.on_hand_frame, qos.SENSOR)
         self.create_subscription(PoseStamped, "tool_pose", self.on_tool_pose, qos.SENSOR)
@@ -188,7 +190,8 @@ class TaskManager(Node):
         result = self.logic.on_decision(msg.label, now)
         if result.gripper_close is not None:
             self.gripper_pub.publish(Bool(data=result.gripper_close))
-        if result.command == "stop":
+        if result.command == "stop" and age <= self.decision_timeout:  # a late stop halts, it releases nothing
+            self._release_until = time.monotonic() + self.decision_timeout
             self.release_contact_stop()
         self.send_twist(now)
         if result.command not in (None, "confirm") or result.message:
@@ -196,14 +199,19 @@ class TaskManager(Node):
         self.publish_state(changed_only=True)
 
     def release_contact_stop(self):
-        """Ask the servo to release a latched contact stop (answered asynchronously; nothing waits on it)."""
-        if not self.release_client.service_is_ready():
+        """Ask the servo to release a latched contact stop (answered asynchronously; nothing waits on it).
+        Until the service is there, tried again each tick for ``decision_timeout`` after the stop, then dropped."""
+        if self._release_until is None:
+            return
+        if self.release_client.service_is_ready():
+            self._release_until = None
+            self.release_client.call_async(Trigger.Request()).add_done_callback(self.on_release_answer)
+        elif time.monotonic() > self._release_until:
+            self._release_until = None
             since_line = self.unreleased.add("no_release_service", time.monotonic())
             if since_line is not None:
                 self.get_logger().warning(f"stop: no service {self.release_client.srv_name} to release a contact "
-                                          f"stop (x{since_line})")
-            return
-        self.release_client.call_async(Trigger.Request()).add_done_callback(self.on_release_answer)
+                                          f"stop within decision_timeout (x{since_line})")
 
     def on_release_answer(self, future):
         response = future.result()
@@ -222,6 +230,7 @@ class TaskManager(Node):
         self.publish_state(changed_only=True)
 
     def on_tick(self):
+        self.release_contact_stop()
         self.send_twist(self.now())
         self.publish_state(changed_only=True)
 

@@ -15,7 +15,7 @@ allowed speed of ``collision_scaling_law``:
   (these approach the stop distance asymptotically);
 
 and so that one period never closes more than ``d - stop``: zero at the stop distance (within
-``HOLD_BAND``, 0.1 mm: HALT_FOR_COLLISION), slowed otherwise (DECELERATE_FOR_COLLISION). Motion
+``HOLD_BAND``, 0.1 mm, for any approach faster than ``CREEP_SPEED``: HALT_FOR_COLLISION), slowed otherwise (DECELERATE_FOR_COLLISION). Motion
 that keeps or increases every distance is never scaled (the way out). Between two checks the
 distances are predicted to first order (``d += g . qdot dt``).
 
@@ -48,6 +48,9 @@ _EXP_BASE = 1000.0  # exponential law: 1/1000 of the full speed at x = 0+, as Mo
 # distances slightly differently (pybullet's closest points, ~1e-7 m), and without the band the
 # arm would creep by that much after each check instead of holding still
 HOLD_BAND = 1e-4
+# slower closing than this (m/s) at the stop distance is the numerical closing of a motion along a
+# surface (a jog along the table): it is allowed the room left, so that the arm slides instead of sticking
+CREEP_SPEED = 1e-4
 
 
 @dataclass
@@ -211,7 +214,7 @@ class ProximityScaler:
 
     @staticmethod
     def key(pair) -> tuple:
-        return pair.link, pair.obstacle, pair.other_link
+        return pair.link, pair.obstacle, pair.other_link, pair.kind
 
     def update(self, pairs: list, rows: np.ndarray) -> None:
         """New measurement (pairs at the current q, their rows)."""
@@ -225,7 +228,7 @@ class ProximityScaler:
         if self.seen is not None:
             for k, p in zip(keys, pairs):
                 if k in inside and k not in self.intrusions and (
-                        p.obstacle not in self.seen or p.distance < predicted.get(k, math.inf) - self.INTRUSION_JUMP):
+                        p.obstacle not in self.seen or (k in predicted and p.distance < predicted[k] - self.INTRUSION_JUMP)):
                     self.intrusions[k] = None
         self.intrusions = {k: v for k, v in self.intrusions.items() if k in inside}
         self.seen = {p.obstacle for p in pairs}
@@ -239,10 +242,10 @@ class ProximityScaler:
         for i, pair in enumerate(self.pairs):
             k = self.key(pair)
             if k in self.intrusions:
-                if self.intrusions[k] is None:
+                if self.intrusions[k] is None:  # (less the hold band: a motion along it is not held at once)
                     v = max(float(approach[i]), 0.0)
-                    self.intrusions[k] = max(float(self.stops[i]), float(self.distances[i]) - v * v / (2.0 * a))
-                stops[i] = self.intrusions[k]
+                    self.intrusions[k] = float(self.distances[i]) - v * v / (2.0 * a) - HOLD_BAND
+                stops[i] = max(self.intrusions[k], float(self.stops[i]))  # never inside the stop distance
         return stops
 
     @property
@@ -264,7 +267,8 @@ class ProximityScaler:
             braking = np.sqrt(2.0 * self.params.collision_deceleration * np.maximum(room, 0.0))
             moved = stops > self.stops
             allowed = np.where(moved, np.minimum(braking, speed_limit), allowed)
-        allowed = np.minimum(allowed, np.where(room > HOLD_BAND, room, 0.0) / dt)
+        held = (room <= HOLD_BAND) & (approach > CREEP_SPEED)  # at the stop distance, approached
+        allowed = np.minimum(allowed, np.where(held, 0.0, np.maximum(room, 0.0)) / dt)
         ratios = np.where(closing, allowed / np.where(closing, approach, 1.0), np.inf)
         index = int(np.argmin(ratios))
         return (float(min(1.0, ratios[index])), index) if ratios[index] < 1.0 else (1.0, -1)
@@ -331,6 +335,7 @@ class CollisionGuard:
     # pairs farther than the threshold are still reported this much farther, so that a pair that
     # enters the threshold between two checks is already known
     QUERY_MARGIN = 0.02
+    LINK_SPEED = 1.0  # m/s no link point exceeds at the jog speed limits: the margin covers one check period
 
     def __init__(self, model, world, params: CollisionParameters | None = None):
         self.world = world
@@ -354,6 +359,7 @@ class CollisionGuard:
         if hasattr(self, "scaler"):
             self.scaler.params = params
             self.check_now()  # thresholds changed
+            self.scaler.seen = None  # pairs the new thresholds bring in are not intrusions
             if not params.check_collisions:
                 self.scaler.clear()  # a latched contact stop holds: only a release or motion away ends it
 
@@ -364,8 +370,9 @@ class CollisionGuard:
             return
         self._next_check = now + 1.0 / p.collision_check_rate - 1e-9
         start = time.perf_counter()
-        pairs = self.world.closest_pairs(p.scene_collision_proximity_threshold + self.QUERY_MARGIN,
-                                         p.self_collision_proximity_threshold + self.QUERY_MARGIN, p.grasp_zone)
+        margin = max(self.QUERY_MARGIN, self.LINK_SPEED / p.collision_check_rate)
+        pairs = self.world.closest_pairs(p.scene_collision_proximity_threshold + margin,
+                                         p.self_collision_proximity_threshold + margin, p.grasp_zone)
         self.scaler.update(pairs, self.proximity_rows.rows(q, pairs))
         self.last_check_seconds = time.perf_counter() - start
         self.check_seconds += self.last_check_seconds

@@ -16,7 +16,7 @@ gives, for a reader of MoveIt Servo's status, the nearest of its codes (None: it
 | 7 | INVALID_COMMAND | command rejected (NaN/inf, unknown frame, absurd magnitude, stamp in the future): halting |
 | 8 | DECELERATE_FOR_COLLISION | a link closing on the scene or the arm inside the proximity threshold: slowed |
 | 9 | HALT_FOR_COLLISION | a link at the stop distance: motion toward it halted (motion away allowed) |
-| 10 | CONTACT_STOP | contact force above ``contact_force_threshold``: held until a stop command or motion away |
+| 10 | CONTACT_STOP | contact force above ``contact_force_threshold``: held until released (the stop gesture) or motion away |
 """
 from enum import IntEnum
 
@@ -46,7 +46,7 @@ STATUS_TEXT = {
     ServoCode.INVALID_COMMAND: "Command rejected (not finite, unknown frame, too fast or stamped in the future), halting",
     ServoCode.DECELERATE_FOR_COLLISION: "Close to a collision with the scene or the arm itself, decelerating",
     ServoCode.HALT_FOR_COLLISION: "At the collision stop distance, motion toward it halted",
-    ServoCode.CONTACT_STOP: "Contact force above the threshold, stopped until a stop command or motion away",
+    ServoCode.CONTACT_STOP: "Contact force above the threshold, stopped until released (the stop gesture) or motion away",
 }
 
 # moveit_servo::StatusCode (moveit_servo/utils/datatypes.hpp): INVALID -1, NO_WARNING 0,

@@ -120,8 +120,9 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
             rc = 1
         failed = name
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+        # a second Ctrl-C / TERM while closing is ignored: every node's close() and the shutdown still run
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if spinner is not None:  # first: no callback runs while (or after) a node closes
             spinner.shutdown()
         for node in nodes:  # each one, even when another's close fails
@@ -135,6 +136,8 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if failed is not None and group is not None:  # last, after the other nodes' closing lines
         print(FAILED_LINE.format(group=group, node=failed), file=sys.stderr, flush=True)
     return rc
