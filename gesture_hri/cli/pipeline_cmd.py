@@ -297,8 +297,8 @@ def monitor_cmd(args) -> int:
             drivers = [] if args.live else [(s.name, "pub", t) for s in inputs for t in s.publishes]
             done_seen = False
             replay = not args.live and not args.operator
-            while not stop["flag"] and (end is None or time.time() < end
-                                        or (replay and time.time() < last_frame["wall"] + args.settle)):
+            while not stop["flag"] and (end is None or time.time() < end or (
+                    replay and time.time() < min(last_frame["wall"] + args.settle, end + MAX_REPLAY_LAG_S))):
                 # (a replay: until `settle` after the last fused frame too, which a loaded graph delivers late)
                 executor.spin_once(timeout_sec=0.05)
                 if args.operator and not done_seen and any(e["event"] == "task_done" for e in record.operator_events):
@@ -335,6 +335,9 @@ def monitor_cmd(args) -> int:
             pictures = render_run(record, run_dir, video=not args.no_video, log=log)
             log(f"pictures ({time.monotonic() - started:.0f} s): " + ", ".join(str(p) for p in pictures.values()))
     return rc
+
+
+MAX_REPLAY_LAG_S = 30.0  # a replay's recording waits at most this long past its planned end for late frames
 
 
 def drain(executor, record, limit_s: float = 2.0) -> None:

@@ -142,7 +142,8 @@ def jog_outage_trial(graph: HostGraph, feeder: Feeder, watch: ProbeProcess, host
     ``halt_ms``: link down (before the command) -> the tool-pose sample from which it stayed still until the
     link came back (None: it did not, or it was not moving when the link went down, ``moving_at_down``);
     ``late_twists``: twists that arrived after the link came back already older than ``stale_timeout_s``
-    (the reliable backlog) and ``moved_on_late``: whether the robot moved before the first fresh one;
+    (the reliable backlog) and ``moved_on_late``: whether the robot moved before the watcher received the
+    first fresh one (an estimate: the watcher gets a burst later than the servo does);
     ``late_decisions``: decisions that arrived after the link came back, published before it;
     ``resume_ms``: link up -> the first twist (or, when the feed stopped, decision) received after it;
     ``first_fresh_ms``: -> the first twist younger than the stale timeout; ``moving_again_ms``: -> the robot moves.
