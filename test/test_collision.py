@@ -233,6 +233,14 @@ def test_an_intrusion_inside_the_threshold_halts_the_arm_at_once_and_frees_it_on
         run(controller, sim, [0.0, -0.1, 0.0], 300, t0=2.0)
         steps = run(controller, sim, [0.0, 0.1, 0.0], 1000, t0=4.0)
         assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and at_stop(steps[-1].message, "hand")
+        # put again (same name, pybullet may reuse its body number) 2 cm from the gripper: a new intrusion
+        run(controller, sim, [0.0, -0.1, 0.0], 300, t0=8.0)
+        run(controller, sim, [0.0, 0.1, 0.0], 100, t0=10.0)
+        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.03 + 0.02 + 0.05, 0.0])
+        controller.guard.check_now()
+        run(controller, sim, [0.0, 0.1, 0.0], 100, t0=10.4)
+        assert "hand" in controller.guard.scaler.intrusions
+        assert min(p.distance for p in sim.closest_pairs(0.1, 0.0, 0.0) if p.obstacle == "hand") > 0.017
     finally:
         sim.close()
 
@@ -267,7 +275,8 @@ def test_an_intrusions_stop_is_never_inside_the_stop_distance():
     scaler.update([], np.zeros((0, 2)))  # a first check: nothing near
     scaler.update([scene_pair(0.03, "hand")], rows)  # the hand appears 3 cm away
     scaler.scale(np.array([-0.2, 0.0]), DT, 0.25)  # braking from 0.2 m/s at 5 m/s^2: to rest 4 mm on
-    assert list(scaler.intrusions.values()) == [pytest.approx(0.03 - 0.004 - 1e-4)]
+    assert {name: list(stops.values()) for name, stops in scaler.intrusions.items()} == {
+        "hand": [pytest.approx(0.03 - 0.004 - 1e-4)]}
     scaler.params = replace(params, scene_collision_stop_distance=0.04, scene_collision_proximity_threshold=0.06)
     scaler.update([scene_pair(0.045, "hand")], rows)
     scale, _ = scaler.scale(np.array([-0.2, 0.0]), DT, 0.25)

@@ -192,10 +192,11 @@ class ProximityScaler:
 
     Intrusions: a scene pair inside its threshold at a check whose obstacle no pair of the
     last check had in the query margin (an obstacle put there, not one the arm approached), or
-    that is more than ``INTRUSION_JUMP`` closer than predicted (it moved), is an intrusion: its stop distance
-    moves out to where the arm, braking at ``collision_deceleration`` from the approach speed of
-    the first command after it, comes to rest (a halt within v / a, <= 50 ms at the default
-    limits), until the pair leaves the threshold.
+    that is more than ``INTRUSION_JUMP`` closer than predicted (it moved), makes its obstacle an
+    intrusion: the stop distance of each of its pairs moves out to where the arm, braking at
+    ``collision_deceleration`` from the pair's approach speed at the first command after it,
+    comes to rest (a halt within v / a, <= 50 ms at the default limits), until no pair of that
+    obstacle is inside the threshold any more.
     """
 
     INTRUSION_JUMP = 0.005  # m: closer than predicted by more than this: the obstacle moved
@@ -210,7 +211,7 @@ class ProximityScaler:
         self.distances = np.zeros(0)
         self.stops = self.thresholds = np.zeros(0)
         self.seen = None  # obstacles of the last check's pairs; None: no check since the last clear
-        self.intrusions = {}  # key -> stop distance moved out (None until the first command after it)
+        self.intrusions = {}  # intruding obstacle -> {pair key: its stop distance moved out}
 
     @staticmethod
     def key(pair) -> tuple:
@@ -224,28 +225,38 @@ class ProximityScaler:
         bands = np.array([self.params.band(p.kind) for p in pairs], float).reshape(-1, 2)
         self.stops, self.thresholds = bands[:, 0], bands[:, 1]
         keys = [self.key(p) for p in pairs]
-        inside = {k for k, p, d, t in zip(keys, pairs, self.distances, self.thresholds) if p.kind == "scene" and d < t}
+        inside = [p.kind == "scene" and d < t for p, d, t in zip(pairs, self.distances, self.thresholds)]
         if self.seen is not None:
-            for k, p in zip(keys, pairs):
-                if k in inside and k not in self.intrusions and (
+            for k, p, is_inside in zip(keys, pairs, inside):
+                if is_inside and p.obstacle not in self.intrusions and (
                         p.obstacle not in self.seen or (k in predicted and p.distance < predicted[k] - self.INTRUSION_JUMP)):
-                    self.intrusions[k] = None
-        self.intrusions = {k: v for k, v in self.intrusions.items() if k in inside}
+                    self.intrusions[p.obstacle] = {}
+        near = {p.obstacle for p, is_inside in zip(pairs, inside) if is_inside}
+        self.intrusions = {name: stops for name, stops in self.intrusions.items() if name in near}
         self.seen = {p.obstacle for p in pairs}
 
+    def forget(self, obstacle: str) -> None:
+        """``obstacle`` was put (or put again) into the scene: its next pairs inside the threshold intrude."""
+        if self.seen is not None:
+            self.seen.discard(obstacle)
+        self.intrusions.pop(obstacle, None)
+
     def _intrusion_stops(self, approach: np.ndarray) -> np.ndarray:
-        """The stop distance of each pair, moved out for intrusions (fixed at the first command after one)."""
+        """The stop distance of each pair, moved out for the pairs of an intruding obstacle (each pair's
+        fixed at the first command after the intrusion, or after the pair came within the threshold)."""
         stops = self.stops.copy()
         if not self.intrusions:
             return stops
         a = self.params.collision_deceleration
         for i, pair in enumerate(self.pairs):
+            moved = self.intrusions.get(pair.obstacle) if pair.kind == "scene" else None
+            if moved is None:
+                continue
             k = self.key(pair)
-            if k in self.intrusions:
-                if self.intrusions[k] is None:  # (less the hold band: a motion along it is not held at once)
-                    v = max(float(approach[i]), 0.0)
-                    self.intrusions[k] = float(self.distances[i]) - v * v / (2.0 * a) - HOLD_BAND
-                stops[i] = max(self.intrusions[k], float(self.stops[i]))  # never inside the stop distance
+            if k not in moved:  # (less the hold band: a motion along it is not held at once)
+                v = max(float(approach[i]), 0.0)
+                moved[k] = float(self.distances[i]) - v * v / (2.0 * a) - HOLD_BAND
+            stops[i] = max(moved[k], float(self.stops[i]))  # never inside the stop distance
         return stops
 
     @property
@@ -329,7 +340,7 @@ class CollisionGuard:
     Per control period: :meth:`before_step` (measures the closest pairs when a check is due),
     the controller's step calls :meth:`limit` on its joint velocity, then the world steps and
     :meth:`after_step` reads the contact forces. ``world`` needs ``closest_pairs(scene_distance,
-    self_distance, grasp_zone)``, ``contacts(grasp_zone)`` and ``link_frames()``.
+    self_distance, grasp_zone)``, ``contacts(grasp_zone)``, ``link_frames()`` and ``obstacle_ids()``.
     """
 
     # pairs farther than the threshold are still reported this much farther, so that a pair that
@@ -341,6 +352,7 @@ class CollisionGuard:
         self.world = world
         self.params = params or CollisionParameters()
         self.proximity_rows = ProximityRows(model, world.link_frames())
+        self._obstacles = world.obstacle_ids()  # intrusions (name -> body) at the last check
         self.scaler = ProximityScaler(self.params)
         self.contact_stop = ContactStop()
         self._next_check = -math.inf
@@ -370,6 +382,10 @@ class CollisionGuard:
             return
         self._next_check = now + 1.0 / p.collision_check_rate - 1e-9
         start = time.perf_counter()
+        obstacles = self.world.obstacle_ids()
+        for name in set(obstacles) ^ set(self._obstacles) | {n for n in obstacles if self._obstacles.get(n) != obstacles[n]}:
+            self.scaler.forget(name)  # added, replaced or removed since the last check
+        self._obstacles = obstacles
         margin = max(self.QUERY_MARGIN, self.LINK_SPEED / p.collision_check_rate)
         pairs = self.world.closest_pairs(p.scene_collision_proximity_threshold + margin,
                                          p.self_collision_proximity_threshold + margin, p.grasp_zone)

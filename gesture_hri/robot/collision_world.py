@@ -98,6 +98,9 @@ class FclWorld:
         self.geom, self.bodies = geom, bodies
         self.gdata = pin.GeometryData(geom)
 
+    def obstacle_ids(self) -> dict:
+        return self.sim.obstacle_ids()
+
     def link_frames(self) -> dict:
         return self.sim.link_frames()
 

@@ -80,6 +80,7 @@ class BreakfastSim:
         # name -> (shape, size) of every scene body, as SceneObject: for other collision libraries
         self.shapes = {TABLE: ("box", tuple(scene.table_size)), **{o.name: (o.shape, o.size) for o in scene.objects}}
         self.obstacles = {}  # intrusions added at run time: name -> body
+        self._obstacle_serials, self._obstacle_serial = {}, 0  # name -> which putting of it (obstacle_ids)
         self.self_pairs = self._self_pairs()
         self.gripper_index = next((i for i, name in self.links.items() if name == GRIPPER_LINK), None)
         if self.gripper_index is not None:  # the fingers do not push what they may grasp (exempt, see above)
@@ -243,6 +244,8 @@ class BreakfastSim:
         except pb.error as exc:  # the caller (the set_obstacle service) answers with the reason
             raise ValueError(f"obstacle {name!r}: pybullet refused it ({exc})") from None
         self.shapes[name] = ("box", tuple(size))
+        self._obstacle_serial += 1
+        self._obstacle_serials[name] = self._obstacle_serial
 
     def remove_obstacle(self, name: str) -> bool:
         """Take an intrusion out of the scene; False when there was none of that name."""
@@ -250,10 +253,16 @@ class BreakfastSim:
         if body is None:
             return False
         del self.shapes[name]
+        del self._obstacle_serials[name]
         pb.removeBody(body, physicsClientId=self.client)
         return True
 
     # -- collision queries -------------------------------------------------------------
+    def obstacle_ids(self) -> dict:
+        """Name -> a number of each intrusion that changes whenever it is put (again) into the scene (pybullet
+        reuses the body numbers of removed bodies): the collision guard sees a replaced obstacle as new."""
+        return dict(self._obstacle_serials)
+
     def scene_bodies(self) -> dict:
         """Every body the robot must not hit: table, objects, intrusions (name -> body), less the grasped one."""
         bodies = self.scene_bodies_all()
