@@ -391,7 +391,8 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
     halts = np.asarray(intrusion_halts).reshape(-1, 2) * 1e3
     if halts.size:  # the arm goes on to the stop distance: from the intrusion's appearance that takes longer
         line("  intrusion inside the threshold -> closing <= 0.02 m/s, median / max", f"{np.median(halts[:, 0]):.0f} / "
-             f"{halts[:, 0].max():.0f} ms ({len(halts)})", "<= 50 ms", halts[:, 0].max() <= 50)
+             f"{halts[:, 0].max():.0f} ms ({len(halts)}, {int(np.sum(halts[:, 0] > 50))} above 50 ms)", "<= 50 ms",
+             halts[:, 0].max() <= 50)
         line("  ... from its first limiting the speed (braking), median / max", f"{np.median(halts[:, 1]):.0f} / "
              f"{halts[:, 1].max():.0f} ms", "<= 50 ms", halts[:, 1].max() <= 50)
     contact = np.asarray(contact_halts) * 1e3
