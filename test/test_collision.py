@@ -233,7 +233,7 @@ def test_an_intrusion_inside_the_threshold_halts_the_arm_at_once_and_frees_it_on
         run(controller, sim, [0.0, -0.1, 0.0], 300, t0=2.0)
         steps = run(controller, sim, [0.0, 0.1, 0.0], 1000, t0=4.0)
         assert steps[-1].code == ServoCode.HALT_FOR_COLLISION and at_stop(steps[-1].message, "hand")
-        # put again (same name, pybullet may reuse its body number) 2 cm from the gripper: a new intrusion
+        # put again under the same name, 2 cm from the gripper: a new intrusion
         run(controller, sim, [0.0, -0.1, 0.0], 300, t0=8.0)
         run(controller, sim, [0.0, 0.1, 0.0], 100, t0=10.0)
         sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.03 + 0.02 + 0.05, 0.0])

@@ -101,11 +101,16 @@ class CollisionParameters:
         return max(self.scene_collision_proximity_threshold, self.self_collision_proximity_threshold)
 
 
+def braking_speed(room, deceleration: float, speed_limit: float) -> np.ndarray:
+    """The speed from which ``deceleration`` stops within ``room`` (m), at most ``speed_limit``."""
+    return np.minimum(speed_limit, np.sqrt(2.0 * deceleration * np.maximum(room, 0.0)))
+
+
 def allowed_speed(distances, stops, thresholds, params: CollisionParameters, speed_limit: float) -> np.ndarray:
     """Approach speed (m/s) allowed at each distance (see the module docstring)."""
     room = np.maximum(np.asarray(distances, float) - stops, 0.0)
     if params.collision_scaling_law == "braking":
-        return np.minimum(speed_limit, np.sqrt(2.0 * params.collision_deceleration * room))
+        return braking_speed(room, params.collision_deceleration, speed_limit)
     return speed_limit * scaling_law(room / (thresholds - stops), params.collision_scaling_law)
 
 
@@ -275,9 +280,8 @@ class ProximityScaler:
         allowed = allowed_speed(self.distances, stops, self.thresholds, self.params, speed_limit)
         room = self.distances - stops
         if self.intrusions:  # braking to the moved stop whatever the law (the linear laws would jump to zero)
-            braking = np.sqrt(2.0 * self.params.collision_deceleration * np.maximum(room, 0.0))
-            moved = stops > self.stops
-            allowed = np.where(moved, np.minimum(braking, speed_limit), allowed)
+            allowed = np.where(stops > self.stops, braking_speed(room, self.params.collision_deceleration,
+                                                                 speed_limit), allowed)
         held = (room <= HOLD_BAND) & (approach > CREEP_SPEED)  # at the stop distance, approached
         allowed = np.minimum(allowed, np.where(held, 0.0, np.maximum(room, 0.0)) / dt)
         ratios = np.where(closing, allowed / np.where(closing, approach, 1.0), np.inf)
@@ -352,7 +356,7 @@ class CollisionGuard:
         self.world = world
         self.params = params or CollisionParameters()
         self.proximity_rows = ProximityRows(model, world.link_frames())
-        self._obstacles = world.obstacle_ids()  # intrusions (name -> body) at the last check
+        self._obstacles = world.obstacle_ids()  # intrusions (name -> serial of its putting) at the last check
         self.scaler = ProximityScaler(self.params)
         self.contact_stop = ContactStop()
         self._next_check = -math.inf
@@ -383,8 +387,9 @@ class CollisionGuard:
         self._next_check = now + 1.0 / p.collision_check_rate - 1e-9
         start = time.perf_counter()
         obstacles = self.world.obstacle_ids()
-        for name in set(obstacles) ^ set(self._obstacles) | {n for n in obstacles if self._obstacles.get(n) != obstacles[n]}:
-            self.scaler.forget(name)  # added, replaced or removed since the last check
+        for name in set(obstacles) | set(self._obstacles):
+            if obstacles.get(name) != self._obstacles.get(name):
+                self.scaler.forget(name)  # added, replaced or removed since the last check
         self._obstacles = obstacles
         margin = max(self.QUERY_MARGIN, self.LINK_SPEED / p.collision_check_rate)
         pairs = self.world.closest_pairs(p.scene_collision_proximity_threshold + margin,
