@@ -9,22 +9,23 @@
 # end pose), only after end_pose_dwell_s still.
 # Written by `gesture-hri calibrate --decision --subjects 1 2 3 4 --seeds 10 11 12 13 14
 # --online-weight 0.5` (grid search, early commits >= 95 % correct) for models trained as
-# `gesture-hri train --exclude-subjects 5 6 7` (segmented streams, NG class; the base of
+# `gesture-hri train --exclude-subjects 5 6 7` (segmented streams, NG class, 12 synthetic DG
+# performers x 11 per class; the base of
 # bench/online.py's enrolment section, whose users 5-7 stay unseen), static model refitted
 # without each stream's subjects, on: default (seed 10, subjects [1, 2], DG subjects [101, 102], 92 s);
 # default (seed 11, subjects [2, 3], DG subjects [102, 103], 97 s); default (seed 12, subjects [3, 4],
 # DG subjects [103, 104], 94 s); default (seed 13, subjects [4, 1], DG subjects [104, 101], 94 s);
 # default (seed 14, subjects [1, 2], DG subjects [101, 102], 94 s). DG subjects: the composer's
 # synthetic set (seed 1), unseen by the DG models (seed 0).
-# Event F1 on these streams 0.837 (precision 0.908, recall 0.777), 18 early commits, 100 % correct
-# (with final_online_weight 0, the full-gesture model alone: best F1 0.825 at tau_dynamic 0.3).
+# Event F1 on these streams 0.834 (precision 0.894, recall 0.781), 15 early commits, 100 % correct
+# (2026-12-17; the models of 6 DG performers x 22 before: F1 0.837 with early_frames 20).
 # Re-run after retraining the models: the scores' scale depends on the model.
 decision:
   ros__parameters:
     tau_static: 0.25
     tau_dynamic: 0.6
     tau_early: 0.995
-    early_frames: 20
+    early_frames: 40
     min_early_frames: 10
     early_commit: true
     end_pose_dwell_s: 1.5

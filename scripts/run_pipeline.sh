@@ -261,8 +261,7 @@ report_failure() {  # report_failure NAME RC
     tail -n 25 "$log" | sed 's/^/  | /'
   } >&2
   echo "node $node$group died (exit status $rc)" > "$RUN_DIR/failure.txt"
-  sleep 1  # the robot halts on stale commands by itself; let the monitor record it
-  stop_monitor
+  stop_monitor  # it records until the robot, halting on stale commands by itself, is still (or 5 s)
   print_summary
   echo "run_pipeline: FAILED: node '$node'$group died" >&2
   exit 1

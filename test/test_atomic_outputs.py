@@ -106,7 +106,7 @@ def test_write_text_atomic_replaces_the_file_whole(tmp_path):
 @pytest.fixture
 def small_training(monkeypatch):
     monkeypatch.setattr(training, "make_deployable", _tiny)
-    monkeypatch.setattr(training, "generate_dynamic",
+    monkeypatch.setattr(training, "synthetic_dynamic_training_set",
                         lambda seed, static_set: generate_dynamic(n_subjects=2, reps_per_class=4, seed=seed,
                                                                   static_set=static_set))
 

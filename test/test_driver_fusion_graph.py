@@ -2,6 +2,7 @@
 
 Delivery rates and latencies are measured by bench/fusion.py, not asserted here.
 """
+import re
 import time
 
 import numpy as np
@@ -43,11 +44,21 @@ def stream_bag(tmp_path):
     return tmp_path / "graph_test"
 
 
+def matched(log: str) -> int:
+    """How many subscribers a driver had matched when its first frame went out (its log line)."""
+    found = re.search(r"first frame out on \S+: (\d+) subscribers matched", log)
+    assert found, log[-2000:]
+    return int(found.group(1))
+
+
 def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, stream_bag):
     recording = load_recording(bag=stream_bag)
     n_glove, n_tracker = len(recording.glove_stamps_ns), len(recording.tracker_stamps_ns)
+    # A glove frame waits for the tracker frame after it at most max_wait (wall time): the default 0.1 s is a
+    # dropout detector; here a stall of the loaded machine's tracker driver must not count as a dropout.
+    fusion_params = {"max_wait": 2.0}
     started = time.monotonic()
-    nodes.start("fusion", "fusion")
+    nodes.start("fusion", "fusion", params=fusion_params)
     assert probe.wait_for_publishers("/hand/frame", timeout=60)
     # The drivers start together at start_at; a driver up after it would send its overdue frames in one
     # burst (which best-effort QoS may drop). The margin follows how long a node took to come up on this
@@ -62,23 +73,24 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
         assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
                               timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
         assert nodes.stop("fusion") == 0
-        late = any("in the past" in nodes.log(name) for name in ("glove_driver", "tracker_driver"))
-        # a stall of the loaded machine can hold tracker frames past max_wait (stale): a systematic fault
-        # shows in every one of the three runs, a stall not
-        stalled = nodes.exit_counters("fusion").get("stale", 0) > 0
-        if not (late or stalled):
+        # late: a driver came up after start_at, or a subscriber (fusion; the probe on the tracker) was not
+        # matched yet when the first frame went out (best effort: it misses the first frames)
+        late = any("in the past" in nodes.log(name) or matched(nodes.log(name)) < expected
+                   for name, expected in (("glove_driver", 1), ("tracker_driver", 2)))
+        if not late:
             break
-        margin_s *= 2 if late else 1
-        nodes.start("fusion", "fusion")
+        margin_s *= 2
+        nodes.start("fusion", "fusion", params=fusion_params)
         assert probe.wait_for_publishers("/hand/frame", timeout=60)
     else:
-        pytest.fail("the drivers started late or fusion saw stale tracker frames three times: machine overloaded?")
+        pytest.fail(f"the drivers started late (or before fusion matched them) three times, with margins up to {margin_s / 2:.1f} s: machine overloaded?")
     assert [d.returncode for d in drivers] == [0, 0]
     assert f"replay done: {n_glove} frames published" in nodes.log("glove_driver")
     assert f"replay done: {n_tracker} frames published" in nodes.log("tracker_driver")
     # Fusion's own counts: every glove frame fused exactly once, none dropped or stale.
     counters = {key: count for key, count in nodes.exit_counters("fusion").items() if count}
-    assert counters == {"fused": n_glove}, "fusion must emit one frame per glove frame, none stale"
+    assert counters == {"fused": n_glove}, \
+        f"fusion must emit one frame per glove frame, none stale: {counters}\n{nodes.log('fusion')[-2000:]}"
 
     # The frames the probe received (best-effort: it may miss some) carry the published stamps:
     # the recorded spacing shifted to the replay start (the tracker's clock offset kept).

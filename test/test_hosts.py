@@ -243,7 +243,7 @@ def _task_manager(graph, name):
 
 @needs_root
 @pytest.mark.ros
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(240)  # includes the module fixture's start of the host graph (a minute on a loaded machine)
 def test_decisions_queued_while_the_robot_link_was_down_are_not_executed_when_it_returns(robot_graph):
     """Task manager on the robot host (run_hosts.sh's layout): the decisions cross the link. The operator lets
     go during the outage; the reliable transport delivers the queued decisions when the link returns: dropped."""
@@ -266,7 +266,7 @@ def test_decisions_queued_while_the_robot_link_was_down_are_not_executed_when_it
 
 @needs_root
 @pytest.mark.ros
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(240)
 def test_robot_link_down_halts_on_stale_commands_rejects_the_backlog_and_resumes(robot_graph):
     """Task manager on the recognition host: the twist stream crosses the link; the operator keeps the jog."""
     from gesture_hri.ros.host_graph import jog_outage_trial

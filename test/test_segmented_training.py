@@ -188,7 +188,7 @@ def trained(tiny_data, tmp_path_factory):
     mp.setattr(training, "make_deployable", _tiny_model)
     mp.setattr(training, "static_data", lambda data_dir, seed, log: static)
     mp.setattr(training, "locate_data_dir", lambda data_dir: None)
-    mp.setattr(training, "generate_dynamic", lambda seed, static_set: dynamic)
+    mp.setattr(training, "synthetic_dynamic_training_set", lambda seed, static_set: dynamic)
     mp.setattr(training, "segmented_samples", functools.partial(ss.segmented_samples, scenario=TINY_SCENARIO))
     out = {}
     try:

@@ -253,7 +253,7 @@ def test_train_cli_on_synthetic_data_writes_models_marked_synthetic(no_data, mon
     # Small sets keep this test fast; the wiring is what is tested.
     monkeypatch.setattr(sources, "generate_static",
                         functools.partial(generate_static, n_subjects=2, reps_per_class=5))
-    monkeypatch.setattr(training, "generate_dynamic",
+    monkeypatch.setattr(training, "synthetic_dynamic_training_set",
                         functools.partial(generate_dynamic, n_subjects=2, reps_per_class=4))
     monkeypatch.chdir(no_data)
     assert main(["train", "--online-model", "rocket", "--no-progress", "--no-segmented"]) == 0

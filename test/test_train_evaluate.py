@@ -37,7 +37,7 @@ def models_dir(data_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("models")
     mp = pytest.MonkeyPatch()
     mp.setattr(training, "make_deployable", _tiny)
-    mp.setattr(training, "generate_dynamic",
+    mp.setattr(training, "synthetic_dynamic_training_set",
                lambda seed, static_set: generate_dynamic(n_subjects=2, reps_per_class=4, seed=seed,
                                                          static_set=static_set))
     try:

@@ -101,7 +101,16 @@ def truth_events(record: RunRecord) -> list[GestureEvent]:
 
 def tool_motion(record: RunRecord) -> tuple[np.ndarray, np.ndarray]:
     """(stamps_ns, moving) of the /tool_pose samples: moving = changed since the previous sample."""
-    tool = np.asarray(record.tool, dtype=float).reshape(-1, 8)
+    return _tool_motion(record.tool)
+
+
+def still_at_end(record: RunRecord) -> bool:
+    """Whether the last three /tool_pose samples did not move (each against the one before)."""
+    return not _tool_motion(record.tool[-4:])[1].any()
+
+
+def _tool_motion(rows) -> tuple[np.ndarray, np.ndarray]:
+    tool = np.asarray(rows, dtype=float).reshape(-1, 8)
     if len(tool) < 2:
         return tool[:, 0].astype(np.int64), np.zeros(len(tool), bool)
     step = np.linalg.norm(np.diff(tool[:, 1:4], axis=0), axis=1)
@@ -161,7 +170,7 @@ def robot_motion(record: RunRecord) -> dict:
     result = {"tool_samples": int(len(tool)), "status_codes": codes,
               "moving_s": float(np.sum(np.diff(stamps)[moving[1:]]) * 1e-9) if len(stamps) > 1 else 0.0,
               "last_motion_ns": int(stamps[moving][-1]) if moving.any() else None,
-              "still_at_end": bool(len(moving) == 0 or not moving[-3:].any())}
+              "still_at_end": still_at_end(record)}
     if len(tool) < 2:
         return result
     from scipy.spatial.transform import Rotation

@@ -31,6 +31,12 @@ HOLDOUT_FRACTION = 0.15
 # subjects and the validation split of the paper protocol (docs/recognition.md).
 DG_AUGMENT = 3
 LSTM_AUGMENT = 2
+# The SYNTHETIC DG training set (when no DG10 file exists): performers x samples per class.
+# Performer variety is what carries over to people the models never saw: 12 performers
+# with 11 samples per class decide more of an unseen performer's DG in a stream than
+# 6 with 22 (the same 1320 samples; docs/recognition.md, "Synthetic DG training set").
+TRAIN_DG_SUBJECTS = 12
+TRAIN_DG_REPS = 11
 # Copies of each sample cut from the segmented training streams added to the clean
 # training data (docs/recognition.md, "Training on segmented streams").
 SEGMENTED_COPIES = 1
@@ -67,7 +73,13 @@ def dynamic_training_set(data_dir, seed: int = 0, log=print, static_set=None):
         f"(gesture_hri.data.synthetic)")
     if static_set is None:
         static_set = load_static(static_file(data_dir))
-    return generate_dynamic(seed=seed, static_set=static_set)
+    return synthetic_dynamic_training_set(seed=seed, static_set=static_set)
+
+
+def synthetic_dynamic_training_set(seed: int, static_set):
+    """The SYNTHETIC DG training set: ``TRAIN_DG_SUBJECTS`` performers x ``TRAIN_DG_REPS`` samples per class."""
+    return generate_dynamic(n_subjects=TRAIN_DG_SUBJECTS, reps_per_class=TRAIN_DG_REPS, seed=seed,
+                            static_set=static_set)
 
 
 def segmented_training_samples(static, dynamic, seed: int = 0, n_streams: int = DEFAULT_STREAMS,
