@@ -44,11 +44,10 @@ def stream_bag(tmp_path):
     return tmp_path / "graph_test"
 
 
-def matched(log: str) -> int:
-    """How many subscribers a driver had matched when its first frame went out (its log line)."""
-    found = re.search(r"first frame out on \S+: (\d+) subscribers matched", log)
-    assert found, log[-2000:]
-    return int(found.group(1))
+def first_stamp(log: str, stream: str) -> int | None:
+    """The stamp (ns) of the first ``stream`` frame fusion received (its log line), or None."""
+    found = re.search(rf"first {stream} frame: stamp (\d+) ns", log)
+    return int(found.group(1)) if found else None
 
 
 def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, stream_bag):
@@ -73,17 +72,21 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
         assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
                               timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
         assert nodes.stop("fusion") == 0
-        # late: a driver came up after start_at, or a subscriber (fusion; the probe on the tracker) was not
-        # matched yet when the first frame went out (best effort: it misses the first frames)
-        late = any("in the past" in nodes.log(name) or matched(nodes.log(name)) < expected
-                   for name, expected in (("glove_driver", 1), ("tracker_driver", 2)))
+        # late: a driver came up after start_at, or fusion missed a stream's first frames (best effort: frames
+        # published before discovery matched the two ends are lost)
+        published = {stream: int(start_at * 1e9) + stamps - recording.t0_ns
+                     for stream, stamps in (("glove", recording.glove_stamps_ns),
+                                            ("tracker", recording.tracker_stamps_ns))}
+        late = (any("in the past" in nodes.log(name) for name in ("glove_driver", "tracker_driver"))
+                or any(first_stamp(nodes.log("fusion"), s) != published[s][0] for s in published))
         if not late:
             break
         margin_s *= 2
         nodes.start("fusion", "fusion", params=fusion_params)
         assert probe.wait_for_publishers("/hand/frame", timeout=60)
     else:
-        pytest.fail(f"the drivers started late (or before fusion matched them) three times, with margins up to {margin_s / 2:.1f} s: machine overloaded?")
+        pytest.fail(f"the drivers started late (or fusion missed their first frames) three times, with margins "
+                    f"up to {margin_s / 2:.1f} s: machine overloaded?")
     assert [d.returncode for d in drivers] == [0, 0]
     assert f"replay done: {n_glove} frames published" in nodes.log("glove_driver")
     assert f"replay done: {n_tracker} frames published" in nodes.log("tracker_driver")
@@ -94,8 +97,7 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
 
     # The frames the probe received (best-effort: it may miss some) carry the published stamps:
     # the recorded spacing shifted to the replay start (the tracker's clock offset kept).
-    published_glove = int(start_at * 1e9) + recording.glove_stamps_ns - recording.t0_ns
-    published_tracker = int(start_at * 1e9) + recording.tracker_stamps_ns - recording.t0_ns
+    published_glove, published_tracker = published["glove"], published["tracker"]
     assert len(fused) > 0.5 * n_glove and len(tracker) > 0.5 * n_tracker
     tracker_stamps = np.array([to_ns(m.header.stamp) for _, m in tracker])
     fused_stamps = np.array([to_ns(m.header.stamp) for _, m in fused])

@@ -280,3 +280,47 @@ def test_term_before_the_replay_starts_is_reported_as_such(tmp_path, domain_id):
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["interrupted"] == "before_replay" and "dropped_frames" not in summary["frames"], out
     assert "INTERRUPTED before the replay started" in out and "dropped" not in out
+
+
+class _PoseFeed:
+    """An executor stand-in for the monitor's drain: each spin receives the next /tool_pose sample."""
+
+    def __init__(self, record, z_values):
+        self.record, self.z_values, self.spins = record, list(z_values), 0
+
+    def spin_once(self, timeout_sec):
+        if self.spins < len(self.z_values):
+            stamp = self.record.tool[-1][0] + 4_000_000  # a later stamp than the last one
+            self.record.tool.append((stamp, 0.5, 0.0, self.z_values[self.spins], 0.0, 0.0, 0.0, 1.0))
+        self.spins += 1
+
+
+def test_after_a_node_died_the_record_goes_on_until_the_robot_is_still_or_the_simulator_is_gone():
+    import time
+
+    from gesture_hri.cli.pipeline_cmd import drain
+    from gesture_hri.pipeline.summary import still_at_end
+
+    def halting_record():  # moving when the run stops, stamped after the stop: no catch-up needed
+        record = RunRecord()
+        for k, z in enumerate((0.29, 0.30)):
+            record.tool.append((time.time_ns() + 10**9 + k * 4_000_000, 0.5, 0.0, z, 0.0, 0.0, 0.0, 1.0))
+        assert not still_at_end(record)
+        return record
+
+    # the robot halts on stale commands: 5 more moving samples, then still ones
+    halting = [0.31, 0.32, 0.33, 0.335, 0.336] + [0.336] * 10
+    record = halting_record()
+    feed = _PoseFeed(record, halting)
+    drain(feed, record, until_still_s=5.0)
+    assert still_at_end(record) and feed.spins == 8  # 5 moving + 3 still samples
+
+    record = halting_record()  # no failure: only the catch-up (none needed here)
+    feed = _PoseFeed(record, halting)
+    drain(feed, record)
+    assert feed.spins == 0
+
+    record = halting_record()  # the simulator is gone: no pose will come
+    feed = _PoseFeed(record, halting)
+    drain(feed, record, until_still_s=5.0, robot_alive=lambda: False)
+    assert feed.spins == 0

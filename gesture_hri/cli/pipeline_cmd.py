@@ -315,7 +315,8 @@ def monitor_cmd(args) -> int:
             record.interrupted = "during_replay" if started else "before_replay"
         failure = run_dir / FAILURE_FILE  # written by run_pipeline.sh before it stops the monitor
         # a node died: the robot halts on stale commands by itself; the record shows whether it did
-        drain(executor, record, until_still_s=STILL_WAIT_S if failure.exists() else 0.0)
+        drain(executor, record, until_still_s=STILL_WAIT_S if failure.exists() else 0.0,
+              robot_alive=lambda: node.count_publishers("/tool_pose") > 0)
         record.end_ns = time.time_ns()
         if record.operator_events:  # the operator's own start (later than start_at when it was slow to load)
             record.start_wall_ns = int(record.operator_events[0].get("start_ns", record.start_wall_ns))
@@ -344,10 +345,11 @@ MAX_REPLAY_LAG_S = 30.0  # a replay's recording waits at most this long past its
 STILL_WAIT_S = 5.0  # after a node died: how long the record waits for the robot to halt by itself
 
 
-def drain(executor, record, limit_s: float = 2.0, until_still_s: float = 0.0) -> None:
+def drain(executor, record, limit_s: float = 2.0, until_still_s: float = 0.0, robot_alive=lambda: True) -> None:
     """Catch up with what is still queued when the run stops (a loaded machine lets the
     monitor fall behind): spin until a tool pose stamped after the stop has arrived; with
-    ``until_still_s``, also until the robot is still (at most that long)."""
+    ``until_still_s``, also until the robot is still (at most that long, and only while
+    ``robot_alive()``: a dead simulator sends no more poses)."""
     from gesture_hri.pipeline.summary import still_at_end
 
     stop_ns = time.time_ns()
@@ -355,7 +357,7 @@ def drain(executor, record, limit_s: float = 2.0, until_still_s: float = 0.0) ->
     while record.tool and record.tool[-1][0] < stop_ns and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     deadline = time.monotonic() + until_still_s
-    while record.tool and not still_at_end(record) and time.monotonic() < deadline:
+    while record.tool and not still_at_end(record) and time.monotonic() < deadline and robot_alive():
         executor.spin_once(timeout_sec=0.05)
 
 

@@ -52,11 +52,13 @@ class Fusion(Node):
         self.create_timer(self.report_period, self.report)
         self._reported = {}
         self._resyncs = {"glove": 0, "tracker": 0}
+        self._first = set()  # streams whose first frame was logged
         self._last_yaw = None  # keeps the yaw of the fused stream unwrapped
 
     def on_glove(self, msg: GloveFrame):
         stamp = to_ns(msg.header.stamp)
         if self.core.add_glove(stamp, np.asarray(msg.sensors), time.time_ns()):
+            self.note_first("glove", stamp)
             self.note_resync("glove", stamp)
             self.publish(self.core.release(time.time_ns()))
         else:
@@ -72,6 +74,7 @@ class Fusion(Node):
             self.warn_drop(f"tracker pose stamped {stamp * 1e-9:.3f} s")
             return
         if self.core.add_tracker(stamp, values, time.time_ns()):
+            self.note_first("tracker", stamp)
             self.note_resync("tracker", stamp)
             self._last_yaw = values[3]
             self.publish(self.core.release(time.time_ns()))
@@ -97,6 +100,13 @@ class Fusion(Node):
             msg.tracker_stale = bool(frame.tracker_stale)
             msg.seq = frame.seq
             self.pub.publish(msg)
+
+    def note_first(self, stream: str, stamp_ns: int):
+        """Log the stamp of a stream's first admitted frame (frames a sender published before it was
+        matched are lost on best-effort topics: this says from where the stream was received)."""
+        if stream not in self._first:
+            self._first.add(stream)
+            self.get_logger().info(f"first {stream} frame: stamp {stamp_ns} ns")
 
     def note_resync(self, stream: str, stamp_ns: int):
         if self.core.resyncs[f"{stream}_resync"] != self._resyncs[stream]:

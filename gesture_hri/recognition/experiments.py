@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from gesture_hri.data.locate import find_data_dir, static_file
+from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.uc2017 import load_static
 from gesture_hri.recognition import plots
 from gesture_hri.recognition.evaluation import (COMPLETIONS, confusion, evaluate_loso, evaluate_loso_calibrated,
@@ -120,7 +121,10 @@ def run_protocol(data_dir=None, out_dir="runs/evaluation", seed=0, quick=False, 
             log(f"SG LOSO {name}: " + " ".join(f"s{s}={100 * a:.1f}" for s, a in per.items())
                 + f"  mean {100 * np.mean(list(per.values())):.1f} %")
 
-    dynamic = dynamic_training_set(data_dir, seed=seed, log=log)
+    # the paper protocol keeps the generator's default layout (6 synthetic performers x 22, one of them the
+    # "other" subject), on which its DG figures (docs/recognition.md) were measured; the deployed models
+    # are trained on more performers (training.TRAIN_DG_SUBJECTS)
+    dynamic = dynamic_training_set(data_dir, seed=seed, log=log, generate=generate_dynamic)
     tag = "DG (SYNTHETIC)" if dynamic.synthetic else "DG"
     dsplit = paper_split(dynamic.labels, dynamic.subjects, seed=seed)
     results["dg_synthetic"] = bool(dynamic.synthetic)

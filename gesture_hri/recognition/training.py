@@ -60,11 +60,12 @@ def make_deployable(role: str, seed: int = 0, online: str = "lstm"):
     raise ValueError(f"unknown role '{role}'; choose from {ROLES}")
 
 
-def dynamic_training_set(data_dir, seed: int = 0, log=print, static_set=None):
+def dynamic_training_set(data_dir, seed: int = 0, log=print, static_set=None, generate=None):
     """The DG10 file of ``data_dir`` if there is one, else a generated SYNTHETIC set (announced on ``log``).
 
-    The synthetic set takes its hand shapes from ``static_set`` (default: the SG24 file
-    of ``data_dir``); ``data_dir`` may be None when no UC2017 directory exists.
+    The synthetic set is ``generate(seed=, static_set=)`` (default:
+    :func:`synthetic_dynamic_training_set`) with hand shapes from ``static_set`` (default: the
+    SG24 file of ``data_dir``); ``data_dir`` may be None when no UC2017 directory exists.
     """
     path = dynamic_file(data_dir) if data_dir is not None else None
     if path is not None:
@@ -73,7 +74,7 @@ def dynamic_training_set(data_dir, seed: int = 0, log=print, static_set=None):
         f"(gesture_hri.data.synthetic)")
     if static_set is None:
         static_set = load_static(static_file(data_dir))
-    return synthetic_dynamic_training_set(seed=seed, static_set=static_set)
+    return (generate or synthetic_dynamic_training_set)(seed=seed, static_set=static_set)
 
 
 def synthetic_dynamic_training_set(seed: int, static_set):
