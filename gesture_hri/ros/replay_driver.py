@@ -14,7 +14,7 @@ class ReplayDriver(Node):
     """Loads a recording (bag or scenario) and publishes frames from a pacing thread.
 
     Subclasses implement :meth:`frames` (the stream's recorded stamps and payloads)
-    and :meth:`publish_frame`, and create the stream's publisher as ``self.pub``. Both drivers of a session compute the same origin
+    and :meth:`publish_frame`. Both drivers of a session compute the same origin
     from the recording and start at the same wall time (``start_at``), so their
     streams stay aligned although they are separate processes.
     """
@@ -72,9 +72,6 @@ class ReplayDriver(Node):
             for stamp, payload in frames:
                 if not sleep_until(clock.due_ns(stamp), stop=self._stop.is_set):
                     return
-                if self.published == 0:  # best effort: a subscriber not matched yet misses the first frames
-                    self.get_logger().info(f"first frame out on {self.pub.topic_name}: "
-                                           f"{self.pub.get_subscription_count()} subscribers matched")
                 self.publish_frame(clock.out_stamp_ns(stamp), payload)
                 self.published += 1
             if not self.loop:
