@@ -109,13 +109,19 @@ def test_bad_score_messages_are_dropped_counted_and_logged_throttled_and_the_nod
         scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2", "NG"], [0.1, 0.8, 0.1], dynamic_segment, final=True)
 
     # both topics delivered both ways before the bad messages. Our publishers can see the node's subscriptions
-    # before the node has matched them (a sample sent then is lost): send again until both are decided (a
-    # segment is decided at most once per kind, so a repeat gives no second decision)
-    for _ in range(10):
-        good(5, 6)
-        if probe.wait_for(lambda: len(decisions) == 2, timeout=2):
+    # before the node has matched them (a sample sent then is lost), and the node's decision publisher may not
+    # have matched our subscription yet (a decision sent then is lost, and a segment is decided at most once per
+    # kind): send fresh segments until both of a pair are received
+    def received(*decided):
+        return set(decided) <= {(m.label, m.segment_id) for _, m in decisions}
+
+    for attempt in range(10):
+        segment = 100 + 2 * attempt
+        good(segment, segment + 1)
+        if probe.wait_for(lambda: received(("SG2", segment), ("DG2", segment + 1)), timeout=2):
             break
-    assert len(decisions) == 2, decisions
+    assert received(("SG2", segment), ("DG2", segment + 1)), decisions
+    before = len(decisions)
     for _ in range(N_BAD):
         for names, values, kind in BAD_STATIC.values():
             scores(static, kind, names, values, 0)
@@ -123,8 +129,9 @@ def test_bad_score_messages_are_dropped_counted_and_logged_throttled_and_the_nod
             scores(dynamic, GestureScores.DYNAMIC, names, values, 1, final)
         events.publish(SegmentEvent(event=9, segment_id=1))
     good(7, 8)  # after them on the same topics, which keep their order
-    assert probe.wait_for(lambda: len(decisions) == 4, timeout=10), decisions
-    assert [(m.label, m.segment_id) for _, m in decisions[2:]] in ([("SG2", 7), ("DG2", 8)], [("DG2", 8), ("SG2", 7)])
+    assert probe.wait_for(lambda: len(decisions) == before + 2, timeout=10), decisions
+    assert [(m.label, m.segment_id) for _, m in decisions[before:]] in ([("SG2", 7), ("DG2", 8)],
+                                                                        [("DG2", 8), ("SG2", 7)])
     nodes.assert_alive()
     assert nodes.stop("decision") == 0
     log = nodes.log("decision")
