@@ -15,6 +15,7 @@
    distances, halt time after an intrusion and after a contact.
 """
 import argparse
+import copy
 import os
 import subprocess
 import sys
@@ -340,12 +341,15 @@ def bench_collision_fuzz(model, sequences, seed=0, steps=150):
             checks = guard.checks
             step = controller.step(JogCommand(linear, angular, BASE, now), now, DT)
             if pending_contact is not None:  # tripped after the last period: this one is still, or moves away
-                away = step.qdot.any() and np.all(pending_contact @ step.qdot > 0)
+                away = pending_contact.moves_away(step.qdot)
                 contact_halts.append(DT if not step.qdot.any() or away else np.inf)
             sim.step(step.q, step.qdot)
             trips = guard.contact_stop.trips
             guard.after_step(step.q)
-            pending_contact = guard.contact_stop.rows if guard.contact_stop.trips > trips else None
+            if guard.contact_stop.trips > trips:
+                pending_contact = copy.copy(guard.contact_stop)  # the latch as it tripped (motion away releases it)
+            else:
+                pending_contact = None
             pushed_onto = "intrusion" if intrusion and intrusion["onto"] else None  # measured as contact halts
             touching = [c for c, _ in sim.contacts(guard.params.grasp_zone) if c.obstacle != pushed_onto]
             touching += [p for p in guard.scaler.pairs if p.kind == "self" and p.distance <= 0]

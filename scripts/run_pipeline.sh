@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Start the whole gesture_hri graph without a launch system: one process per node
 # (params/pipeline.yaml: node -> parameter file), one log per node in the run
-# directory; wait until every expected topic is matched; then replay a bag, or a
-# scenario composed into a bag first, with both drivers on a common start time,
-# or wait for live input. Prints the run summary at the end (docs/pipeline.md).
+# directory. A replay (a bag, or a scenario composed into a bag first): both drivers
+# start with the graph, load the bag and wait; once every expected topic is matched,
+# the drivers' included, they get one common start time. Or wait for live input.
+# Prints the run summary at the end (docs/pipeline.md).
 #
 #   scripts/run_pipeline.sh [--scenario NAME|FILE | --bag BAG | --operator TASK | --live] [options]
 #
@@ -26,7 +27,8 @@
 #   --composed       run each group of the pipeline file in one process (gesture-hri run-group)
 #   --set N:P:=V     extra parameter P of node N (repeatable), e.g. --set task_manager:jog_hold_time:=2.0
 #   --record         also record /glove/raw /tracker/pose /ground_truth to <run-dir>/recorded
-#   --start-delay S  seconds between the graph being up and the first frame (default 5)
+#   --start-delay S  seconds between the graph being up and the first frame (default 1; with
+#                    --operator 5: the operator starts once the graph is up)
 #   --ready-timeout S  give up if the graph is not up after S seconds (default 90)
 #   --no-image       do not save the final scene image (nor, with --operator, the pictures and video)
 #   --no-video       with --operator: no run video (run.mp4), only final_scene_hd.png and task_timeline.png
@@ -43,7 +45,7 @@ die() { echo "run_pipeline: $*" >&2; exit 2; }
 
 MODE=scenario SCENARIO=default BAG="" DATA="" RATE=1 MODELS="" RUN_DIR="" PIPELINE="" RECORD=0
 TASK="" PERFECT=0 SEED=0 MAX_DURATION=900
-START_DELAY=5 READY_TIMEOUT=90 NO_IMAGE=0 NO_VIDEO=0 STOP_TIMEOUT=5 CHECK_ARGS=0 COMPOSED=()
+START_DELAY="" READY_TIMEOUT=90 NO_IMAGE=0 NO_VIDEO=0 STOP_TIMEOUT=5 CHECK_ARGS=0 COMPOSED=()
 SETS=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -85,6 +87,7 @@ if [ "$MODE" = operator ]; then
   awk -v r="$RATE" 'BEGIN { exit !(r == 1) }' || die "--rate $RATE: the operator runs at real time only"
   [ -f "$TASK" ] || [ -f "params/tasks/${TASK%.yaml}.yaml" ] || die "--operator $TASK: no such task file (params/tasks/)"
 fi
+[ -n "$START_DELAY" ] || { [ "$MODE" = operator ] && START_DELAY=5 || START_DELAY=1; }
 number --start-delay "$START_DELAY" ">=" 0
 number --ready-timeout "$READY_TIMEOUT" ">" 0
 [[ "$RATE" == *.* ]] || RATE="$RATE.0"   # the drivers' rate parameter is a double
@@ -279,13 +282,23 @@ while IFS=$'\t' read -r -a fields; do
   fi
 done <<<"$NODE_LINES"
 echo "[pipeline] started ${#NAMES[@]} nodes: ${NAMES[*]}"
+if [ "$MODE" = scenario ] || [ "$MODE" = bag ]; then  # armed: they load the bag and wait for the start time
+  while IFS=$'\t' read -r -a fields; do
+    [ ${#fields[@]} -gt 0 ] || continue
+    name="${fields[0]}"
+    start "$name" "$RUN_DIR/logs/$name.log" "${fields[@]:1}" -p "bag:=$BAG" -p "rate:=$RATE" \
+      -p wait_for_start:=true -p exit_when_done:=true
+    NAMES+=("$name"); DRIVERS+=("$name")
+  done <<<"$DRIVER_LINES"
+  echo "[pipeline] started the drivers (${DRIVERS[*]}): they wait for the start time"
+fi
 
 MONITOR=("$GH" pipeline monitor "${PIPELINE_ARGS[@]}" --run-dir "$RUN_DIR" --rate "$RATE"
          --ready-timeout "$READY_TIMEOUT" --start-delay "$(awk -v d="$START_DELAY" -v r="$RECORD" 'BEGIN { print d + 3 * r }')")
 case "$MODE" in
   live) MONITOR+=(--live) ;;
   operator) MONITOR+=(--operator "$TASK" --max-duration "$MAX_DURATION") ;;
-  *) MONITOR+=(--bag "$BAG") ;;
+  *) MONITOR+=(--bag "$BAG" --start-drivers) ;;
 esac
 [ "$NO_IMAGE" = 1 ] && MONITOR+=(--no-image)
 [ "$NO_VIDEO" = 1 ] && MONITOR+=(--no-video)
@@ -320,14 +333,7 @@ if [ "$MODE" = operator ]; then
   done <<<"$DRIVER_LINES"
   echo "[pipeline] the operator performs task $TASK (seed $SEED, $([ "$PERFECT" = 1 ] && echo perfect || echo real) recognition)"
 elif [ "$MODE" != live ]; then
-  while IFS=$'\t' read -r -a fields; do
-    [ ${#fields[@]} -gt 0 ] || continue
-    name="${fields[0]}"
-    start "$name" "$RUN_DIR/logs/$name.log" "${fields[@]:1}" -p "bag:=$BAG" -p "rate:=$RATE" \
-      -p "start_at:=$START_AT" -p exit_when_done:=true
-    NAMES+=("$name"); DRIVERS+=("$name")
-  done <<<"$DRIVER_LINES"
-  echo "[pipeline] replaying $BAG at rate $RATE (drivers: ${DRIVERS[*]})"
+  echo "[pipeline] replaying $BAG at rate $RATE from $START_AT (drivers: ${DRIVERS[*]})"
 else
   echo "[pipeline] live: waiting for sensor input on /glove/raw and /tracker/pose (Ctrl-C to stop)"
 fi

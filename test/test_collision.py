@@ -72,19 +72,22 @@ def test_predicted_distances_follow_the_motion_between_checks():
 
 def test_contact_stop_latches_until_a_deliberate_release_or_motion_away():
     stop = ContactStop()
-    rows = np.array([[0.0, 1.0]])  # the contact's distance grows with qdot[1]
-    assert not stop.observe([scene_pair(-0.001)], rows, 5.0, 20.0) and stop.allows(np.array([1.0, 0.0]))
-    assert stop.observe([scene_pair(-0.001)], rows, 35.0, 20.0) and stop.trips == 1
-    for qdot in (np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([1.0, 1e-9]), np.zeros(2)):
-        assert not stop.allows(qdot)  # along, into, barely away, nothing (a zero twist): held
+    # the contact point's velocity (x, 0, z) = (qdot[0], 0, qdot[1]); its normal is +z (away: qdot[1] > 0)
+    jacobians = np.array([[[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]]])
+    assert not stop.observe([scene_pair(-0.001)], jacobians, 5.0, 20.0) and stop.allows(np.array([1.0, 0.0]))
+    assert stop.observe([scene_pair(-0.001)], jacobians, 35.0, 20.0) and stop.trips == 1
+    np.testing.assert_allclose(stop.rows, [[0.0, 1.0]])
+    for qdot in (np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([1.0, 1e-9]), np.zeros(2),
+                 np.array([1.0, 0.1])):
+        assert not stop.allows(qdot)  # along, into, barely away, nothing (a zero twist), a slide along: held
     stop.release()  # deliberate (the servo's release service)
     assert not stop.active and stop.allows(np.zeros(2))
     # the same contact persisting is acknowledged; twice the force trips again
-    assert not stop.observe([scene_pair(-0.001)], rows, 40.0, 20.0) and not stop.active
-    assert stop.observe([scene_pair(-0.002)], rows, 80.0, 20.0) and stop.trips == 2
-    assert stop.allows(np.array([0.3, 0.1])) and not stop.active  # motion away releases
-    assert not stop.observe([], np.zeros((0, 2)), 0.0, 20.0) and stop.acknowledged == 0.0
-    assert stop.observe([scene_pair(-0.001)], rows, 25.0, 20.0)  # a fresh contact after it had ended
+    assert not stop.observe([scene_pair(-0.001)], jacobians, 40.0, 20.0) and not stop.active
+    assert stop.observe([scene_pair(-0.002)], jacobians, 80.0, 20.0) and stop.trips == 2
+    assert stop.allows(np.array([0.1, 0.3])) and not stop.active  # motion away (18 degrees off the normal) releases
+    assert not stop.observe([], np.zeros((0, 3, 2)), 0.0, 20.0) and stop.acknowledged == 0.0
+    assert stop.observe([scene_pair(-0.001)], jacobians, 25.0, 20.0)  # a fresh contact after it had ended
 
 
 def test_halt_reason_says_why_the_servo_holds_the_robot_until_it_moves_normally_again():
@@ -209,6 +212,31 @@ def test_an_obstacle_in_the_path_halts_the_arm_and_a_contact_needs_a_deliberate_
         held = controller.step(None, 5.0, DT)  # no command: still says why it is held
         assert held.code == ServoCode.CONTACT_STOP
         away = run(controller, sim, [0.0, -0.05, 0.0], 10, t0=5.0)  # away from the box releases it
+        assert away[-1].code == ServoCode.NO_WARNING and np.any(away[-1].qdot)
+    finally:
+        sim.close()
+
+
+def test_a_jog_along_the_box_it_touches_does_not_release_the_contact_stop(model):
+    from test_robot_nodes import reach
+
+    # at this pose the measured contact normal tilts so that +x has a small rate away from the box
+    # (~0.4 mm/s of 0.1 m/s): a slide along it, which must not count as moving away
+    controller, sim = guarded(model, q0=reach(model, np.array([0.478, -0.033, 0.069])))
+    try:
+        run(controller, sim, [0.0, 0.0, 0.0], 5)
+        sim.add_obstacle("hand", (0.1, 0.1, 0.1), controller.tool_pose.translation + [0.0, 0.07, 0.05])
+        controller.guard.check_now()
+        steps = run(controller, sim, [0.1, 0.0, 0.0], 60, t0=1.0)
+        assert {s.code for s in steps[1:]} == {ServoCode.CONTACT_STOP} and not any(np.any(s.qdot) for s in steps[1:])
+        free, free_sim = guarded(model, q0=controller.q.copy())  # what the +x jog would do unheld
+        try:
+            qdot = run(free, free_sim, [0.1, 0.0, 0.0], 30)[-1].qdot
+        finally:
+            free_sim.close()
+        stop = controller.guard.contact_stop
+        assert np.all(stop.rows @ qdot > 0) and not stop.moves_away(qdot)  # a positive rate, but along
+        away = run(controller, sim, [0.0, -0.05, 0.0], 10, t0=2.0)  # away from the box: released, it moves
         assert away[-1].code == ServoCode.NO_WARNING and np.any(away[-1].qdot)
     finally:
         sim.close()

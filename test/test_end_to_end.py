@@ -49,9 +49,6 @@ sequence:
   - {static: SG24, hold_s: 1.0}
 """
 EXPECTED = ["SG6", "SG2", "SG1", "SG5", "SG24"]
-# Graph up -> first frame. The drivers start then; a driver not up by the first frame loses the opening
-# gestures, which these tests need (the script's default of 5 s is short for a heavily loaded machine).
-START_DELAY = ["--start-delay", "10"]
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +62,7 @@ def run_env(domain_id):
 
 
 def run_script(args, domain_id, timeout=200):
-    return subprocess.run([str(SCRIPT), *args, *START_DELAY], env=run_env(domain_id), capture_output=True,
+    return subprocess.run([str(SCRIPT), *args], env=run_env(domain_id), capture_output=True,
                           text=True, timeout=timeout)
 
 
@@ -92,6 +89,8 @@ def test_whole_graph_recognises_the_gestures_and_moves_the_robot(first_run):
     assert g["ground_truth"] == ["SG24"] + EXPECTED[:-1] + ["SG24"]
     assert g["decided"] == EXPECTED, g
     assert g["false_activations"] == 0 and summary["frames"]["dropped_frames"] == 0
+    assert summary["warnings"] == []  # the drivers were up (armed) before the start time was sent
+    assert "they wait for the start time" in result.stdout
     # SG6: +z, SG2: +x, SG5: -y, each for jog_hold_time (0.6 s) at 0.05 m/s = 3 cm
     dx, dy, dz = summary["robot"]["displacement_m"]
     assert 0.02 < dz < 0.04 and 0.02 < dx < 0.04 and -0.04 < dy < -0.02, (dx, dy, dz)
@@ -151,7 +150,7 @@ def test_a_node_killed_mid_run_halts_the_robot_and_fails_the_script(tmp_path, mo
     poses = probe.collect(PoseStamped, "/tool_pose", qos.SENSOR)
     proc = subprocess.Popen([str(SCRIPT), "--scenario", str(scenario), "--models", str(models_dir),
                              "--run-dir", str(tmp_path / "run"), "--no-image",
-                             "--set", "task_manager:jog_hold_time:=5.0", *START_DELAY],
+                             "--set", "task_manager:jog_hold_time:=5.0"],
                             env=run_env(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def moving():

@@ -135,7 +135,12 @@ def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_
 
     import yaml
 
-    from gesture_hri.ros.graph import REPO, ros_env, wait_until
+    from builtin_interfaces.msg import Time
+
+    from gesture_hri.ros import qos
+    from gesture_hri.ros.graph import REPO, ros_env
+    from gesture_hri.ros.replay_driver import START_TOPIC
+    from gesture_hri.ros.time import from_ns
     from gesture_hri.stream.bag import bag_info
 
     base, _, _ = session
@@ -151,18 +156,18 @@ def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_
     with open(log_path, "w") as log:
         proc = subprocess.Popen(cmd, env=ros_env(domain_id), cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
         try:
-            # enroll has started (imports done) and waits for the sensor topics: only then the drivers, so that
-            # the replay's start leaves time for the drivers to load the bag and enroll to subscribe, not more
-            assert wait_until(lambda: "guided enrolment:" in log_path.read_text() or proc.poll() is not None,
-                              timeout=180), log_path.read_text()
-            start_at = time.time() + 15.0
+            # the drivers load the bag and wait for the start time (as run_pipeline.sh runs them), which is
+            # sent once enroll has subscribed to both sensor topics and both drivers to the start topic
             for driver in ("glove_driver", "tracker_driver"):
-                nodes.start(driver, driver, params={"bag": str(tmp_path / "performed"), "start_at": start_at})
-            subscribed = probe.wait_for(lambda: probe.node.count_subscribers("/glove/raw") >= 1
-                                        and probe.node.count_subscribers("/tracker/pose") >= 1,
-                                        timeout=start_at - time.time() - 0.5)
-            assert subscribed, "enroll did not subscribe before the replay started: " + log_path.read_text()
-            code = proc.wait(timeout=start_at - time.time() + stream.duration_s + 120)
+                nodes.start(driver, driver, params={"bag": str(tmp_path / "performed"), "wait_for_start": True})
+            start_pub = probe.node.create_publisher(Time, "/" + START_TOPIC, qos.LATCHED)
+            armed = probe.wait_for(lambda: proc.poll() is not None or (
+                probe.node.count_subscribers("/glove/raw") >= 1 and probe.node.count_subscribers("/tracker/pose") >= 1
+                and probe.node.count_publishers("/glove/raw") >= 1 and probe.node.count_publishers("/tracker/pose") >= 1
+                and start_pub.get_subscription_count() == 2), timeout=180)
+            assert armed and proc.poll() is None, "enroll or the drivers did not come up: " + log_path.read_text()
+            start_pub.publish(from_ns(time.time_ns() + 1_000_000_000))
+            code = proc.wait(timeout=stream.duration_s + 120)
         finally:
             if proc.poll() is None:
                 proc.kill()

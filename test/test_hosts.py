@@ -189,11 +189,9 @@ def test_run_hosts_decides_as_the_single_host_code_path_and_no_packet_leaves_the
     scenario = tmp_path / "hosts.yaml"
     scenario.write_text(E2E)
     run_dir = tmp_path / "run"
-    # --start-delay 10 (as test_end_to_end): the drivers, started once the graph is up, must be up and
-    # discovered by the first frame
     with netns.RealInterfaceWatch(netns.Topology("ghri1").subnet) as watch:
         result = subprocess.run([str(SCRIPT), "--scenario", str(scenario), "--models", str(models_dir),
-                                 "--run-dir", str(run_dir), "--start-delay", "10"], capture_output=True, text=True,
+                                 "--run-dir", str(run_dir)], capture_output=True, text=True,
                                 timeout=280, env=dict(os.environ, PYTHONUNBUFFERED="1"))
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     tag = result.stdout.split("building hosts ", 1)[1].split(":", 1)[0]

@@ -77,6 +77,26 @@ def test_load_deployed_runtime_api(models_dir, static_set):
     assert dep.classify_full(sample).shape == (10,)
 
 
+def test_each_classifier_node_loads_only_its_roles_and_the_static_one_stays_without_torch(models_dir):
+    import subprocess
+    import sys
+
+    from gesture_hri.recognition.deployed import DYNAMIC_ROLES, STATIC_ROLES
+
+    dynamic = load_deployed(models_dir[0], DYNAMIC_ROLES)
+    assert dynamic.sg is None and dynamic.static_class_names == () and len(dynamic.dynamic_class_names) == 10
+    # the SG classifier's process (what its node loads) never imports torch: seconds of start-up and
+    # hundreds of MB per process
+    code = ("import sys; from gesture_hri.recognition.deployed import load_deployed, STATIC_ROLES; "
+            "m = load_deployed(sys.argv[1], STATIC_ROLES); "
+            "print(type(m.sg).__name__, m.dg_online is None, 'torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code, str(models_dir[0])], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["StaticGestureClassifier", "True", "False"], out.stdout + out.stderr
+    assert STATIC_ROLES + DYNAMIC_ROLES == ("sg", "dg_online", "dg_full")
+    with pytest.raises(ValueError, match="expected some of"):
+        load_deployed(models_dir[0], ("sg", "dg"))
+
+
 def test_load_deployed_missing_index_is_clear(tmp_path):
     with pytest.raises(ModelFormatError, match="gesture-hri train"):
         load_deployed(tmp_path)

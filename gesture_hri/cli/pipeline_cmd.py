@@ -52,7 +52,11 @@ def register(subparsers):
     p.add_argument("--max-duration", type=positive_float, default=900.0,
                    help="s; with --operator: stop recording after this long even if the task is not done")
     p.add_argument("--start-delay", type=non_negative_float, default=5.0,
-                   help="s from the graph being up to the replay's first frame (driver start-up)")
+                   help="s from the graph being up to the replay's first frame (driver start-up; with "
+                        "--start-drivers only the start time's delivery)")
+    p.add_argument("--start-drivers", action="store_true",
+                   help="the drivers run already and wait for the start (their wait_for_start): wait until they are "
+                        "matched too, then send the start time on /replay/start")
     p.add_argument("--ready-timeout", type=positive_float, default=90.0, help="s to wait for the graph to come up")
     p.add_argument("--settle", type=non_negative_float, default=2.0, help="s recorded after the replay's last frame")
     p.add_argument("--no-image", action="store_true", help="do not save the final scene image")
@@ -156,7 +160,7 @@ def monitor_cmd(args) -> int:
     from gesture_hri.ros import qos
     from gesture_hri.ros.node_main import executor_kind, loopback_default, make_executor
     from gesture_hri.ros.parent_watch import start_parent_watch
-    from gesture_hri.ros.time import to_ns
+    from gesture_hri.ros.time import from_ns, to_ns
 
     run_dir = Path(args.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -178,6 +182,9 @@ def monitor_cmd(args) -> int:
         expected_frames = info["topics"].get("/glove/raw", {}).get("count", 0)
     elif not (args.live or args.operator):
         print("error: give --bag (the replayed bag), --operator or --live", file=sys.stderr)
+        return 2
+    if args.start_drivers and (args.live or args.operator or not args.bag):
+        print("error: --start-drivers is for a replay (--bag), not --live or --operator", file=sys.stderr)
         return 2
     try:
         config = graph_of(config, args.perfect, bool(args.operator))
@@ -260,7 +267,14 @@ def monitor_cmd(args) -> int:
                              qos.SENSOR) for o in BREAKFAST.objects)]
     for msg_type, topic, callback, profile in subscriptions:
         node.create_subscription(msg_type, topic, callback, profile)
-    expected = config.expected_endpoints()
+    expected = config.expected_endpoints(include_drivers=args.start_drivers)
+    start_pub = None
+    if args.start_drivers:  # the drivers are up and armed: they start when the start time arrives
+        from builtin_interfaces.msg import Time
+
+        from gesture_hri.ros.replay_driver import START_TOPIC
+
+        start_pub = node.create_publisher(Time, "/" + START_TOPIC, qos.LATCHED)
     mine = [t for _, t, _, _ in subscriptions if any(t in spec.publishes for spec in config.nodes)]
 
     def log(text):
@@ -274,6 +288,9 @@ def monitor_cmd(args) -> int:
             missing = missing_endpoints(node, expected)
             missing += [f"monitor not matched with the publisher of {t}" for t in mine
                         if node.count_publishers(t) == 0]
+            if start_pub is not None and start_pub.get_subscription_count() < len(inputs):
+                missing.append(f"{start_pub.get_subscription_count()} of {len(inputs)} drivers subscribed to "
+                               f"{start_pub.topic_name}")
             if not missing:
                 break
             if time.monotonic() > deadline:
@@ -287,6 +304,8 @@ def monitor_cmd(args) -> int:
         if rc == 0 and not stop["flag"]:
             start_at = 0.0 if args.live else time.time() + args.start_delay
             record.start_wall_ns = int(start_at * 1e9)
+            if start_pub is not None:
+                start_pub.publish(from_ns(record.start_wall_ns))
             write_text_atomic(run_dir / READY_FILE, json.dumps({"start_at": start_at, "duration_s": duration_s,
                                                                 "rate": args.rate}))
             log(f"graph up ({len(expected)} endpoints matched)" +

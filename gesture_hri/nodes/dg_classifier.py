@@ -21,7 +21,7 @@ from rclpy.node import Node
 
 from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, MIN_EXCURSION_CM, ONLINE_WEIGHT, BlockScores,
                                               DynamicBlockClassifier)
-from gesture_hri.recognition.deployed import load_deployed
+from gesture_hri.recognition.deployed import DYNAMIC_ROLES, load_deployed
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
@@ -42,7 +42,7 @@ class DGClassifier(Node):
                                 "weight of the online model's scores in a block's final scores (weighted geometric "
                                 "mean with the full-gesture model's; 0: the full-gesture model alone)",
                                 read_only=True, range_=(0.0, 1.0))
-        self.models = load_deployed(models_dir)
+        self.models = load_deployed(models_dir, DYNAMIC_ROLES)
         self.online_name = type(self.models.dg_online).__name__
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)

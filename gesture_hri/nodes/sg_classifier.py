@@ -16,7 +16,7 @@ from gesture_hri_msgs.msg import GestureScores, SegmentEvent
 from rclpy.node import Node
 
 from gesture_hri.fusion import fused_frame_problem
-from gesture_hri.recognition.deployed import load_deployed
+from gesture_hri.recognition.deployed import STATIC_ROLES, load_deployed
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
@@ -29,7 +29,7 @@ class SGClassifier(Node):
     def __init__(self):
         super().__init__("sg_classifier")
         models_dir = declare(self, "models_dir", "models", "directory written by `gesture-hri train`", read_only=True)
-        self.models = load_deployed(models_dir)
+        self.models = load_deployed(models_dir, STATIC_ROLES)
         self.model_name = type(self.models.sg).__name__
         self.pub = self.create_publisher(GestureScores, "gesture/static_scores", qos.RELIABLE)
         self.drops = DropLog(self.get_logger())

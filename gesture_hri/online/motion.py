@@ -17,7 +17,6 @@ from collections import deque
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
-from scipy.signal import savgol_coeffs
 
 from gesture_hri import channels
 
@@ -73,6 +72,10 @@ def derivative_filters(window: int, frame_rate_hz: float) -> tuple[np.ndarray, n
         raise ValueError(f"window must be an odd number of frames >= 5, got {window}")
     if not frame_rate_hz > 0:
         raise ValueError(f"frame_rate_hz must be > 0, got {frame_rate_hz}")
+    # imported here: scipy.signal takes ~1 s to import, and the modules that only need this
+    # module's constants and event codes (the decision node, the scorers) never build a filter
+    from scipy.signal import savgol_coeffs
+
     dt = 1.0 / frame_rate_hz
     # use="dot": weights to take a dot product with the window, oldest sample first.
     velocity = savgol_coeffs(window, 2, deriv=1, delta=dt, pos=window // 2, use="dot")

@@ -5,18 +5,22 @@ from pathlib import Path
 import numpy as np
 
 from gesture_hri.recognition.persistence import ModelFormatError, load_model
-from gesture_hri.recognition.training import INDEX_FILE, ROLES
+
+ROLES = ("sg", "dg_online", "dg_full")
+STATIC_ROLES, DYNAMIC_ROLES = ("sg",), ("dg_online", "dg_full")
+INDEX_FILE = "deployed.json"  # role -> model sub-directory, written by `gesture-hri train`
 
 
 class DeployedModels:
-    """The three deployed models behind frame-level calls (all return class probabilities)."""
+    """The deployed models behind frame-level calls (all return class probabilities); a role that was
+    not loaded (see :func:`load_deployed`) is None, its class names empty."""
 
     def __init__(self, sg, dg_online, dg_full, metadata: dict):
         self.sg, self.dg_online, self.dg_full = sg, dg_online, dg_full
         self.metadata = metadata
-        self.static_class_names = tuple(metadata["sg"]["class_names"])
-        self.dynamic_class_names = tuple(metadata["dg_online"]["class_names"])
-        self.synthetic_dynamic = bool(metadata["dg_online"].get("synthetic", False))
+        self.static_class_names = tuple(metadata["sg"]["class_names"]) if "sg" in metadata else ()
+        self.dynamic_class_names = tuple(metadata["dg_online"]["class_names"]) if "dg_online" in metadata else ()
+        self.synthetic_dynamic = bool(metadata.get("dg_online", {}).get("synthetic", False))
 
     def classify_static(self, frame28) -> np.ndarray:
         """Probabilities over the SG classes for one frame (28,)."""
@@ -35,8 +39,11 @@ class DeployedModels:
         return self.dg_full.predict_proba([np.asarray(sample, dtype=np.float64)])[0]
 
 
-def load_deployed(models_dir) -> DeployedModels:
-    """Load the models written by `gesture-hri train` (see docs/recognition.md).
+def load_deployed(models_dir, roles=ROLES) -> DeployedModels:
+    """Load the models of ``roles`` written by `gesture-hri train` (see docs/recognition.md).
+
+    A node loads only what it serves (the SG classifier ``STATIC_ROLES``, the DG classifier
+    ``DYNAMIC_ROLES``): each model's imports and memory are its own.
 
     Raises ModelFormatError naming the file on a missing or corrupt file, a model of
     the wrong kind for its role, class names that do not match the estimator, or
@@ -50,9 +57,12 @@ def load_deployed(models_dir) -> DeployedModels:
         raise ModelFormatError(f"{index_path}: missing; run `gesture-hri train --out {models_dir}`") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ModelFormatError(f"{index_path}: corrupt ({exc})") from None
+    unknown = [r for r in roles if r not in ROLES]
+    if unknown or not roles:
+        raise ValueError(f"roles {list(roles)}: expected some of {list(ROLES)}")
     models, metadata = {}, {}
     expected = {"sg": ("static", False), "dg_online": ("dynamic", True), "dg_full": ("dynamic", False)}
-    for role in ROLES:
+    for role in roles:
         if not isinstance(index, dict) or not isinstance(index.get(role), str):
             raise ModelFormatError(f"{index_path}: no entry for role '{role}'")
         model, meta = load_model(models_dir / index[role])
@@ -62,8 +72,9 @@ def load_deployed(models_dir) -> DeployedModels:
         if "class_names" not in meta:
             raise ModelFormatError(f"{models_dir / index[role]}: metadata has no class_names")
         models[role], metadata[role] = model, meta
-    online_names, full_names = metadata["dg_online"]["class_names"], metadata["dg_full"]["class_names"]
-    if online_names != full_names:
+    if {"dg_online", "dg_full"} <= set(roles) and \
+            metadata["dg_online"]["class_names"] != metadata["dg_full"]["class_names"]:
+        online_names, full_names = metadata["dg_online"]["class_names"], metadata["dg_full"]["class_names"]
         raise ModelFormatError(f"{models_dir}: the online and full DG models have different classes "
                                f"({online_names} vs {full_names}); train them together")
-    return DeployedModels(models["sg"], models["dg_online"], models["dg_full"], metadata)
+    return DeployedModels(models.get("sg"), models.get("dg_online"), models.get("dg_full"), metadata)

@@ -22,7 +22,6 @@ from gesture_hri.recognition.compiled_forest import CompiledForest
 from gesture_hri.recognition.estimator import GestureModel
 from gesture_hri.recognition.heads import rbf_svm
 from gesture_hri.recognition.static_features import StaticFeatures, UserGloveCalibration
-from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
 STATIC_METHODS = ("ann", "qda", "svm", "gp", "knn", "nb", "rf", "et", "hgb", "ensemble")
 STATIC_METHOD_LABELS = {
@@ -38,6 +37,9 @@ ET_TREES, ET_MAX_FEATURES = 200, 0.3
 def make_static_head(method: str, seed: int = 0):
     """The scikit-learn classifier behind a static-gesture method name."""
     if method == "ann":
+        # imported here: torch takes seconds to import, and a node serving another head never needs it
+        from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
+
         return NoisyMLPClassifier(hidden=(200, 200), noise_std=0.6, weight_decay=1e-4, batch_size=64,
                                   max_epochs=100, seed=seed)
     if method == "qda":

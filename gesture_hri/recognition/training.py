@@ -14,6 +14,7 @@ from gesture_hri.data.sources import locate_data_dir, static_data
 from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.synthetic_static import generate_static
 from gesture_hri.data.uc2017 import load_dynamic, load_static
+from gesture_hri.recognition.deployed import INDEX_FILE, ROLES
 from gesture_hri.recognition.evaluation import COMPLETIONS, online_probas
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
@@ -22,9 +23,7 @@ from gesture_hri.recognition.persistence import data_hash
 from gesture_hri.recognition.segmented_samples import DEFAULT_STREAMS, SegmentedSamples, segmented_samples
 from gesture_hri.recognition.static_models import StaticGestureClassifier
 
-ROLES = ("sg", "dg_online", "dg_full")
 ONLINE_CHOICES = ("rocket", "lstm", "cnn")
-INDEX_FILE = "deployed.json"
 HOLDOUT_FRACTION = 0.15
 # Augmented copies per DG training sample (full-gesture model / online LSTM); the
 # deployed configurations were chosen by leave-one-subject-out over the training

@@ -29,7 +29,8 @@ Contact stop (a cobot's collision detection): when the simulation reports a norm
 :class:`ContactStop` latches: the arm is held still from that control period on (CONTACT_STOP)
 until it is released deliberately (:meth:`CollisionGuard.release_contact_stop`: the servo's
 ``release_contact_stop`` service, which the task manager calls on the stop gesture), or a command
-arrives whose motion moves away from every contact that tripped it. A zero twist does not
+arrives whose motion moves away from every contact that tripped it (its point leaves within 60
+degrees of the contact normal; a slide along the surface is not away). A zero twist does not
 release it (the task manager sends those by itself whenever a motion ends), and neither does
 turning ``check_collisions`` off.
 """
@@ -164,32 +165,34 @@ class ProximityRows:
         offset = np.asarray(point, float) - self.data.oMf[frame].translation
         return jac[:3] - pin.skew(offset) @ jac[3:]
 
-    def rows(self, q, pairs: list) -> np.ndarray:
-        """One row per pair (len(pairs) x nq)."""
-        out = np.zeros((len(pairs), self.model.nq))
+    def point_jacobians(self, q, pairs: list) -> np.ndarray:
+        """``v = J qdot`` of each pair's point on its link, relative to the other link's point for a
+        self pair (len(pairs) x 3 x nq)."""
+        out = np.zeros((len(pairs), 3, self.model.nq))
         if not pairs:
             return out
         pin.computeJointJacobians(self.model.model, self.data, np.asarray(q, float))
         pin.updateFramePlacements(self.model.model, self.data)
         for i, pair in enumerate(pairs):
-            row = pair.normal @ self._point_jacobian(pair.link, pair.point)
+            out[i] = self._point_jacobian(pair.link, pair.point)
             if pair.other_link is not None:
-                row = row - pair.normal @ self._point_jacobian(pair.other_link, pair.other_point)
-            out[i] = row
+                out[i] -= self._point_jacobian(pair.other_link, pair.other_point)
         return out
 
+    def rows(self, q, pairs: list) -> np.ndarray:
+        """One row per pair (len(pairs) x nq): the rate of its distance per joint velocity."""
+        return distance_rows(pairs, self.point_jacobians(q, pairs))
 
     def point_speeds(self, q, pairs: list, qdot) -> np.ndarray:
         """Speed (m/s) of each pair's point on its link (relative to the other link's point for a self pair)."""
-        pin.computeJointJacobians(self.model.model, self.data, np.asarray(q, float))
-        pin.updateFramePlacements(self.model.model, self.data)
-        speeds = []
-        for pair in pairs:
-            velocity = self._point_jacobian(pair.link, pair.point) @ qdot
-            if pair.other_link is not None:
-                velocity = velocity - self._point_jacobian(pair.other_link, pair.other_point) @ qdot
-            speeds.append(float(np.linalg.norm(velocity)))
-        return np.asarray(speeds)
+        return np.linalg.norm(self.point_jacobians(q, pairs) @ np.asarray(qdot, float), axis=1)
+
+
+def distance_rows(pairs: list, jacobians: np.ndarray) -> np.ndarray:
+    """``d_dot = normal . (J qdot)`` of each pair as rows (len(pairs) x nq) from its point Jacobian."""
+    if not pairs:
+        return np.zeros((0, jacobians.shape[-1] if jacobians.ndim == 3 else 0))
+    return np.einsum("ij,ijk->ik", np.array([p.normal for p in pairs], float), jacobians)
 
 
 class ProximityScaler:
@@ -302,37 +305,59 @@ class ContactStop:
     (pushing further in is the proximity scaling's to stop: the distance is below the stop distance).
     """
 
+    # motion away from a contact: its point leaves along the contact normal, within 60 degrees of it
+    # (a slide along the surface is not away: the measured normal of a face contact tilts by a few
+    # degrees, so a jog along the face has a small rate of either sign)
+    AWAY_COSINE = 0.5
+
     def __init__(self):
         self.active = False
         self.contacts = []  # Proximity of each contact (normal from the other body to the robot link)
-        self.rows = np.zeros((0, 0))
+        self.jacobians = np.zeros((0, 3, 0))  # point Jacobian of each contact
         self.force = 0.0
         self.acknowledged = 0.0
         self.trips = 0
 
-    def observe(self, contacts: list, rows: np.ndarray, force: float, threshold: float) -> bool:
-        """The contacts after a physics step and their largest normal force; True when this trips the stop."""
+    @property
+    def rows(self) -> np.ndarray:
+        """Distance rate per joint velocity of each tripping contact."""
+        return distance_rows(self.contacts, self.jacobians)
+
+    def observe(self, contacts: list, jacobians: np.ndarray, force: float, threshold: float) -> bool:
+        """The contacts after a physics step, their point Jacobians and their largest normal force;
+        True when this trips the stop."""
         if force <= threshold:
             self.acknowledged = 0.0
             return False
         if not self.active and self.acknowledged and force <= 2.0 * self.acknowledged:
             return False
         tripped = not self.active
-        self.active, self.contacts, self.rows, self.force = True, list(contacts), np.asarray(rows, float), float(force)
+        self.active, self.contacts, self.jacobians, self.force = True, list(contacts), np.asarray(jacobians, float), \
+            float(force)
         self.trips += tripped
         return tripped
 
     def release(self) -> None:
         if self.active:
             self.acknowledged = self.force
-        self.active, self.contacts, self.rows, self.force = False, [], np.zeros((0, 0)), 0.0
+        self.active, self.contacts, self.jacobians, self.force = False, [], np.zeros((0, 3, 0)), 0.0
+
+    def moves_away(self, qdot: np.ndarray) -> bool:
+        """Whether ``qdot`` moves every tripping contact's point away from it: along its normal at
+        at least ``AWAY_COSINE`` of the point's speed."""
+        qdot = np.asarray(qdot, float)
+        if not self.contacts or not np.any(qdot):
+            return False
+        velocities = self.jacobians @ qdot
+        rates = np.einsum("ij,ij->i", np.array([c.normal for c in self.contacts], float), velocities)
+        return bool(np.all(rates > 1e-6) and np.all(rates >= self.AWAY_COSINE * np.linalg.norm(velocities, axis=1)))
 
     def allows(self, qdot: np.ndarray) -> bool:
-        """While latched: motion moving away from every tripping contact (each distance rate > 0)
-        releases the latch and moves; anything else is held."""
+        """While latched: motion away from every tripping contact (:meth:`moves_away`) releases the
+        latch and moves; anything else is held."""
         if not self.active:
             return True
-        if np.any(qdot) and self.rows.size and bool(np.all(self.rows @ qdot > 1e-6)):
+        if self.moves_away(qdot):
             self.release()
             return True
         return False
@@ -443,8 +468,7 @@ class CollisionGuard:
         self.max_force = max(self.max_force, force)
         threshold = self.params.contact_force_threshold
         pairs = [c for c, f in contacts if f > threshold]
-        self.contact_stop.observe(pairs, self.proximity_rows.rows(q, pairs) if pairs else np.zeros((0, 0)),
-                                  force, threshold)
+        self.contact_stop.observe(pairs, self.proximity_rows.point_jacobians(q, pairs), force, threshold)
 
     def describe(self) -> str:
         """What holds the arm, for the status message ("" when nothing)."""

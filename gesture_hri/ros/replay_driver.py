@@ -4,10 +4,17 @@ from __future__ import annotations
 import threading
 import time
 
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
 
 from gesture_hri.replay import ReplayClock, load_recording, sleep_until
+from gesture_hri.ros import qos
 from gesture_hri.ros.params import declare
+from gesture_hri.ros.time import to_ns
+
+# The start time of an armed replay (``wait_for_start``): wall time of the first frame, latched,
+# sent once by whoever starts the run (the run script's monitor) when every node is up.
+START_TOPIC = "replay/start"
 
 
 class ReplayDriver(Node):
@@ -15,8 +22,9 @@ class ReplayDriver(Node):
 
     Subclasses implement :meth:`frames` (the stream's recorded stamps and payloads)
     and :meth:`publish_frame`. Both drivers of a session compute the same origin
-    from the recording and start at the same wall time (``start_at``), so their
-    streams stay aligned although they are separate processes.
+    from the recording and start at the same wall time (``start_at``, or the time that
+    arrives on ``replay/start`` when ``wait_for_start`` is set), so their streams stay
+    aligned although they are separate processes.
     """
 
     def __init__(self, name: str):
@@ -27,6 +35,10 @@ class ReplayDriver(Node):
         self.rate = declare(self, "rate", 1.0, "replay speed factor (1 = real time)", range_=(0.01, 1000.0))
         self.start_at = declare(self, "start_at", 0.0, "wall time (epoch s) of the first frame; 0 = now + start_delay")
         self.start_delay = declare(self, "start_delay", 1.0, "seconds to wait before replaying when start_at is 0")
+        self.wait_for_start = declare(self, "wait_for_start", False,
+                                      "load the recording, then hold the replay until its start time arrives on "
+                                      f"{START_TOPIC} (builtin_interfaces/Time, latched); start_at and start_delay "
+                                      "are not used", read_only=True)
         self.exit_when_done = declare(self, "exit_when_done", False, "shut the node down after the last frame")
         self.loop = declare(self, "loop", False, "replay the recording again and again (stamps keep increasing)")
         self.published = 0
@@ -38,10 +50,27 @@ class ReplayDriver(Node):
         recording = load_recording(bag=self.bag or None, scenario=self.scenario or None,
                                    data_dir=self.data_dir or None)
         self.recording = recording
-        start_wall = int(self.start_at * 1e9) if self.start_at > 0 else time.time_ns() + int(self.start_delay * 1e9)
-        self.clock = ReplayClock(recording.t0_ns, start_wall, self.rate)
         self.setup_stream(recording)
-        self._thread = threading.Thread(target=self._run, name=f"{name}_replay", daemon=True)
+        if self.wait_for_start:
+            self._start_sub = self.create_subscription(Time, START_TOPIC, self.on_start, qos.LATCHED)
+            self.get_logger().info(f"{recording.source} loaded: waiting for the start time on {START_TOPIC}")
+        else:
+            self.start(int(self.start_at * 1e9) if self.start_at > 0 else time.time_ns() + int(self.start_delay * 1e9))
+
+    def on_start(self, msg: Time):
+        start_ns = to_ns(msg)
+        if self._thread is not None:
+            self.get_logger().warning(f"start time {start_ns * 1e-9:.3f} ignored: the replay has started already",
+                                      throttle_duration_sec=10.0)
+        elif start_ns <= 0:
+            self.get_logger().warning(f"start time {start_ns} ignored: not a wall time", throttle_duration_sec=10.0)
+        else:
+            self.start(start_ns)
+
+    def start(self, start_wall_ns: int) -> None:
+        """Replay from ``start_wall_ns`` (wall time of the first frame) in the pacing thread."""
+        self.clock = ReplayClock(self.recording.t0_ns, start_wall_ns, self.rate)
+        self._thread = threading.Thread(target=self._run, name=f"{self.get_name()}_replay", daemon=True)
         self._thread.start()
 
     def setup_stream(self, recording) -> None:
