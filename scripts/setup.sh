@@ -36,7 +36,13 @@ fi
 
 CURRENT_STEP="install pinned Python dependencies (requirements.txt)"
 step "$CURRENT_STEP"
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt 2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
+# --no-compile, then compileall on every core: pip byte-compiles one file after the other
+# (164 s -> 78 + 43 s for this requirements file on a 2-core machine)
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-compile -r requirements.txt \
+  2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
+CURRENT_STEP="byte-compile the dependencies"
+"$VENV/bin/python" -m compileall -q -j 0 "$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
+  >/dev/null 2>&1 || true  # a file that does not compile (test data of a package) is not ours to fix
 
 CURRENT_STEP="build interface package msg_defs/gesture_hri_msgs (cmake + rosidl)"
 step "$CURRENT_STEP"

@@ -9,6 +9,20 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 from gesture_hri.ros.graph import NodeProcesses, Probe, fresh_domain_id  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def _ros_tests_are_marked(request, monkeypatch):
+    """A test that starts nodes or a probe must be marked ``ros``: scripts/test.sh runs the unmarked
+    ones at idle priority, where real-time graphs would starve."""
+    if request.node.get_closest_marker("ros") is not None:
+        return
+
+    def refuse(*_, **__):
+        raise RuntimeError(f"{request.node.nodeid} starts ROS nodes: mark it @pytest.mark.ros")
+
+    monkeypatch.setattr(NodeProcesses, "start", refuse)
+    monkeypatch.setattr(Probe, "__init__", refuse)
+
+
 @pytest.fixture
 def domain_id():
     return fresh_domain_id()
