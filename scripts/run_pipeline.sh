@@ -194,6 +194,10 @@ start() {  # start NAME LOG CMD...
 }
 
 alive() { kill -0 "${PID[$1]}" 2>/dev/null; }
+start_recorder() {
+  start recorder "$RUN_DIR/logs/recorder.log" "$GH" bag record /glove/raw /tracker/pose /ground_truth \
+    -o "$RUN_DIR/recorded" --overwrite
+}
 
 stop_all() {
   local name deadline
@@ -291,14 +295,16 @@ if [ "$MODE" = scenario ] || [ "$MODE" = bag ]; then  # armed: they load the bag
     NAMES+=("$name"); DRIVERS+=("$name")
   done <<<"$DRIVER_LINES"
   echo "[pipeline] started the drivers (${DRIVERS[*]}): they wait for the start time"
+  [ "$RECORD" = 0 ] || start_recorder  # the monitor waits for its subscriptions too
 fi
 
 MONITOR=("$GH" pipeline monitor "${PIPELINE_ARGS[@]}" --run-dir "$RUN_DIR" --rate "$RATE"
-         --ready-timeout "$READY_TIMEOUT" --start-delay "$(awk -v d="$START_DELAY" -v r="$RECORD" 'BEGIN { print d + 3 * r }')")
+         --ready-timeout "$READY_TIMEOUT" --start-delay "$START_DELAY")
 case "$MODE" in
   live) MONITOR+=(--live) ;;
   operator) MONITOR+=(--operator "$TASK" --max-duration "$MAX_DURATION") ;;
-  *) MONITOR+=(--bag "$BAG" --start-drivers) ;;
+  *) MONITOR+=(--bag "$BAG" --start-drivers)
+     [ "$RECORD" = 0 ] || MONITOR+=(--recorder gesture_hri_bag_record) ;;
 esac
 [ "$NO_IMAGE" = 1 ] && MONITOR+=(--no-image)
 [ "$NO_VIDEO" = 1 ] && MONITOR+=(--no-video)
@@ -318,10 +324,8 @@ done
 START_AT="$("$VENV/bin/python" -c 'import json,sys; print(json.load(open(sys.argv[1]))["start_at"])' "$RUN_DIR/ready.json")"
 echo "[pipeline] graph up"
 
-if [ "$RECORD" = 1 ]; then
-  start recorder "$RUN_DIR/logs/recorder.log" "$GH" bag record /glove/raw /tracker/pose /ground_truth \
-    -o "$RUN_DIR/recorded" --overwrite
-fi
+if [ "$RECORD" = 1 ] && [ -z "${PID[recorder]:-}" ]; then start_recorder; fi  # live / operator: from now on
+
 if [ "$MODE" = operator ]; then
   while IFS=$'\t' read -r -a fields; do
     [ ${#fields[@]} -gt 0 ] || continue

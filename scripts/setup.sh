@@ -34,15 +34,26 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
 fi
 
-CURRENT_STEP="install pinned Python dependencies (requirements.txt)"
+pip_install() {  # pip install ARGS... without pip's one-file-at-a-time byte-compilation (done on every core below)
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-compile "$@" \
+    2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
+}
+CURRENT_STEP="install the pinned ROS 2 packages and numpy (requirements.txt), which the interface package builds with"
 step "$CURRENT_STEP"
-# --no-compile, then compileall on every core: pip byte-compiles one file after the other
-# (164 s -> 78 + 43 s for this requirements file on a 2-core machine)
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-compile -r requirements.txt \
-  2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
-CURRENT_STEP="byte-compile the dependencies"
-"$VENV/bin/python" -m compileall -q -j 0 "$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
-  >/dev/null 2>&1 || true  # a file that does not compile (test data of a package) is not ours to fix
+pip_install -r <(grep -E '^(ros-jazzy-[a-z0-9-]+|catkin-pkg|empy|lark|numpy)==' requirements.txt)
+
+# The rest of requirements.txt (torch, scipy, ...) installs and byte-compiles while the interface
+# package builds (each uses one core most of the time: set-up 203 -> 180 s on 2 cores).
+CURRENT_STEP="install the other pinned Python dependencies (requirements.txt)"
+step "$CURRENT_STEP (in the background)"
+rest_log="$VENV/.setup_dependencies.log"
+(
+  pip_install -r requirements.txt
+  "$VENV/bin/python" -m compileall -q -j 0 "$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
+    >/dev/null 2>&1 || true  # a file that does not compile (test data of a package, warnings) is not ours to fix
+) > "$rest_log" 2>&1 &
+rest=$!
+trap 'kill "$rest" 2>/dev/null || true' EXIT
 
 CURRENT_STEP="build interface package msg_defs/gesture_hri_msgs (cmake + rosidl)"
 step "$CURRENT_STEP"
@@ -57,6 +68,11 @@ rm -rf "$build"; mkdir -p "$build"
   make -j"$(nproc)" > make.log 2>&1 || { tail -40 make.log; exit 1; }
   make install > install.log 2>&1 || { tail -40 install.log; exit 1; }
 )
+
+CURRENT_STEP="install the other pinned Python dependencies (requirements.txt)"
+wait "$rest" || { cat "$rest_log" >&2; false; }
+trap - EXIT
+cat "$rest_log" >&2; rm -f "$rest_log"
 
 CURRENT_STEP="install gesture_hri (editable)"
 step "$CURRENT_STEP"

@@ -19,7 +19,9 @@ fi
 IDLE=(chrt --idle 0)
 "${IDLE[@]}" true 2>/dev/null || IDLE=(nice -n 19)
 log="$(mktemp "${TMPDIR:-/tmp}/gesture_hri_tests_without_ros.XXXXXX")"
-"${IDLE[@]}" "${PYTEST[@]}" -m "not ros" > "$log" 2>&1 &
+# the idle run's tests get CPU only when the graph tests leave some: pytest-timeout's hang guard
+# (300 s, setup.cfg) is widened for them, they have no timing to meet
+"${IDLE[@]}" "${PYTEST[@]}" -m "not ros" -o timeout=1200 > "$log" 2>&1 &
 offline=$!
 trap 'kill "$offline" 2>/dev/null || true' INT TERM
 echo "[test] tests without ROS nodes: running beside the graph tests at idle priority (${IDLE[*]}); their report follows"

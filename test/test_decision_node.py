@@ -86,7 +86,7 @@ BAD_DYNAMIC = {
     "not_finite": (["DG1", "DG2"], [float("inf"), 0.0], True),
     "unknown_label": (["SG1", "SG2"], [0.9, 0.1], True),
 }
-N_BAD = 10  # of each
+N_BAD = 8  # of each: 5 per round on the static topic, 40 + 1 in all, within the reliable history of 50
 
 
 def test_bad_score_messages_are_dropped_counted_and_logged_throttled_and_the_node_carries_on(nodes, probe):
@@ -122,6 +122,9 @@ def test_bad_score_messages_are_dropped_counted_and_logged_throttled_and_the_nod
             break
     assert received(("SG2", segment), ("DG2", segment + 1)), decisions
     before = len(decisions)
+    # the burst below must fit the reliable history (KEEP_LAST 50, writer and reader) with what is not yet
+    # acknowledged: with 50 on the static topic after the warm-up, a loaded node lost the first one
+    assert all(p.wait_for_all_acked(Duration(seconds=10)) for p in (static, dynamic, events))
     for _ in range(N_BAD):
         for names, values, kind in BAD_STATIC.values():
             scores(static, kind, names, values, 0)

@@ -57,6 +57,9 @@ def register(subparsers):
     p.add_argument("--start-drivers", action="store_true",
                    help="the drivers run already and wait for the start (their wait_for_start): wait until they are "
                         "matched too, then send the start time on /replay/start")
+    p.add_argument("--recorder", default=None, metavar="NODE",
+                   help="with --start-drivers: a recorder (node NODE, `gesture-hri bag record`) records the replayed "
+                        "topics: wait until it subscribes to them too")
     p.add_argument("--ready-timeout", type=positive_float, default=90.0, help="s to wait for the graph to come up")
     p.add_argument("--settle", type=non_negative_float, default=2.0, help="s recorded after the replay's last frame")
     p.add_argument("--no-image", action="store_true", help="do not save the final scene image")
@@ -186,6 +189,9 @@ def monitor_cmd(args) -> int:
     if args.start_drivers and (args.live or args.operator or not args.bag):
         print("error: --start-drivers is for a replay (--bag), not --live or --operator", file=sys.stderr)
         return 2
+    if args.recorder and not args.start_drivers:
+        print("error: --recorder needs --start-drivers", file=sys.stderr)
+        return 2
     try:
         config = graph_of(config, args.perfect, bool(args.operator))
     except PipelineConfigError as exc:
@@ -268,6 +274,8 @@ def monitor_cmd(args) -> int:
     for msg_type, topic, callback, profile in subscriptions:
         node.create_subscription(msg_type, topic, callback, profile)
     expected = config.expected_endpoints(include_drivers=args.start_drivers)
+    if args.recorder:
+        expected += [(args.recorder, "sub", t) for s in inputs for t in s.publishes]
     start_pub = None
     if args.start_drivers:  # the drivers are up and armed: they start when the start time arrives
         from builtin_interfaces.msg import Time

@@ -49,6 +49,9 @@ def load_deployed(models_dir, roles=ROLES) -> DeployedModels:
     the wrong kind for its role, class names that do not match the estimator, or
     online and full DG models with different classes.
     """
+    unknown = [r for r in roles if r not in ROLES]
+    if unknown or not roles:
+        raise ValueError(f"roles {list(roles)}: expected some of {list(ROLES)}")
     models_dir = Path(models_dir)
     index_path = models_dir / INDEX_FILE
     try:
@@ -57,9 +60,6 @@ def load_deployed(models_dir, roles=ROLES) -> DeployedModels:
         raise ModelFormatError(f"{index_path}: missing; run `gesture-hri train --out {models_dir}`") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ModelFormatError(f"{index_path}: corrupt ({exc})") from None
-    unknown = [r for r in roles if r not in ROLES]
-    if unknown or not roles:
-        raise ValueError(f"roles {list(roles)}: expected some of {list(ROLES)}")
     models, metadata = {}, {}
     expected = {"sg": ("static", False), "dg_online": ("dynamic", True), "dg_full": ("dynamic", False)}
     for role in roles:

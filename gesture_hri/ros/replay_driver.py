@@ -21,7 +21,8 @@ class ReplayDriver(Node):
     """Loads a recording (bag or scenario) and publishes frames from a pacing thread.
 
     Subclasses implement :meth:`frames` (the stream's recorded stamps and payloads)
-    and :meth:`publish_frame`. Both drivers of a session compute the same origin
+    and :meth:`publish_frame`, and create the stream's publisher as ``self.pub`` in
+    :meth:`setup_stream`. Both drivers of a session compute the same origin
     from the recording and start at the same wall time (``start_at``, or the time that
     arrives on ``replay/start`` when ``wait_for_start`` is set), so their streams stay
     aligned although they are separate processes.
@@ -36,7 +37,8 @@ class ReplayDriver(Node):
         self.start_at = declare(self, "start_at", 0.0, "wall time (epoch s) of the first frame; 0 = now + start_delay")
         self.start_delay = declare(self, "start_delay", 1.0, "seconds to wait before replaying when start_at is 0")
         self.wait_for_start = declare(self, "wait_for_start", False,
-                                      "load the recording, then hold the replay until its start time arrives on "
+                                      "load the recording, then, once its stream has a reader, hold the replay until "
+                                      "its start time arrives on "
                                       f"{START_TOPIC} (builtin_interfaces/Time, latched); start_at and start_delay "
                                       "are not used", read_only=True)
         self.exit_when_done = declare(self, "exit_when_done", False, "shut the node down after the last frame")
@@ -52,10 +54,21 @@ class ReplayDriver(Node):
         self.recording = recording
         self.setup_stream(recording)
         if self.wait_for_start:
-            self._start_sub = self.create_subscription(Time, START_TOPIC, self.on_start, qos.LATCHED)
-            self.get_logger().info(f"{recording.source} loaded: waiting for the start time on {START_TOPIC}")
+            # armed once the stream has a matched reader: a subscriber to the start topic is then
+            # also a driver whose first frame reaches its consumer (the monitor waits for both drivers)
+            self._start_sub = None
+            self._arm_timer = self.create_timer(0.05, self._arm)
+            self.get_logger().info(f"{recording.source} loaded: waiting for a reader of {self.pub.topic_name}, "
+                                   f"then for the start time on {START_TOPIC}")
         else:
             self.start(int(self.start_at * 1e9) if self.start_at > 0 else time.time_ns() + int(self.start_delay * 1e9))
+
+    def _arm(self):
+        if self.pub.get_subscription_count() == 0:
+            return
+        self._arm_timer.cancel()
+        self._start_sub = self.create_subscription(Time, START_TOPIC, self.on_start, qos.LATCHED)
+        self.get_logger().info(f"{self.pub.topic_name} has a reader: waiting for the start time on {START_TOPIC}")
 
     def on_start(self, msg: Time):
         start_ns = to_ns(msg)
