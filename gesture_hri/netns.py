@@ -5,7 +5,7 @@ link to a bridge in a fourth namespace (the LAN switch); every address is in one
 private test subnet, so DDS traffic between them never reaches the machine's own
 namespace or interfaces. Every name starts with ``ghri<pid>`` (the pid of the
 process that owns the topology), so a topology whose owner died can be found and
-removed (:func:`stale_tags`). Needs root (CAP_NET_ADMIN) and iproute2.
+removed (:func:`stale_tags`; a reused pid is told apart by its start time). Needs root (CAP_NET_ADMIN) and iproute2.
 
 The plan (:class:`Topology`) builds plain ``ip`` / ``tc`` command lines and is
 tested without root; :func:`run_commands` applies them. Faults on a host's link:
@@ -26,6 +26,9 @@ import subprocess
 import sys
 import threading
 from dataclasses import dataclass
+from pathlib import Path
+
+import psutil
 
 from gesture_hri.processes import process_alive
 
@@ -219,13 +222,38 @@ def cleanup(topology: Topology) -> list[str]:
     return run_commands([c for c in topology.cleanup_commands() if c[-1] in present], check=False)
 
 
-def stale_tags(namespaces) -> list[str]:
-    """Tags of topologies whose owner process is gone (left by a SIGKILLed run): only ``ghri<pid>`` names."""
+NETNS_DIR = Path("/run/netns")  # where `ip netns add` puts a namespace's file (its mtime: when it was made)
+
+
+def namespace_created(ns: str) -> float | None:
+    """Wall time (epoch s) namespace ``ns`` was created, None if unknown."""
+    try:
+        return (NETNS_DIR / ns).stat().st_mtime
+    except OSError:
+        return None
+
+
+def owner_alive(pid: int, created: float | None) -> bool:
+    """Whether process ``pid`` is the one that made a namespace at ``created``: alive and started before
+    it (a pid reused by a later process is not the owner)."""
+    if not process_alive(pid):
+        return False
+    if created is None:
+        return True
+    try:
+        return psutil.Process(pid).create_time() <= created + 1.0  # create_time's resolution: a clock tick
+    except psutil.Error:
+        return False
+
+
+def stale_tags(namespaces, created=namespace_created) -> list[str]:
+    """Tags of topologies whose owner process is gone (left by a SIGKILLed run): only ``ghri<pid>`` names.
+    ``created(ns)`` gives each namespace's creation time, so that a reused pid does not keep them."""
     tags = set()
     for ns in namespaces:
         tag = ns.split("-", 1)[0]
         match = _TAG.match(tag)
-        if match and "-" in ns and not process_alive(int(match.group(1))):
+        if match and "-" in ns and not owner_alive(int(match.group(1)), created(ns)):
             tags.add(tag)
     return sorted(tags)
 

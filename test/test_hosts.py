@@ -20,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 
 from gesture_hri import netns
@@ -103,6 +104,12 @@ def test_stale_topologies_are_those_of_dead_owners_with_our_prefix_only():
     found = netns.stale_tags([f"ghri{dead}-robot", f"ghri{dead}-lan", f"ghri{os.getpid()}-robot", "other-ns",
                               f"ghri{dead}", "ghrix-robot"])
     assert found == [f"ghri{dead}"]
+    # a live pid that started after the namespace was made is not its owner (the pid was reused)
+    started = psutil.Process().create_time()
+    mine = [f"ghri{os.getpid()}-robot", f"ghri{os.getpid()}-lan"]
+    assert netns.stale_tags(mine, created=lambda ns: started + 5.0) == []
+    assert netns.stale_tags(mine, created=lambda ns: started - 60.0) == [f"ghri{os.getpid()}"]
+    assert netns.stale_tags(mine, created=lambda ns: None) == []  # creation unknown: the pid decides
 
 
 def test_the_real_interface_watch_counts_frames_of_the_test_subnet_and_rtps_only():
