@@ -32,9 +32,17 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
         msg.header.stamp = from_ns(time.time_ns())
         scores_pub.publish(msg)
 
-    static_sample(1)
-    assert probe.wait_for(lambda: len(decisions) == 1, timeout=5)
-    assert decisions[0][1].label == "SG1" and decisions[0][1].segment_id == 1
+    # our publisher can see the node's subscription before the node has matched it (a sample sent then is
+    # lost), and the node's decision publisher may not have matched our subscription yet (a decision sent
+    # then is lost; a segment is decided once): fresh segments until a decision comes back
+    def decided(segment_id):
+        return [m for _, m in list(decisions) if m.segment_id == segment_id]
+
+    for segment in range(101, 111):
+        static_sample(segment)
+        if probe.wait_for(lambda: decided(segment), timeout=2):
+            break
+    assert decided(segment) and decided(segment)[0].label == "SG1", [m.segment_id for _, m in decisions]
 
     shipped = float(read_node_parameters(REPO / "params/decision.yaml", "decision")["tau_static"])
     assert shipped < 0.9
@@ -45,8 +53,8 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     assert float(param(domain_id, "get", "/decision", "tau_static").stdout.strip()) == pytest.approx(0.95)
     static_sample(2)  # 0.9 < 0.95 now: no decision
     static_sample(3, score=0.97)  # same topic, after it: had sample 2 been accepted, its decision came first
-    assert probe.wait_for(lambda: len(decisions) >= 2, timeout=5)
-    assert [m.segment_id for _, m in decisions] == [1, 3]
+    assert probe.wait_for(lambda: decided(3), timeout=5)
+    assert [m.segment_id for _, m in decisions if m.segment_id < 100] == [3]
 
     refused = param(domain_id, "set", "decision", "tau_static", "1.5")
     assert refused.returncode == 1 and "refused" in refused.stdout, refused.stdout
