@@ -72,9 +72,8 @@ def load_deployed(models_dir, roles=ROLES) -> DeployedModels:
         if "class_names" not in meta:
             raise ModelFormatError(f"{models_dir / index[role]}: metadata has no class_names")
         models[role], metadata[role] = model, meta
-    if {"dg_online", "dg_full"} <= set(roles) and \
-            metadata["dg_online"]["class_names"] != metadata["dg_full"]["class_names"]:
-        online_names, full_names = metadata["dg_online"]["class_names"], metadata["dg_full"]["class_names"]
+    online_names, full_names = (metadata.get(r, {}).get("class_names") for r in ("dg_online", "dg_full"))
+    if online_names is not None and full_names is not None and online_names != full_names:
         raise ModelFormatError(f"{models_dir}: the online and full DG models have different classes "
                                f"({online_names} vs {full_names}); train them together")
     return DeployedModels(models.get("sg"), models.get("dg_online"), models.get("dg_full"), metadata)

@@ -190,9 +190,7 @@ class ProximityRows:
 
 def distance_rows(pairs: list, jacobians: np.ndarray) -> np.ndarray:
     """``d_dot = normal . (J qdot)`` of each pair as rows (len(pairs) x nq) from its point Jacobian."""
-    if not pairs:
-        return np.zeros((0, jacobians.shape[-1] if jacobians.ndim == 3 else 0))
-    return np.einsum("ij,ijk->ik", np.array([p.normal for p in pairs], float), jacobians)
+    return np.einsum("ij,ijk->ik", np.array([p.normal for p in pairs], float).reshape(-1, 3), jacobians)
 
 
 class ProximityScaler:
@@ -348,9 +346,9 @@ class ContactStop:
         qdot = np.asarray(qdot, float)
         if not self.contacts or not np.any(qdot):
             return False
-        velocities = self.jacobians @ qdot
-        rates = np.einsum("ij,ij->i", np.array([c.normal for c in self.contacts], float), velocities)
-        return bool(np.all(rates > 1e-6) and np.all(rates >= self.AWAY_COSINE * np.linalg.norm(velocities, axis=1)))
+        rates = self.rows @ qdot
+        speeds = np.linalg.norm(self.jacobians @ qdot, axis=1)
+        return bool(np.all(rates > 1e-6) and np.all(rates >= self.AWAY_COSINE * speeds))
 
     def allows(self, qdot: np.ndarray) -> bool:
         """While latched: motion away from every tripping contact (:meth:`moves_away`) releases the
