@@ -122,6 +122,7 @@ def outage_trials(tmp, layout, trials, outage_s):
         if not graph.wait_for(lambda: watch.of("ready"), 90):
             sys.exit("iiwa_sim did not come up:\n" + graph.nodes.log("iiwa_sim")[-2000:])
         for k in range(trials):
+            feeder.label = ("SG6", "SG7")[k % 2]  # up, then down: the arm does not drift to the workspace limit
             try:
                 results.append(jog_outage_trial(graph, feeder, watch, "robot", outage_s, STALE_S,
                                                 feed_during_outage=remote, timeout=60))
@@ -132,6 +133,7 @@ def outage_trials(tmp, layout, trials, outage_s):
             print(f"  trial {k + 1}: {json.dumps(results[-1])}", flush=True)
             graph.wait_for(lambda: watch.of("motion") and not watch.of("motion")[-1]["moving"], 10)
         if remote and outage_s < 25:
+            feeder.label = ("SG6", "SG7")[trials % 2]
             long = jog_outage_trial(graph, feeder, watch, "robot", 25.0, STALE_S, feed_during_outage=True,
                                     timeout=90)
             print(f"  outage beyond the participant lease: {json.dumps(long)}", flush=True)

@@ -18,7 +18,10 @@ received, if it lies within ``stale_timeout_s`` (else stale): no wait, and a
 tracker frame up to one tracker period (8.3 ms) older than the nearest one.
 
 Bad frames are dropped and counted by cause: wrong size, NaN, glove readings
-outside 0..255, and stamps out of order or too far in the future. Each stream's
+outside 0..255, and stamps out of order or too far in the future. Frames that never
+arrived (lost in transit on the best-effort sensor topics, or a sensor that paused)
+are counted from the stamp gaps of each stream: ``glove_missing`` / ``tracker_missing``,
+the frames a gap of more than 1.5 nominal periods leaves out. Each stream's
 stamps pass a :class:`~gesture_hri.stamp_gate.StampGate`, which resynchronises
 the stream after a run of rejected stamps: one bad stamp never locks it out.
 """
@@ -67,10 +70,15 @@ DEFAULT_POLICY = "nearest"
 class NearestFrameFusion:
     """Pairs glove frames with the nearest tracker frame; see the module docstring."""
 
+    GAP_PERIODS = 1.5  # a stamp gap of more than this many nominal periods has frames missing
+
     def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.1, buffer_s: float = 2.0,
-                 stamps: StampLimits | None = None, policy: str = DEFAULT_POLICY):
+                 stamps: StampLimits | None = None, policy: str = DEFAULT_POLICY,
+                 glove_rate_hz: float = channels.GLOVE_RATE_HZ, tracker_rate_hz: float = channels.TRACKER_RATE_HZ):
         if stale_timeout_s <= 0 or max_wait_s < 0 or buffer_s <= 0:
             raise ValueError("stale_timeout_s and buffer_s must be > 0, max_wait_s >= 0")
+        if not (glove_rate_hz > 0 and tracker_rate_hz > 0):
+            raise ValueError("glove_rate_hz and tracker_rate_hz must be > 0")
         if policy not in POLICIES:
             raise ValueError(f"fusion policy {policy!r}: expected one of {', '.join(POLICIES)}")
         self.policy = policy
@@ -83,6 +91,10 @@ class NearestFrameFusion:
         self._tracker_values: deque[np.ndarray] = deque()
         self._pending: deque[tuple[int, np.ndarray, int]] = deque()
         self._seq = 0
+        self._period_ns = {"glove": 1e9 / glove_rate_hz, "tracker": 1e9 / tracker_rate_hz}
+        self._last_stamp: dict[str, int] = {}  # newest admitted stamp per stream
+        self.missing: Counter[str] = Counter()  # frames missing by stamp gaps, per stream
+        self.last_gap: tuple[str, int, int] | None = None  # (stream, frames missing, gap ns) of the latest gap
         self.dropped: Counter[str] = Counter()
         self.resyncs: Counter[str] = Counter()
         self.last_drop: str | None = None  # cause of the latest drop
@@ -132,13 +144,26 @@ class NearestFrameFusion:
         verdict = gate.admit(stamp_ns, stamp_ns if arrival_ns is None else arrival_ns)
         if verdict == RESYNC:
             self.resyncs[f"{stream}_resync"] += 1
+            self._last_stamp.pop(stream, None)  # a new time line: no gap to the old one
             if stream == "tracker":  # the buffered frames belong to the old time line
                 self._tracker_stamps.clear()
                 self._tracker_values.clear()
         elif verdict != ADMITTED:
             self.reject(f"{stream}_{verdict}")
             return False
+        self._count_gap(stream, int(stamp_ns))
         return True
+
+    def _count_gap(self, stream: str, stamp_ns: int) -> None:
+        last = self._last_stamp.get(stream)
+        self._last_stamp[stream] = stamp_ns
+        if last is None:
+            return
+        gap_ns, period = stamp_ns - last, self._period_ns[stream]
+        if gap_ns > self.GAP_PERIODS * period:
+            lost = max(int(round(gap_ns / period)) - 1, 1)
+            self.missing[f"{stream}_missing"] += lost
+            self.last_gap = (stream, lost, gap_ns)
 
     def reject(self, reason: str) -> None:
         """Count a dropped frame; also for frames dropped before they reached the core (an invalid quaternion)."""
@@ -200,5 +225,6 @@ class NearestFrameFusion:
         return fused
 
     def counters(self) -> dict[str, int]:
-        """Counts of fused, stale and dropped frames (by reason)."""
-        return {"fused": self.fused, "stale": self.stale, **dict(self.dropped), **dict(self.resyncs)}
+        """Counts of fused, stale and dropped frames (by reason), of frames missing by stamp gaps, of resyncs."""
+        return {"fused": self.fused, "stale": self.stale, **dict(self.dropped), **dict(self.missing),
+                **dict(self.resyncs)}

@@ -210,4 +210,27 @@ def test_replay_at_20x_with_gaps_and_stalls_is_fused_completely():
     out += fusion.flush()
     assert len(out) == sum(1 for _, kd in recorded if kd == "g")
     assert out[-1].stamp_ns - arrival > 50 * 10**9  # far beyond max_future of the clock: judged by progress
-    assert set(fusion.counters()) == {"fused", "stale"}
+    assert set(fusion.counters()) == {"fused", "stale", "tracker_missing"}  # nothing dropped
+    assert fusion.counters()["tracker_missing"] == 96  # the recording's 0.8 s tracker gap: 96 frames at 120 Hz
+
+
+def test_frames_lost_in_transit_are_counted_from_the_stamp_gaps_of_each_stream():
+    """A jittered 100 Hz glove / 120 Hz tracker stream with frames taken out: each missing frame is counted once,
+    jitter is not a gap, and a resync (a new time line) is not one either."""
+    rng = np.random.default_rng(5)
+    fusion = NearestFrameFusion(stamps=StampLimits(resync_frames=1))
+    lost = {"glove": {30, 31, 32, 77, 140}, "tracker": set(range(50, 62))}
+    for stream, period_ms, add in (("glove", 10.0, fusion.add_glove), ("tracker", 1000 / 120, fusion.add_tracker)):
+        values = np.full(22, 100.0) if stream == "glove" else tracker_values(0)
+        for i in range(200):
+            stamp = int((i * period_ms + rng.uniform(-1.0, 1.0)) * MS)
+            if i not in lost[stream]:
+                assert add(stamp, values, arrival_ns=stamp)
+    counters = fusion.counters()
+    assert counters["glove_missing"] == 5 and counters["tracker_missing"] == 12
+    assert fusion.last_gap[0] == "tracker" and fusion.last_gap[1] == 12
+    fusion.add_glove(10**9, np.full(22, 100.0), arrival_ns=10**9)  # the glove clock jumps back: resync
+    fusion.add_glove(10**9 + 10 * MS, np.full(22, 100.0), arrival_ns=10**9)
+    assert fusion.counters()["glove_resync"] == 1 and fusion.counters()["glove_missing"] == 5
+    with pytest.raises(ValueError):
+        NearestFrameFusion(glove_rate_hz=0.0)

@@ -215,6 +215,88 @@ def test_run_hosts_decides_as_the_single_host_code_path_and_no_packet_leaves_the
     assert (run_dir / "final_scene.png").is_file() and (run_dir / "summary.txt").is_file()
 
 
+THROTTLED = """
+name: hosts_throttled
+subjects: [3]
+seed: 4
+start: {position_cm: [90.0, -10.0, 10.0], yaw_deg: -80.0}
+glove: {rate_hz: 100, jitter_ms: 1.0}
+tracker: {rate_hz: 120, jitter_ms: 1.0, clock_offset_ms: 3.0}
+transition: {duration_s: [0.5, 0.7], move_cm: [2.0, 4.0], turn_deg: [0.0, 5.0]}
+sequence:
+  - {idle: 0.5}
+  - {static: SG24, hold_s: 1.2}
+  - {static: SG6, hold_s: 1.5}
+  - {static: SG2, hold_s: 2.0}
+  - {static: SG1, hold_s: 1.5}
+  - {static: SG24, hold_s: 1.0}
+"""
+THROTTLE_KBIT = 120  # about half of what the two sensor streams need (~250 kbit/s with RTPS headers)
+
+
+def _throttle_during(topology, start_at_s, window_s, done):
+    """Limit the sensor host's link during ``window_s`` (s of the replay that starts at ``start_at_s``, wall time);
+    ``done`` gets the link's counters at the end of the window."""
+    from gesture_hri.replay import sleep_until
+
+    sleep_until(int((start_at_s + window_s[0]) * 1e9))
+    netns.run_commands(topology.throttle_commands("sensor", THROTTLE_KBIT, 4096))
+    sleep_until(int((start_at_s + window_s[1]) * 1e9))
+    done.update(netns.link_counters(topology, "sensor"))
+    netns.run_commands(topology.unthrottle_commands("sensor"))
+
+
+@needs_root
+@pytest.mark.ros
+@pytest.mark.timeout(300)
+def test_a_throttled_sensor_link_loses_frames_that_fusion_counts_and_no_wrong_decision_is_taken(tmp_path, models_dir):
+    """The sensor host's link limited (tbf) during one static gesture of a replay: best-effort frames are lost,
+    fusion counts them from the stamp gaps, no decision is wrong, and the gestures after the fault are decided."""
+    import threading
+
+    from gesture_hri.stream.compose import compose
+    from gesture_hri.stream.stream_bag import write_stream_bag
+
+    (tmp_path / "throttled.yaml").write_text(THROTTLED)
+    stream = compose(tmp_path / "throttled.yaml")
+    write_stream_bag(stream, tmp_path / "bag")
+    sg2 = next(e for e in stream.events if e.label == "SG2")
+    window = ((sg2.start_stamp - stream.start_ns) * 1e-9 - 0.2, (sg2.end_stamp - stream.start_ns) * 1e-9)
+    run_dir, counters, threads = tmp_path / "run", {}, []
+    proc = subprocess.Popen([str(SCRIPT), "--bag", str(tmp_path / "bag"), "--models", str(models_dir),
+                             "--run-dir", str(run_dir), "--no-image"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    out = []
+    try:
+        for text in proc.stdout:
+            out.append(text)
+            if "building hosts " in text:
+                topology = netns.Topology(text.split("building hosts ", 1)[1].split(":", 1)[0])
+            elif "[pipeline] replaying " in text:
+                start_at = float(text.split(" from ", 1)[1].split()[0])
+                threads.append(threading.Thread(target=_throttle_during, args=(topology, start_at, window, counters),
+                                                daemon=True))
+                threads[-1].start()
+        rc = proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log = "".join(out)
+    assert rc == 0 and threads, log[-3000:]
+    threads[0].join(timeout=30)
+    assert counters.get("qdisc_dropped", 0) > 0, (counters, log[-2000:])  # the link did drop frames
+    fusion_log = (run_dir / "logs" / "fusion.log").read_text()
+    at_exit = [ln for ln in fusion_log.splitlines() if "counters at exit" in ln]
+    assert at_exit and "glove_missing" in at_exit[-1] and "frames missing before" in fusion_log, fusion_log[-2000:]
+    missing = int(at_exit[-1].split("'glove_missing': ", 1)[1].split(",")[0].split("}")[0])
+    summary = json.loads((run_dir / "summary.json").read_text())
+    g = summary["gestures"]
+    assert missing == summary["frames"]["dropped_frames"] > 0, (missing, summary["frames"])
+    assert g["ground_truth"] == ["SG24", "SG6", "SG2", "SG1", "SG24"], g
+    assert g["decisions"] == g["true_positives"], g  # not one wrong decision (SG2 may be missed)
+    assert [d for d in g["decided"] if d != "SG2"] == ["SG6", "SG1", "SG24"], g  # the graph goes on after it
+
+
 # ---- faults on the robot host's link, one graph ----
 
 # The servo's stale-command timeout in these tests: 0.3 s instead of the shipped 0.1 s, so that a loaded machine

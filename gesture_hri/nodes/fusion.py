@@ -4,7 +4,9 @@ Subscribes ``/glove/raw`` (GloveFrame) and ``/tracker/pose`` (PoseStamped), publ
 ``/hand/frame`` (gesture_hri_msgs/HandFrame), all with sensor-data QoS. The logic
 lives in :mod:`gesture_hri.fusion`; bad frames (wrong size, NaN, invalid quaternion,
 stamps out of order or beyond ``max_future`` of the node's clock) are dropped, counted
-by cause and logged (throttled per cause); see docs/pipeline.md, "What bad input gets".
+by cause and logged (throttled per cause); frames that never arrived (best-effort frames
+lost on a slow link) are counted from each stream's stamp gaps (``glove_missing``,
+``tracker_missing``); see docs/pipeline.md, "What bad input gets".
 """
 import time
 
@@ -13,6 +15,7 @@ from geometry_msgs.msg import PoseStamped
 from gesture_hri_msgs.msg import GloveFrame, HandFrame
 from rclpy.node import Node
 
+from gesture_hri import channels
 from gesture_hri.fusion import DEFAULT_POLICY, POLICIES, NearestFrameFusion
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
@@ -40,8 +43,14 @@ class Fusion(Node):
                                   "resynchronised to the next frame's stamp", read_only=True))
         policy = declare(self, "policy", DEFAULT_POLICY, f"which tracker frame a glove frame gets: {POLICIES[0]} (in "
                          f"time, waiting for it) or {POLICIES[1]} (the newest received, no wait)", read_only=True)
+        glove_rate = declare(self, "glove_rate", channels.GLOVE_RATE_HZ, "Hz; the glove's nominal frame rate (a "
+                             "stamp gap of more than 1.5 periods counts the frames it leaves out as missing)",
+                             read_only=True, range_=(1.0, 10000.0))
+        tracker_rate = declare(self, "tracker_rate", channels.TRACKER_RATE_HZ, "Hz; the tracker's nominal frame "
+                               "rate (for the missing-frame count)", read_only=True, range_=(1.0, 10000.0))
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
-        self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps, policy=policy)
+        self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps, policy=policy,
+                                       glove_rate_hz=glove_rate, tracker_rate_hz=tracker_rate)
         self.drops = DropLog(self.get_logger())
         self.pub = self.create_publisher(HandFrame, "hand/frame", qos.SENSOR)
         subscribe_checked(self, GloveFrame, "glove/raw", self.on_glove, qos.SENSOR,
@@ -53,6 +62,7 @@ class Fusion(Node):
         self._reported = {}
         self._resyncs = {"glove": 0, "tracker": 0}
         self._first = set()  # streams whose first frame was logged
+        self._missing = {"glove": 0, "tracker": 0}  # frames missing by stamp gaps, as last logged
         self._last_yaw = None  # keeps the yaw of the fused stream unwrapped
 
     def on_glove(self, msg: GloveFrame):
@@ -60,6 +70,7 @@ class Fusion(Node):
         if self.core.add_glove(stamp, np.asarray(msg.sensors), time.time_ns()):
             self.note_first("glove", stamp)
             self.note_resync("glove", stamp)
+            self.note_gap("glove", stamp)
             self.publish(self.core.release(time.time_ns()))
         else:
             self.warn_drop(f"glove frame stamped {stamp * 1e-9:.3f} s")
@@ -76,6 +87,7 @@ class Fusion(Node):
         if self.core.add_tracker(stamp, values, time.time_ns()):
             self.note_first("tracker", stamp)
             self.note_resync("tracker", stamp)
+            self.note_gap("tracker", stamp)
             self._last_yaw = values[3]
             self.publish(self.core.release(time.time_ns()))
         else:
@@ -113,6 +125,15 @@ class Fusion(Node):
             self._resyncs[stream] = self.core.resyncs[f"{stream}_resync"]
             self.drops.warn(f"{stream}_resync", f"the {stream} stream is resynchronised at {stamp_ns * 1e-9:.3f} s "
                             f"after {self.core.stamps.resync_frames} frames with rejected stamps")
+
+    def note_gap(self, stream: str, stamp_ns: int):
+        missing = self.core.missing[f"{stream}_missing"]
+        if missing != self._missing[stream]:
+            self._missing[stream] = missing
+            _, lost, gap_ns = self.core.last_gap
+            self.drops.warn(f"{stream}_missing", f"{lost} {stream} frames missing before {stamp_ns * 1e-9:.3f} s (a "
+                            f"stamp gap of {gap_ns * 1e-6:.0f} ms: lost in transit, or the sensor paused); "
+                            f"{missing} so far")
 
     def warn_drop(self, what: str):
         self.drops.warn(self.core.last_drop, lambda: f"dropped {what}; counters {self.core.counters()}")
