@@ -4,6 +4,8 @@
 - scripts/run_hosts.sh: the whole graph on three hosts decides what the single-host code path
   decides (offline scorer, same bag), moves the robot, leaves the same outputs, sends no packet
   on the machine's own interfaces and removes every namespace;
+- the sensor host's link limited (tbf) during one gesture of a run_hosts.sh replay: best-effort
+  frames are lost, fusion counts them, no decision is wrong and the gestures after it are decided;
 - the robot-host link down during a jog (one graph: iiwa_sim on the robot host, an operator feed
   on the recognition host, the task manager on either): the robot halts while the link is down,
   nothing queued during the outage is executed when it comes back (stale twists rejected by the
