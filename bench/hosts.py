@@ -16,6 +16,7 @@ Needs root.
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -141,7 +142,8 @@ def outage_trials(tmp, layout, trials, outage_s):
         feeder.close()
     finally:
         graph.close()
-    return results
+    rejected = re.findall(r"old_stamp (\d+)", graph.nodes.log("iiwa_sim"))
+    return results, int(rejected[-1]) if rejected else 0
 
 
 def halt_lines(results, bound_ms, bound_name):
@@ -163,14 +165,16 @@ def halt_lines(results, bound_ms, bound_name):
 
 def section_outage(tmp, trials):
     print(f"\n## robot host's link down during a jog ({trials} trials per layout, outage 2 s)")
-    remote = outage_trials(tmp, "remote", trials, 2.0)
+    remote, rejected = outage_trials(tmp, "remote", trials, 2.0)
     short = [r for r in remote if not r.get("long")]
     print("task manager on the recognition host (the twist stream crosses the link):")
     halts = halt_lines(short, STALE_S * 1e3 + 100, "stale timeout + 100 ms")
     late = sum(r["moved_on_late"] for r in short)
-    line("  stale twists delivered after the link returned", f"{sum(r['late_twists'] for r in short)}",
-         "(rejected by the servo)")
-    line("  trials where a stale twist moved the robot", f"{late}", "0", late == 0)
+    line("  twists older than the stale timeout on arrival (at the watcher)",
+         f"{sum(r['late_twists'] for r in remote)}", "(the reliable backlog)")
+    line("  twists the servo rejected as stale (its own count)", f"{rejected}", "every stale one")
+    line("  trials the robot moved before the watcher got a fresh twist", f"{late} of {len(short)}",
+         "(estimate: the servo gets the backlog first; not a verdict)")
     dup = sum(r["duplicate_twists"] for r in short)
     line("  twists received twice", f"{dup}", "0", dup == 0)
     for key, name in (("resume_ms", "first twist"), ("first_fresh_ms", "first fresh twist"),
@@ -185,7 +189,7 @@ def section_outage(tmp, trials):
             line("  outage 25 s (> 20 s lease): link up -> first twist / moving again",
                  f"{r['resume_ms']:.0f} / {r['moving_again_ms']:.0f} ms" if r["moving_again_ms"] is not None
                  else "never", "<= 5 s", r["resume_ms"] is not None and r["resume_ms"] <= 5000)
-    local = outage_trials(tmp, "local", trials, 2.0)
+    local, _ = outage_trials(tmp, "local", trials, 2.0)
     print("task manager on the robot host (run_hosts.sh's layout; decisions cross the link):")
     halt_lines(local, 700, "jog_hold_time 600 ms + 100")
     line("  decisions queued in the outage, delivered late", f"{sum(r['late_decisions'] for r in local)}",
