@@ -14,8 +14,9 @@ from enroll_fixtures import (EXCLUDED_STATIC, TRAIN_STATIC, make_base, make_data
 from gesture_hri.cli.main import main  # noqa: E402
 from gesture_hri.data.locate import STATIC_EULER_FILE  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
-from gesture_hri.recognition.enrollment import (ENROLLMENT_FILE, EnrollmentError, UserSamples,  # noqa: E402
-                                               enroll, load_user_data)
+from gesture_hri.recognition.enrollment import (ENROLLMENT_FILE, EnrollmentError, EnrollmentParams,  # noqa: E402
+                                               UserSamples, enroll, load_user_data)
+from gesture_hri.recognition.motion_frame import scaler_of  # noqa: E402
 from gesture_hri.recognition.training import training_sets  # noqa: E402
 
 
@@ -70,6 +71,14 @@ def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):
     assert own[1] >= own[0] and own[1] == 1.0
     assert own_dg[1] >= own_dg[0]
     assert enrolled.metadata["dg_online"]["enrollment"]["user_data_hash"] == user.hash()
+    # the user's motion frame: recorded, and carried by both enrolled DG models (not by the base's)
+    frame = record["dg_motion_frame"]
+    assert set(frame) == {"rotation_deg", "rms_cm", "matrix"} and 0.0 <= frame["rotation_deg"] <= 180.0
+    for role in ("dg_online", "dg_full"):
+        assert np.allclose(scaler_of(getattr(enrolled, role)).rotation_, frame["matrix"], atol=1e-6)
+        assert scaler_of(getattr(base_models, role)).rotation_ is None
+    without = enroll(base, user, tmp_path / "plain", EnrollmentParams(dg_motion_frame=False), log=lambda *_: None)
+    assert "dg_motion_frame" not in without and scaler_of(load_deployed(tmp_path / "plain").dg_full).rotation_ is None
 
 
 def test_user_data_directory_with_both_files_is_read(setup, tmp_path):

@@ -9,7 +9,10 @@ with extra weight (``EnrollmentParams``), and:
   extra trees are refitted on training frames + the user's frames;
 - ``dg_full``: the CI ANN+LR is refitted on training samples + the user's samples;
 - ``dg_online``: the LSTM is fine-tuned a few epochs on training + the user's samples
-  (other online models are refitted).
+  (other online models are refitted);
+- both DG models first take the user's motion frame: the rotation of their gestures'
+  paths onto the training population's (`motion_frame`), applied to the user's samples
+  here and to everything the enrolled models are given.
 
 A role without user samples is copied unchanged. Every class of a given kind needs
 at least ``min_per_class`` user samples, otherwise the enrolment is refused (a model
@@ -36,6 +39,8 @@ from gesture_hri.atomic_io import atomic_output_dir
 from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUATERNION_FILE
 from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic,
                                     load_static)
+from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, rotation_deg,
+                                                  set_user_rotation, without_user_rotation)
 from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
 from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, role_training_data,
                                               segmented_training_samples, training_sets, write_index)
@@ -57,6 +62,7 @@ class EnrollmentParams:
 
     sg_calibration: bool = True  # standardise each subject's glove channels with their own statistics
     sg_copies: int = 20  # each user SG frame enters the extra trees this many times
+    dg_motion_frame: bool = True  # rotate the user's DG paths into the training population's frame
     dg_copies: int = 5  # each user DG sample enters the DG training set this many times
     lstm_epochs: int = 2  # fine-tuning epochs of the online LSTM
     lstm_lr: float = 5e-4
@@ -223,6 +229,16 @@ def _adapt(role: str, base_model, meta: dict, train, user_X, user_y, params: Enr
     return type(base_model)(**meta["params"]).fit(X, y)
 
 
+def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np.ndarray, dict]:
+    """The user's motion frame (`motion_frame.fit_user_rotation`) against the base's DG training samples
+    (their clean samples, without the segmented blocks), and what to record of it."""
+    data, (tr, _) = base.data["dg_full"], base.split["dg_full"]
+    templates = class_templates(_rows(data.samples, tr), data.labels[tr])
+    matrix, rms = fit_user_rotation(user_samples, user_labels, templates)
+    return matrix, {"rotation_deg": round(rotation_deg(matrix), 2), "rms_cm": round(rms, 3),
+                    "matrix": np.round(matrix, 6).tolist()}
+
+
 def training_subjects_accuracy(model, X_ho, y_ho, subjects_ho, train_X, train_subjects) -> float:
     """Accuracy on the training subjects' hold-out; a user-calibrated SG model gets each subject's own calibration
     (from that subject's training frames), as it would after enrolling them, and keeps the user's afterwards."""
@@ -288,9 +304,16 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
     record = {"format_version": 1, "base": str(base_dir.resolve()), "user_data_hash": user_hash,
               "user_source": user.source, "user_samples": user.counts(), "params": asdict(params),
               "base_agreement": agreement, "adapted": [], "kept": [], "holdout_accuracy_training_subjects": {}, "warnings": []}
+    rotation, motion_frame_s, motion_frame_cpu_s = None, 0.0, 0.0  # the user's motion frame for the DG models
+    if user.dynamic is not None and params.dg_motion_frame:
+        t0, c0 = time.perf_counter(), time.process_time()
+        rotation, record["dg_motion_frame"] = user_motion_frame(base, user.dynamic.samples, user.dynamic.labels)
+        log(f"user's motion frame: rotated {record['dg_motion_frame']['rotation_deg']:.1f} deg onto the training "
+            f"population's (rms {record['dg_motion_frame']['rms_cm']:.1f} cm)")
+        motion_frame_s, motion_frame_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     with atomic_output_dir(out_dir, is_ours=is_enrolled_dir, overwrite=True, what="enrolled models directory") as tmp:
         tmp.mkdir()
-        compute_s, compute_cpu_s, per_role = 0.0, 0.0, {}
+        compute_s, compute_cpu_s, per_role = motion_frame_s, motion_frame_cpu_s, {}
         for role in ROLES:
             user_data = user.static if KIND_OF_ROLE[role] == "static" else user.dynamic
             if user_data is None:
@@ -301,6 +324,8 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             data, (tr, ho) = base.data[role], base.split[role]
             X = data.frames if role == "sg" else data.samples
             user_X = user_data.frames if role == "sg" else user_data.samples
+            if role != "sg" and rotation is not None:  # the user's gestures as the population performs them
+                user_X = [in_user_frame(sample, rotation) for sample in user_X]
             held_out = (_rows(X, ho), data.labels[ho], data.subjects[ho], _rows(X, tr), data.subjects[tr])
             before = training_subjects_accuracy(base_model, *held_out)
             log(f"enrolling {role}: {len(user_data)} user samples + {len(tr)} training samples")
@@ -313,7 +338,12 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             per_role[role] = round(time.perf_counter() - t1, 3)
             compute_s += per_role[role]
             compute_cpu_s += time.process_time() - c1
-            after = training_subjects_accuracy(model, *held_out)
+            if role == "sg" or rotation is None:
+                after = training_subjects_accuracy(model, *held_out)
+            else:  # the training subjects in their own frame; the model keeps the user's
+                set_user_rotation(model, rotation)
+                with without_user_rotation(model):
+                    after = training_subjects_accuracy(model, *held_out)
             record["holdout_accuracy_training_subjects"][role] = {"base": before, "enrolled": after}
             if before - after > MAX_FORGETTING:
                 record["warnings"].append(f"{role}: accuracy on the training subjects' hold-out dropped from "
