@@ -76,7 +76,7 @@ class FakeModels:
         p = min(state["n"] / 100, 1.0)
         return np.array([p, 1 - p])
 
-    def classify_full(self, sample):
+    def classify_full(self, sample, lead_crops=(0,)):
         self.full.append(np.asarray(sample))
         return np.array([0.9, 0.1])
 
@@ -306,3 +306,29 @@ def test_non_gesture_class_is_never_accepted_early_or_final():
     assert rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, 30, 30, final=True) is None
     assert rule.dynamic_settled(1) and rule.needs_dwell(1)
     assert rule.dynamic_scores(2, [0.6, 0.0, 0.4], names, 1, 40, final=True).label == "DG1"
+
+
+def test_the_full_gesture_scores_are_the_mean_over_the_lead_crops_that_keep_enough_frames():
+    from gesture_hri.online.dynamic_block import DynamicBlockClassifier
+    from gesture_hri.recognition.deployed import LEAD_CROP_MIN_FRAMES, DeployedModels
+
+    class Full:
+        def __init__(self):
+            self.given = []
+
+        def predict_proba(self, samples):
+            self.given.append([len(s) for s in samples])
+            return np.array([[len(s) / 100.0, 1.0 - len(s) / 100.0] for s in samples])
+
+    full = Full()
+    models = DeployedModels(None, None, full, {})
+    proba = models.classify_full(np.zeros((80, 28)), (0, 15, 30, 45))
+    assert full.given[-1] == [80, 65, 50] and LEAD_CROP_MIN_FRAMES == 40  # 35 frames left after 45: not scored
+    assert np.allclose(proba, [(0.80 + 0.65 + 0.50) / 3, 1 - (0.80 + 0.65 + 0.50) / 3])
+    models.classify_full(np.zeros((30, 28)), (15, 30))  # no crop keeps enough: the whole block
+    assert full.given[-1] == [30]
+    models.classify_full(np.zeros((30, 28)))
+    assert full.given[-1] == [30]
+    for bad in ((), (-1, 0)):
+        with pytest.raises(ValueError, match="lead_crops"):
+            DynamicBlockClassifier(models, lead_crops=bad)

@@ -179,7 +179,7 @@ def test_offline_pipeline_decides_through_the_stage():
         def dynamic_step(self, state, frame):
             return np.array([0.3, 0.3, 0.4])
 
-        def classify_full(self, sample):
+        def classify_full(self, sample, lead_crops=(0,)):
             return np.array([0.01, 0.01, 0.98])  # NG
 
         def classify_static(self, frame):

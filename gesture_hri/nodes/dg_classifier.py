@@ -19,8 +19,8 @@ import numpy as np
 from gesture_hri_msgs.msg import GestureScores, HandFrame, SegmentEvent
 from rclpy.node import Node
 
-from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, MIN_EXCURSION_CM, ONLINE_WEIGHT, BlockScores,
-                                              DynamicBlockClassifier)
+from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, ONLINE_WEIGHT,
+                                              BlockScores, DynamicBlockClassifier)
 from gesture_hri.recognition.deployed import DYNAMIC_ROLES, load_deployed
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
@@ -42,11 +42,14 @@ class DGClassifier(Node):
                                 "weight of the online model's scores in a block's final scores (weighted geometric "
                                 "mean with the full-gesture model's; 0: the full-gesture model alone)",
                                 read_only=True, range_=(0.0, 1.0))
+        lead_crops = declare(self, "full_lead_crops", list(LEAD_CROPS),
+                             "frames left out of a block's start, one crop each: the full-gesture scores are the mean "
+                             "over the crops (those that keep >= 40 frames)", read_only=True)
         self.models = load_deployed(models_dir, DYNAMIC_ROLES)
         self.online_name = type(self.models.dg_online).__name__
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)
-        self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight)
+        self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight, lead_crops)
         self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
         self.drops = DropLog(self.get_logger())
         subscribe_checked(self, HandFrame, "hand/frame", self.on_frame, qos.SENSOR,

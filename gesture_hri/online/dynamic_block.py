@@ -9,7 +9,10 @@ classified by the full-gesture model. The block's final scores are the weighted
 geometric mean of the full-gesture model's and the online model's scores after the
 block's last frame (``online_weight``; 0: the full-gesture model alone): the two
 models err on different blocks of unseen performers, and together they decide more
-of them correctly than either (docs/online.md, "Final scores").
+of them correctly than either (docs/online.md, "Final scores"). The full-gesture
+scores are the mean over crops of the block that leave out its first ``lead_crops``
+frames (0, 15, 30, 45): a block starts where the hand leaves the previous pose, and
+how long that lead-in lasts varies (docs/online.md, "Lead crops").
 
 Movement epenthesis (the hand moving from one gesture to the next) also forms
 dynamic blocks. It is short-range: scores are given only once the hand has moved
@@ -47,18 +50,20 @@ class BlockScores:
 BUFFER_FRAMES = 64  # recent frames kept to step a block from its first frame (> the start event's lag)
 MIN_EXCURSION_CM = 8.0  # cm the hand must move from a block's start before it is scored
 ONLINE_WEIGHT = 0.5  # weight of the online model in a block's final scores (chosen in docs/online.md)
+LEAD_CROPS = (0, 15, 30, 45)  # frames left out of a block's start, per crop the full-gesture model scores
 _PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm
 
 
 def shipped_block_settings() -> dict:
-    """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight) of the shipped
+    """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight, lead_crops) of the shipped
     params/dg_classifier.yaml, the node's defaults where the file sets none: what the offline tools run with."""
     from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 
     values = read_node_parameters(shipped_params_file("dg_classifier.yaml"), "dg_classifier")
     return {"buffer_frames": int(values.get("buffer_frames", BUFFER_FRAMES)),
             "min_excursion_cm": float(values.get("min_excursion_cm", MIN_EXCURSION_CM)),
-            "online_weight": float(values.get("final_online_weight", ONLINE_WEIGHT))}
+            "online_weight": float(values.get("final_online_weight", ONLINE_WEIGHT)),
+            "lead_crops": tuple(int(k) for k in values.get("full_lead_crops", LEAD_CROPS))}
 
 
 def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
@@ -78,13 +83,17 @@ class DynamicBlockClassifier:
     """
 
     def __init__(self, models, buffer_frames: int = BUFFER_FRAMES, min_excursion_cm: float = MIN_EXCURSION_CM,
-                 online_weight: float = ONLINE_WEIGHT):
+                 online_weight: float = ONLINE_WEIGHT, lead_crops=LEAD_CROPS):
         if buffer_frames < 1:
             raise ValueError(f"buffer_frames must be >= 1, got {buffer_frames}")
         if not min_excursion_cm >= 0:
             raise ValueError(f"min_excursion_cm must be >= 0, got {min_excursion_cm}")
         if not 0.0 <= online_weight <= 1.0:
             raise ValueError(f"online_weight must be in [0, 1], got {online_weight}")
+        lead_crops = tuple(int(k) for k in lead_crops)
+        if not lead_crops or min(lead_crops) < 0:
+            raise ValueError(f"lead_crops must be one or more frame counts >= 0, got {list(lead_crops)}")
+        self.lead_crops = lead_crops
         self.min_excursion_cm = float(min_excursion_cm)
         self.online_weight = float(online_weight)
         self.excursion_cm = 0.0
@@ -156,7 +165,7 @@ class DynamicBlockClassifier:
             self._close()
             return None
         frames = self._frames[: max(int(length), 1)]
-        proba = self.models.classify_full(np.stack([f for _, f in frames]))
+        proba = self.models.classify_full(np.stack([f for _, f in frames]), self.lead_crops)
         if self.online_weight > 0.0:
             proba = fuse_final(proba, self._online[len(frames) - 1], self.online_weight)
         scores = BlockScores(int(segment_id), frames[-1][0], proba, len(frames), True)

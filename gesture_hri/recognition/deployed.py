@@ -9,6 +9,7 @@ from gesture_hri.recognition.persistence import ModelFormatError, load_model
 ROLES = ("sg", "dg_online", "dg_full")
 STATIC_ROLES, DYNAMIC_ROLES = ("sg",), ("dg_online", "dg_full")
 INDEX_FILE = "deployed.json"  # role -> model sub-directory, written by `gesture-hri train`
+LEAD_CROP_MIN_FRAMES = 40  # a crop of a gesture that `classify_full` scores keeps at least this many frames
 
 
 class DeployedModels:
@@ -34,9 +35,13 @@ class DeployedModels:
         """Add one frame to the gesture in ``state``; probabilities over the DG classes so far."""
         return self.dg_online.step(state, frame28)
 
-    def classify_full(self, sample) -> np.ndarray:
-        """Probabilities over the DG classes for a complete gesture (n, 28)."""
-        return self.dg_full.predict_proba([np.asarray(sample, dtype=np.float64)])[0]
+    def classify_full(self, sample, lead_crops=(0,)) -> np.ndarray:
+        """Probabilities over the DG classes for a complete gesture (n, 28): their mean over the crops that leave
+        out the first ``lead_crops`` frames, those that keep at least ``LEAD_CROP_MIN_FRAMES`` (the whole sample
+        when none does)."""
+        sample = np.asarray(sample, dtype=np.float64)
+        crops = [sample[k:] for k in lead_crops if len(sample) - k >= LEAD_CROP_MIN_FRAMES] or [sample]
+        return self.dg_full.predict_proba(crops).mean(axis=0)
 
 
 def load_deployed(models_dir, roles=ROLES) -> DeployedModels:

@@ -130,7 +130,7 @@ class _RecordingModels:
         state.append(np.array(frame, dtype=np.float64))
         return self._uniform()
 
-    def classify_full(self, sample):
+    def classify_full(self, sample, lead_crops=(0,)):
         self.full[len(self.stepped) - 1] = np.array(sample, dtype=np.float64)
         return self._uniform()
 
