@@ -93,6 +93,7 @@ class NearestFrameFusion:
         self._seq = 0
         self._period_ns = {"glove": 1e9 / glove_rate_hz, "tracker": 1e9 / tracker_rate_hz}
         self._last_stamp: dict[str, int] = {}  # newest admitted stamp per stream
+        self._rejected_since: Counter[str] = Counter()  # per stream: frames dropped since its last admitted one
         self.missing: Counter[str] = Counter()  # frames missing by stamp gaps, per stream
         self.last_gap: tuple[str, int, int] | None = None  # (stream, frames missing, gap ns) of the latest gap
         self.dropped: Counter[str] = Counter()
@@ -155,20 +156,26 @@ class NearestFrameFusion:
         return True
 
     def _count_gap(self, stream: str, stamp_ns: int) -> None:
+        """Count the frames a stamp gap leaves out, less those that arrived and were dropped (counted by cause)."""
         last = self._last_stamp.get(stream)
         self._last_stamp[stream] = stamp_ns
+        rejected, self._rejected_since[stream] = self._rejected_since[stream], 0
         if last is None:
             return
         gap_ns, period = stamp_ns - last, self._period_ns[stream]
         if gap_ns > self.GAP_PERIODS * period:
-            lost = max(int(round(gap_ns / period)) - 1, 1)
-            self.missing[f"{stream}_missing"] += lost
-            self.last_gap = (stream, lost, gap_ns)
+            lost = int(round(gap_ns / period)) - 1 - rejected
+            if lost > 0:
+                self.missing[f"{stream}_missing"] += lost
+                self.last_gap = (stream, lost, gap_ns)
 
     def reject(self, reason: str) -> None:
         """Count a dropped frame; also for frames dropped before they reached the core (an invalid quaternion)."""
         self.dropped[reason] += 1
         self.last_drop = reason
+        stream = reason.split("_", 1)[0]
+        if stream in self._period_ns:
+            self._rejected_since[stream] += 1
 
     # -- output ----------------------------------------------------------------
     def release(self, now_ns: int) -> list[FusedFrame]:

@@ -73,7 +73,8 @@ def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):
     assert enrolled.metadata["dg_online"]["enrollment"]["user_data_hash"] == user.hash()
     # the user's motion frame: recorded, and carried by both enrolled DG models (not by the base's)
     frame = record["dg_motion_frame"]
-    assert set(frame) == {"rotation_deg", "rms_cm", "matrix"} and 0.0 <= frame["rotation_deg"] <= 180.0
+    assert set(frame) == {"rotation_deg", "rms_cm_without", "rms_cm", "matrix"} and 0.0 <= frame["rotation_deg"] <= 180.0
+    assert frame["rms_cm"] <= frame["rms_cm_without"]
     for role in ("dg_online", "dg_full"):
         assert np.allclose(scaler_of(getattr(enrolled, role)).rotation_, frame["matrix"], atol=1e-6)
         assert scaler_of(getattr(base_models, role)).rotation_ is None

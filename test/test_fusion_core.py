@@ -229,8 +229,14 @@ def test_frames_lost_in_transit_are_counted_from_the_stamp_gaps_of_each_stream()
     counters = fusion.counters()
     assert counters["glove_missing"] == 5 and counters["tracker_missing"] == 12
     assert fusion.last_gap[0] == "tracker" and fusion.last_gap[1] == 12
+    last = int(199 * 10 * MS)
+    bad = np.full(22, 100.0)
+    bad[3] = np.nan
+    assert not fusion.add_glove(last + 10 * MS, bad, arrival_ns=last)  # arrived, dropped: counted as glove_nan ...
+    assert fusion.add_glove(last + 30 * MS, np.full(22, 100.0), arrival_ns=last)  # ... one more lost in transit
+    assert fusion.counters()["glove_nan"] == 1 and fusion.counters()["glove_missing"] == 6
     fusion.add_glove(10**9, np.full(22, 100.0), arrival_ns=10**9)  # the glove clock jumps back: resync
     fusion.add_glove(10**9 + 10 * MS, np.full(22, 100.0), arrival_ns=10**9)
-    assert fusion.counters()["glove_resync"] == 1 and fusion.counters()["glove_missing"] == 5
+    assert fusion.counters()["glove_resync"] == 1 and fusion.counters()["glove_missing"] == 6
     with pytest.raises(ValueError):
         NearestFrameFusion(glove_rate_hz=0.0)

@@ -15,6 +15,7 @@
 The integration tests need root (network namespaces); without it they skip with the reason. Halt
 and rediscovery times are measured by bench/hosts.py, not asserted here.
 """
+import ast
 import json
 import os
 import subprocess
@@ -243,9 +244,12 @@ def _throttle_during(topology, start_at_s, window_s, done):
 
     sleep_until(int((start_at_s + window_s[0]) * 1e9))
     netns.run_commands(topology.throttle_commands("sensor", THROTTLE_KBIT, 4096))
-    sleep_until(int((start_at_s + window_s[1]) * 1e9))
-    done.update(netns.link_counters(topology, "sensor"))
-    netns.run_commands(topology.unthrottle_commands("sensor"))
+    try:
+        sleep_until(int((start_at_s + window_s[1]) * 1e9))
+        done.update(netns.link_counters(topology, "sensor"))
+    finally:
+        netns.run_commands(topology.unthrottle_commands("sensor"))
+        done["released"] = True
 
 
 @needs_root
@@ -256,6 +260,8 @@ def test_a_throttled_sensor_link_loses_frames_that_fusion_counts_and_no_wrong_de
     fusion counts them from the stamp gaps, no decision is wrong, and the gestures after the fault are decided."""
     import threading
 
+    if netns.missing_qdiscs(("tbf",)):
+        pytest.skip("this kernel has no tbf qdisc")
     from gesture_hri.stream.compose import compose
     from gesture_hri.stream.stream_bag import write_stream_bag
 
@@ -286,11 +292,12 @@ def test_a_throttled_sensor_link_loses_frames_that_fusion_counts_and_no_wrong_de
     log = "".join(out)
     assert rc == 0 and threads, log[-3000:]
     threads[0].join(timeout=30)
+    assert counters.get("released") and not threads[0].is_alive(), counters  # throttled and released again
     assert counters.get("qdisc_dropped", 0) > 0, (counters, log[-2000:])  # the link did drop frames
     fusion_log = (run_dir / "logs" / "fusion.log").read_text()
-    at_exit = [ln for ln in fusion_log.splitlines() if "counters at exit" in ln]
-    assert at_exit and "glove_missing" in at_exit[-1] and "frames missing before" in fusion_log, fusion_log[-2000:]
-    missing = int(at_exit[-1].split("'glove_missing': ", 1)[1].split(",")[0].split("}")[0])
+    at_exit = [ln for ln in fusion_log.splitlines() if "counters at exit:" in ln]
+    assert at_exit and "frames missing before" in fusion_log, fusion_log[-2000:]
+    missing = ast.literal_eval(at_exit[-1].split("counters at exit:", 1)[1].strip()).get("glove_missing", 0)
     summary = json.loads((run_dir / "summary.json").read_text())
     g = summary["gestures"]
     assert missing == summary["frames"]["dropped_frames"] > 0, (missing, summary["frames"])

@@ -34,13 +34,16 @@ def test_the_fit_recovers_the_rotation_a_user_performs_the_population_s_gestures
     tilt = Rotation.from_rotvec(np.radians([10.0, -25.0, 30.0])).as_matrix()
     user = [rotated(s, tilt) for s in data.samples[:20]]
     assert np.allclose(path_points(user[0]), path_points(data.samples[0]) @ tilt.T, atol=1e-9)
-    matrix, rms = fit_user_rotation(user, data.labels[:20], templates)
+    matrix, before, after = fit_user_rotation(user, data.labels[:20], templates)
     assert rotation_deg(matrix @ tilt) < 8.0, rotation_deg(matrix @ tilt)  # undoes the tilt (up to the spread)
-    plain, _ = fit_user_rotation(data.samples[:20], data.labels[:20], templates)
-    assert rotation_deg(plain) < 8.0 and np.isfinite(rms)
-    identity, nan = fit_user_rotation(data.samples[:1], data.labels[:1], templates)  # one sample: no fit
+    assert after < 0.9 * before
+    plain, before, after = fit_user_rotation(data.samples[:20], data.labels[:20], templates)
+    assert rotation_deg(plain) < 8.0 and np.isfinite(before) and after <= before
+    if after == before:  # no gain worth a rotation: none
+        assert np.array_equal(plain, np.eye(3))
+    identity, nan, _ = fit_user_rotation(data.samples[:1], data.labels[:1], templates)  # one sample: no fit
     assert np.array_equal(identity, np.eye(3)) and np.isnan(nan)
-    ignored, _ = fit_user_rotation(user[:20], np.full(20, 11), templates)  # labels without a template
+    ignored, _, _ = fit_user_rotation(user[:20], np.full(20, 11), templates)  # labels without a template
     assert np.array_equal(ignored, np.eye(3))
 
 

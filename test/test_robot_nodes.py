@@ -372,29 +372,34 @@ def test_breakfast_scenario_over_ros(nodes, probe):
     operator = BreakfastOperator(config, breakfast_script(), gripper_wait=0.6)
     monitor = BreakfastMonitor()
 
-    def object_poses():
-        poses = {}
+    seen = {name: 0 for name in objects}
+
+    def pose_of(msg):
+        m = msg.pose
+        return ((m.position.x, m.position.y, m.position.z),
+                (m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w))
+
+    def observe_all():
+        """Every object pose received since the last call, in order (a loaded loop must not skip the pour)."""
         for name, received in objects.items():
-            if received:
-                m = received[-1][1].pose
-                poses[name] = ((m.position.x, m.position.y, m.position.z),
-                               (m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w))
-        return poses
+            new, seen[name] = received[seen[name]:], len(received)
+            for _, msg in new:
+                monitor.observe({name: pose_of(msg)})
 
     deadline = time.monotonic() + 45.0
     while not operator.done and time.monotonic() < deadline:
         for label in operator.decide(time.monotonic(), robot.position(), robot.quaternion()):
             robot.decide(label)
-        monitor.observe(object_poses())
+        observe_all()
         time.sleep(0.01)  # the operator's reaction period
     assert operator.done, f"scenario stuck at step {operator.index}: {operator.script[operator.index]}"
 
     def passed():  # once the released box has settled
-        monitor.observe(object_poses())
+        observe_all()
         return monitor.report(robot.grasped[-1][1].data or None).passed
 
     probe.wait_for(passed, 10.0)
     report = monitor.report(robot.grasped[-1][1].data or None)
-    assert report.passed, (report.checks, report.values)
+    assert report.passed, f"checks {report.checks}, values {report.values}"
     assert ServoCode.INVALID_COMMAND not in robot.codes_since(0)
     nodes.assert_alive()

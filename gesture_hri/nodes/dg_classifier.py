@@ -5,7 +5,9 @@ Subscribes ``/hand/frame`` (HandFrame, sensor QoS) and ``/segment/events``
 steps from the block's first frame (``start_stamp``), then one incremental step
 per new frame; each step publishes ``/gesture/dynamic_scores`` (GestureScores,
 reliable) stamped with that frame, with the elapsed frame count. On DYNAMIC_END
-the block's frames are classified by the full-gesture (CI) model (final=true,
+the block's frames are classified by the full-gesture (CI) model, its scores the
+mean over the crops that leave out the block's first ``full_lead_crops`` frames,
+fused with the online model's (final=true,
 stamped like the event; a block that moved less than ``min_excursion_cm`` gets
 a final with no scores and no model name, so the decision node knows its
 outcome at once); on DYNAMIC_ABORT the block is dropped. Logic:

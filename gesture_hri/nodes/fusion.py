@@ -131,9 +131,9 @@ class Fusion(Node):
         if missing != self._missing[stream]:
             self._missing[stream] = missing
             _, lost, gap_ns = self.core.last_gap
-            self.drops.warn(f"{stream}_missing", f"{lost} {stream} frames missing before {stamp_ns * 1e-9:.3f} s (a "
-                            f"stamp gap of {gap_ns * 1e-6:.0f} ms: lost in transit, or the sensor paused); "
-                            f"{missing} so far")
+            self.drops.warn(f"{stream}_missing", lambda: (
+                f"{lost} {stream} frames missing before {stamp_ns * 1e-9:.3f} s (a stamp gap of {gap_ns * 1e-6:.0f} "
+                f"ms: lost in transit, or the sensor paused); {missing} so far"))
 
     def warn_drop(self, what: str):
         self.drops.warn(self.core.last_drop, lambda: f"dropped {what}; counters {self.core.counters()}")

@@ -66,7 +66,8 @@ class DecisionFit:
 def record_scores(models, segmentation, stream, fused, **dynamic) -> ScoreRecord:
     """Run the pipeline on a composed ``stream`` (fused frames ``fused``) and keep its classifier outputs.
 
-    ``dynamic``: `OnlineRecognizer`'s dynamic-block settings (buffer_frames, min_excursion_cm, online_weight).
+    ``dynamic``: `OnlineRecognizer`'s dynamic-block settings (buffer_frames, min_excursion_cm, online_weight,
+    lead_crops).
     """
     run = OnlineRecognizer(models, segmentation, DecisionParams(), **dynamic).run(
         fused.stamps_ns, fused.frames, record_trace=True)

@@ -63,7 +63,7 @@ def shipped_block_settings() -> dict:
     return {"buffer_frames": int(values.get("buffer_frames", BUFFER_FRAMES)),
             "min_excursion_cm": float(values.get("min_excursion_cm", MIN_EXCURSION_CM)),
             "online_weight": float(values.get("final_online_weight", ONLINE_WEIGHT)),
-            "lead_crops": tuple(int(k) for k in values.get("full_lead_crops", LEAD_CROPS))}
+            "lead_crops": tuple(int(k) for k in np.atleast_1d(values.get("full_lead_crops", LEAD_CROPS)))}
 
 
 def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
@@ -90,7 +90,7 @@ class DynamicBlockClassifier:
             raise ValueError(f"min_excursion_cm must be >= 0, got {min_excursion_cm}")
         if not 0.0 <= online_weight <= 1.0:
             raise ValueError(f"online_weight must be in [0, 1], got {online_weight}")
-        lead_crops = tuple(int(k) for k in lead_crops)
+        lead_crops = tuple(int(k) for k in np.atleast_1d(lead_crops))
         if not lead_crops or min(lead_crops) < 0:
             raise ValueError(f"lead_crops must be one or more frame counts >= 0, got {list(lead_crops)}")
         self.lead_crops = lead_crops

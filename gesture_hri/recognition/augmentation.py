@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import interp1d
-from scipy.spatial.transform import Rotation
 
 from gesture_hri import channels as ch
 from gesture_hri.stream.compose import HAND_RATE_HZ, transition_frames
@@ -35,10 +34,8 @@ class AugmentationRanges:
     pitch_deg: float = 10.0       # static: hand pitch offset
     speed: float = 0.20           # log-std of the duration factor
     warp: float = 0.10            # amplitude of the smooth time warp (fraction of the duration)
-    amplitude: float = 0.15       # log-std of the motion amplitude (global)
-    axis_amplitude: float = 0.075  # log-std of the motion amplitude per axis
+    amplitude: float = 0.15       # log-std of the motion amplitude (global; half of it per axis)
     yaw_deg: float = 15.0         # rotation of the motion about the vertical axis
-    path_tilt_deg: float = 0.0    # rotation of the motion about a random axis (sd; 0: none)
     tilt_deg: float = 5.0         # dynamic: pitch / roll offsets
     lead_p: float = 0.7           # probability of a transition into the gesture (movement epenthesis)
     trail_p: float = 0.3          # probability of a transition out of it
@@ -84,13 +81,8 @@ def augment_dynamic_sample(sample, rng, ranges: AugmentationRanges = DEFAULT_RAN
     u = np.clip(u + rng.uniform(-ranges.warp, ranges.warp) * np.sin(np.pi * u), 0.0, 1.0)
     out = interp1d(np.linspace(0.0, 1.0, n), sample, axis=0)(u)
     start = out[0, ch.POSITION].copy()
-    scale = rng.lognormal(0.0, ranges.amplitude) * rng.lognormal(0.0, ranges.axis_amplitude, 3)
-    turn = _rot_z(rng.normal(0.0, ranges.yaw_deg))
-    if ranges.path_tilt_deg > 0:
-        axis = rng.normal(size=3)
-        turn = turn @ Rotation.from_rotvec(axis / np.linalg.norm(axis)
-                                           * np.radians(rng.normal(0.0, ranges.path_tilt_deg))).as_matrix()
-    out[:, ch.POSITION] = start + ((out[:, ch.POSITION] - start) * scale) @ turn.T
+    scale = rng.lognormal(0.0, ranges.amplitude) * rng.lognormal(0.0, ranges.amplitude / 2, 3)
+    out[:, ch.POSITION] = start + ((out[:, ch.POSITION] - start) * scale) @ _rot_z(rng.normal(0.0, ranges.yaw_deg)).T
     out[:, ch.GLOVE] = _glove(out[:, ch.GLOVE], rng, ranges, 1)
     out[:, ch.PITCH] += rng.normal(0.0, ranges.tilt_deg)
     out[:, ch.ROLL] += rng.normal(0.0, ranges.tilt_deg)

@@ -234,9 +234,9 @@ def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np
     (their clean samples, without the segmented blocks), and what to record of it."""
     data, (tr, _) = base.data["dg_full"], base.split["dg_full"]
     templates = class_templates(_rows(data.samples, tr), data.labels[tr])
-    matrix, rms = fit_user_rotation(user_samples, user_labels, templates)
-    return matrix, {"rotation_deg": round(rotation_deg(matrix), 2), "rms_cm": round(rms, 3),
-                    "matrix": np.round(matrix, 6).tolist()}
+    matrix, rms_before, rms_after = fit_user_rotation(user_samples, user_labels, templates)
+    return matrix, {"rotation_deg": round(rotation_deg(matrix), 2), "rms_cm_without": round(rms_before, 3),
+                    "rms_cm": round(rms_after, 3), "matrix": np.round(matrix, 6).tolist()}
 
 
 def training_subjects_accuracy(model, X_ho, y_ho, subjects_ho, train_X, train_subjects) -> float:
@@ -308,8 +308,9 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
     if user.dynamic is not None and params.dg_motion_frame:
         t0, c0 = time.perf_counter(), time.process_time()
         rotation, record["dg_motion_frame"] = user_motion_frame(base, user.dynamic.samples, user.dynamic.labels)
-        log(f"user's motion frame: rotated {record['dg_motion_frame']['rotation_deg']:.1f} deg onto the training "
-            f"population's (rms {record['dg_motion_frame']['rms_cm']:.1f} cm)")
+        frame = record["dg_motion_frame"]
+        log(f"user's motion frame: rotated {frame['rotation_deg']:.1f} deg onto the training population's (paths "
+            f"{frame['rms_cm_without']:.1f} -> {frame['rms_cm']:.1f} cm rms from their classes' mean paths)")
         motion_frame_s, motion_frame_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     with atomic_output_dir(out_dir, is_ours=is_enrolled_dir, overwrite=True, what="enrolled models directory") as tmp:
         tmp.mkdir()
@@ -327,6 +328,8 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             if role != "sg" and rotation is not None:  # the user's gestures as the population performs them
                 user_X = [in_user_frame(sample, rotation) for sample in user_X]
             held_out = (_rows(X, ho), data.labels[ho], data.subjects[ho], _rows(X, tr), data.subjects[tr])
+            if role != "sg":  # an enrolled base's DG models carry its user's motion frame: not the new user's
+                set_user_rotation(base_model, None)
             before = training_subjects_accuracy(base_model, *held_out)
             log(f"enrolling {role}: {len(user_data)} user samples + {len(tr)} training samples")
             t1, c1 = time.perf_counter(), time.process_time()
