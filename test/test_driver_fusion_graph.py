@@ -167,7 +167,8 @@ def test_fusion_survives_bad_frames_and_marks_tracker_dropout(nodes, probe):
     counters = nodes.exit_counters("fusion")
     assert stale.seq == good.seq + 1 and counters["fused"] == stale.seq + 1, (counters, stale.seq)
     assert counters.get("glove_nan") == 1 and counters.get("glove_out_of_order") == 1, counters
-    assert sum(n for key, n in counters.items() if key.startswith("tracker_")) == 2, counters  # w = 0, NaN
+    tracker_drops = {key: n for key, n in counters.items() if key.startswith("tracker_") and key != "tracker_missing"}
+    assert sum(tracker_drops.values()) == 2, counters  # w = 0, NaN (the dropout's gap is tracker_missing)
     assert not good.tracker_stale and good.channels[0] == pytest.approx(50.0)  # 0.5 m in cm
     assert stale.tracker_stale and np.all(np.isnan(np.asarray(stale.channels)[:6]))
     assert np.all(np.asarray(stale.channels)[6:] == 100.0)

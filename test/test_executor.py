@@ -4,6 +4,7 @@ Checked with a real node under each executor: its subscriptions, timers (fusion'
 timer releases a glove frame that has no tracker frame after it) and parameter services
 work, and Ctrl-C closes it cleanly (its close() logs the counters at exit). The nodes' own integration tests run with the default.
 """
+import ast
 import re
 import signal
 import subprocess
@@ -131,9 +132,10 @@ def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_ex
     assert rc == 0, text
     # warm-up frames sent before the node matched the tracker publisher are released stale (and may
     # not reach the probe either): the counter holds every one the probe saw stale, and no more than were sent
-    counts = re.search(r"fusion counters at exit: \{'fused': (\d+), 'stale': (\d+)\}", text)
+    counts = re.search(r"fusion counters at exit: (\{.*\})", text)
     assert counts, text
-    fused, stale = int(counts[1]), int(counts[2])
+    counters = ast.literal_eval(counts[1])  # the warm-up's stamps are 0.5 s before the test's: *_missing too
+    fused, stale = counters["fused"], counters["stale"]
     seen_stale = sum(m.tracker_stale for _, m in list(frames))
     assert fused == second.seq + 1 and seen_stale <= stale <= warmups, text
     assert "Traceback" not in text and "FATAL" not in text, text
