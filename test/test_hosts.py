@@ -155,15 +155,14 @@ def test_run_hosts_without_root_says_so_and_changes_nothing(tmp_path, who):
 
 # ---- the whole graph across hosts ----
 
-E2E = """
-name: hosts
+SCENARIO_HEAD = """
 subjects: [3]
-seed: 3
 start: {position_cm: [90.0, -10.0, 10.0], yaw_deg: -80.0}
 glove: {rate_hz: 100, jitter_ms: 1.0}
 tracker: {rate_hz: 120, jitter_ms: 1.0, clock_offset_ms: 3.0}
 transition: {duration_s: [0.5, 0.7], move_cm: [2.0, 4.0], turn_deg: [0.0, 5.0]}
-sequence:
+"""
+E2E = "name: hosts\nseed: 3" + SCENARIO_HEAD + """sequence:
   - {idle: 0.5}
   - {static: SG24, hold_s: 1.2}
   - {static: SG6, hold_s: 1.5}
@@ -218,15 +217,7 @@ def test_run_hosts_decides_as_the_single_host_code_path_and_no_packet_leaves_the
     assert (run_dir / "final_scene.png").is_file() and (run_dir / "summary.txt").is_file()
 
 
-THROTTLED = """
-name: hosts_throttled
-subjects: [3]
-seed: 4
-start: {position_cm: [90.0, -10.0, 10.0], yaw_deg: -80.0}
-glove: {rate_hz: 100, jitter_ms: 1.0}
-tracker: {rate_hz: 120, jitter_ms: 1.0, clock_offset_ms: 3.0}
-transition: {duration_s: [0.5, 0.7], move_cm: [2.0, 4.0], turn_deg: [0.0, 5.0]}
-sequence:
+THROTTLED = "name: hosts_throttled\nseed: 4" + SCENARIO_HEAD + """sequence:
   - {idle: 0.5}
   - {static: SG24, hold_s: 1.2}
   - {static: SG6, hold_s: 1.5}
