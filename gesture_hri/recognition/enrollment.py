@@ -229,14 +229,15 @@ def _adapt(role: str, base_model, meta: dict, train, user_X, user_y, params: Enr
     return type(base_model)(**meta["params"]).fit(X, y)
 
 
-def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np.ndarray, dict]:
+def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np.ndarray | None, dict]:
     """The user's motion frame (`motion_frame.fit_user_rotation`) against the base's DG training samples
     (their clean samples, without the segmented blocks), and what to record of it."""
     data, (tr, _) = base.data["dg_full"], base.split["dg_full"]
     templates = class_templates(_rows(data.samples, tr), data.labels[tr])
     matrix, rms_before, rms_after = fit_user_rotation(user_samples, user_labels, templates)
-    return matrix, {"rotation_deg": round(rotation_deg(matrix), 2), "rms_cm_without": round(rms_before, 3),
-                    "rms_cm": round(rms_after, 3), "matrix": np.round(matrix, 6).tolist()}
+    record = {"rotation_deg": round(rotation_deg(matrix), 2), "rms_cm_without": round(rms_before, 3),
+              "rms_cm": round(rms_after, 3), "matrix": np.round(matrix, 6).tolist()}
+    return (None if np.array_equal(matrix, np.eye(3)) else matrix), record  # None: no rotation worth it
 
 
 def training_subjects_accuracy(model, X_ho, y_ho, subjects_ho, train_X, train_subjects) -> float:
