@@ -7,7 +7,7 @@ from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.synthetic_static import generate_static
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, path_points,
-                                                  rotation_deg, scaler_of, set_user_rotation, without_user_rotation)
+                                                  rotation_deg, scaler_of, set_user_rotation)
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
 
@@ -80,8 +80,5 @@ def test_a_model_with_a_user_s_motion_frame_classifies_the_user_s_gestures_as_tu
             assert np.allclose(live, plain[0], atol=1e-5)
         else:
             assert np.allclose(model.predict_proba(user), plain)
-        with without_user_rotation(model):
-            assert scaler_of(model).rotation_ is None
-        assert scaler_of(model).rotation_ is not None
         set_user_rotation(model, None)
         assert scaler_of(model).rotation_ is None

@@ -23,7 +23,7 @@ from rclpy.node import Node
 
 from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, ONLINE_WEIGHT,
                                               BlockScores, DynamicBlockClassifier)
-from gesture_hri.recognition.deployed import DYNAMIC_ROLES, load_deployed
+from gesture_hri.recognition.deployed import DYNAMIC_ROLES, LEAD_CROP_MIN_FRAMES, load_deployed
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
@@ -46,7 +46,7 @@ class DGClassifier(Node):
                                 read_only=True, range_=(0.0, 1.0))
         lead_crops = declare(self, "full_lead_crops", list(LEAD_CROPS),
                              "frames left out of a block's start, one crop each: the full-gesture scores are the mean "
-                             "over the crops (those that keep >= 40 frames)", read_only=True)
+                             f"over the crops (those that keep >= {LEAD_CROP_MIN_FRAMES} frames)", read_only=True)
         self.models = load_deployed(models_dir, DYNAMIC_ROLES)
         self.online_name = type(self.models.dg_online).__name__
         self.full_name = type(self.models.dg_full).__name__

@@ -54,6 +54,14 @@ LEAD_CROPS = (0, 15, 30, 45)  # frames left out of a block's start, per crop the
 _PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm
 
 
+def lead_crops_of(value) -> tuple[int, ...]:
+    """``value`` (a frame count or a list of them) as lead crops; ValueError unless one or more counts >= 0."""
+    crops = tuple(int(k) for k in np.atleast_1d(value))
+    if not crops or min(crops) < 0:
+        raise ValueError(f"lead_crops must be one or more frame counts >= 0, got {list(crops)}")
+    return crops
+
+
 def shipped_block_settings() -> dict:
     """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight, lead_crops) of the shipped
     params/dg_classifier.yaml, the node's defaults where the file sets none: what the offline tools run with."""
@@ -63,7 +71,7 @@ def shipped_block_settings() -> dict:
     return {"buffer_frames": int(values.get("buffer_frames", BUFFER_FRAMES)),
             "min_excursion_cm": float(values.get("min_excursion_cm", MIN_EXCURSION_CM)),
             "online_weight": float(values.get("final_online_weight", ONLINE_WEIGHT)),
-            "lead_crops": tuple(int(k) for k in np.atleast_1d(values.get("full_lead_crops", LEAD_CROPS)))}
+            "lead_crops": lead_crops_of(values.get("full_lead_crops", LEAD_CROPS))}
 
 
 def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
@@ -90,10 +98,7 @@ class DynamicBlockClassifier:
             raise ValueError(f"min_excursion_cm must be >= 0, got {min_excursion_cm}")
         if not 0.0 <= online_weight <= 1.0:
             raise ValueError(f"online_weight must be in [0, 1], got {online_weight}")
-        lead_crops = tuple(int(k) for k in np.atleast_1d(lead_crops))
-        if not lead_crops or min(lead_crops) < 0:
-            raise ValueError(f"lead_crops must be one or more frame counts >= 0, got {list(lead_crops)}")
-        self.lead_crops = lead_crops
+        self.lead_crops = lead_crops_of(lead_crops)
         self.min_excursion_cm = float(min_excursion_cm)
         self.online_weight = float(online_weight)
         self.excursion_cm = 0.0

@@ -40,7 +40,7 @@ from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUA
 from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic,
                                     load_static)
 from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, rotation_deg,
-                                                  set_user_rotation, without_user_rotation)
+                                                  set_user_rotation)
 from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
 from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, role_training_data,
                                               segmented_training_samples, training_sets, write_index)
@@ -342,12 +342,9 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             per_role[role] = round(time.perf_counter() - t1, 3)
             compute_s += per_role[role]
             compute_cpu_s += time.process_time() - c1
-            if role == "sg" or rotation is None:
-                after = training_subjects_accuracy(model, *held_out)
-            else:  # the training subjects in their own frame; the model keeps the user's
+            after = training_subjects_accuracy(model, *held_out)  # the training subjects in their own frame
+            if role != "sg":  # then the model takes the user's
                 set_user_rotation(model, rotation)
-                with without_user_rotation(model):
-                    after = training_subjects_accuracy(model, *held_out)
             record["holdout_accuracy_training_subjects"][role] = {"base": before, "enrolled": after}
             if before - after > MAX_FORGETTING:
                 record["warnings"].append(f"{role}: accuracy on the training subjects' hold-out dropped from "

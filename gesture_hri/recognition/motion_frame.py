@@ -11,8 +11,6 @@ offline alike; the training subjects' data are not rotated.
 """
 from __future__ import annotations
 
-from contextlib import contextmanager
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -92,13 +90,3 @@ def set_user_rotation(model, matrix) -> None:
     """Make ``model`` rotate the local-frame positions it is given by ``matrix`` (None: no rotation)."""
     scaler_of(model).rotation_ = None if matrix is None else np.asarray(matrix, dtype=np.float64)
 
-
-@contextmanager
-def without_user_rotation(model):
-    """``model`` without its user's motion frame inside the block (the training subjects' own frame)."""
-    scaler = scaler_of(model)
-    rotation, scaler.rotation_ = scaler.rotation_, None
-    try:
-        yield model
-    finally:
-        scaler.rotation_ = rotation
