@@ -14,6 +14,13 @@ admitted (``resync``): a stream whose clock jumped (a restarted sensor or replay
 frames lost in a burst of a fast replay, or a bad future stamp that got through)
 loses those few frames, not the rest of the session, while isolated bad stamps
 (which the next good frame does not follow) never move the stream.
+
+Without a clock (``admit(stamp)``: a sparse stream downstream of fusion, such as the
+static samples, whose frames were checked against the clock where they entered the
+graph) only the order is checked, and a rejected run resynchronises when each of its
+stamps is after the previous one, however far: sparse messages are seconds apart,
+and a clock bound on them would reject every sample of a replay faster than real
+time (the stream runs ahead of any clock) or never resynchronise after one bad stamp.
 """
 from __future__ import annotations
 
@@ -59,7 +66,7 @@ class StampGate:
     def admit(self, stamp_ns: int, now_ns: int | None = None) -> str:
         """ADMITTED, RESYNC (admitted after too many rejections), OUT_OF_ORDER or FUTURE (rejected).
 
-        Without a clock time ``now_ns`` only the order is checked (nodes downstream of fusion).
+        Without a clock time ``now_ns`` only the order is checked (sparse streams downstream of fusion).
         """
         stamp_ns = int(stamp_ns)
         if self.last_ns is not None and stamp_ns <= self.last_ns:
@@ -69,8 +76,9 @@ class StampGate:
         else:
             verdict = ADMITTED
         if verdict in REJECTED:
-            follows = self._run_last is not None and self._run_last[0] < stamp_ns <= (
-                self._run_last[0] + self._max_future_ns + max((now_ns or 0) - self._run_last[1], 0))
+            follows = self._run_last is not None and self._run_last[0] < stamp_ns and (
+                now_ns is None
+                or stamp_ns <= self._run_last[0] + self._max_future_ns + max(now_ns - self._run_last[1], 0))
             if not follows:
                 self.rejected_run = 0
             if self.rejected_run < self.limits.resync_frames:

@@ -267,3 +267,32 @@ def test_no_limit_violation_for_random_and_adversarial_commands(model, commands,
             assert np.all(p <= np.asarray(params.workspace_max) + 1e-9)
             if step.code in (ServoCode.INVALID_COMMAND, ServoCode.STALE_COMMAND):
                 assert np.linalg.norm(step.twist) <= speed_before + 1e-9  # halting, never speeding up
+
+
+class AlwaysSolving(JogController):
+    """The controller without its shortcut for a still arm: every period goes through the whole pipeline."""
+
+    def _holds(self, target) -> bool:
+        return False
+
+
+_still_or_moving = st.tuples(st.sampled_from([[0.0] * 6, [0.0] * 6, [0.1, 0.0, -0.05, 0.0, 0.2, 0.0],
+                                              [0.0, 0.0, 0.0, np.nan, 0.0, 0.0]]),
+                             st.sampled_from([BASE, TOOL]), st.integers(1, 60), st.sampled_from([0.0, -0.5]))
+
+
+@settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(commands=st.lists(_still_or_moving, min_size=2, max_size=8))
+def test_the_still_arm_shortcut_gives_what_the_whole_pipeline_gives(model, commands):
+    fast, full = JogController(model), AlwaysSolving(model)
+    now = 0.0
+    for twist, frame, steps, stamp_offset in commands:
+        for _ in range(steps):
+            command = JogCommand(np.array(twist[:3]), np.array(twist[3:]), frame, now + stamp_offset)
+            a, b = fast.step(command, now, DT), full.step(command, now, DT)
+            now += DT
+            assert (a.code, a.message, a.flags) == (b.code, b.message, b.flags)
+            np.testing.assert_array_equal(a.q, b.q)
+            np.testing.assert_array_equal(a.qdot, b.qdot)
+            np.testing.assert_array_equal(a.twist, b.twist)
+            assert a.condition == pytest.approx(b.condition, rel=1e-12)

@@ -81,3 +81,25 @@ def test_only_rejected_stamps_that_follow_one_another_resynchronise():
     # ... a stream that goes on from a new stamp does, after resync_frames of its frames
     assert [gate.admit(now - 60 * S + i * 10 * MS, now + i * 10 * MS) for i in range(4)] == [
         OUT_OF_ORDER, OUT_OF_ORDER, RESYNC, ADMITTED]
+
+
+def test_sparse_samples_of_a_fast_replay_are_admitted_by_an_order_only_gate():
+    """Static samples seconds apart, replayed at rate 5: with the clock they would all be 'future' (the stream
+    runs ahead of it by 4 x the replay's age, and a gap of seconds outruns the progress term)."""
+    rate, stamps = 5.0, [int(t * S) for t in (1.5, 4.0, 6.2, 9.0, 12.5, 15.1)]
+    arrivals = [int(s / rate) for s in stamps]
+    with_clock = StampGate(StampLimits(max_future_s=1.0, resync_frames=3))
+    assert FUTURE in [with_clock.admit(s, a) for s, a in zip(stamps, arrivals)]
+    order_only = StampGate(StampLimits(max_future_s=1.0, resync_frames=3))
+    assert [order_only.admit(s) for s in stamps] == [ADMITTED] * len(stamps)
+
+
+def test_an_order_only_gate_resynchronises_on_sparse_samples_after_a_bad_future_stamp():
+    gate = StampGate(StampLimits(max_future_s=1.0, resync_frames=3))
+    assert gate.admit(10 * S) == ADMITTED
+    assert gate.admit(3600 * S) == ADMITTED  # a bad stamp: nothing to check it against
+    later = [int(t * S) for t in (13.0, 16.5, 19.0, 22.0, 25.0)]  # the real stream goes on, seconds apart
+    assert [gate.admit(s) for s in later] == [OUT_OF_ORDER] * 3 + [RESYNC, ADMITTED]
+    # isolated bad stamps out of order with each other never add up to a resynchronisation
+    assert [gate.admit(s) for s in (24 * S, 23 * S, 24 * S, 23 * S)] == [OUT_OF_ORDER] * 4
+    assert gate.admit(26 * S) == ADMITTED

@@ -15,6 +15,7 @@ outcome at once); on DYNAMIC_ABORT the block is dropped. Logic:
 size, NaN glove, stamps out of order or in the future), events of unknown kind and messages that do
 not deserialize are dropped, counted by cause and logged (throttled per cause).
 """
+import sys
 import time
 
 import numpy as np
@@ -47,7 +48,13 @@ class DGClassifier(Node):
         lead_crops = declare(self, "full_lead_crops", list(LEAD_CROPS),
                              "frames left out of a block's start, one crop each: the full-gesture scores are the mean "
                              f"over the crops (those that keep >= {LEAD_CROP_MIN_FRAMES} frames)", read_only=True)
+        threads = declare(self, "torch_threads", 1,
+                          "intra-op threads of the DG networks (torch), for the whole process: on these small "
+                          "networks a second thread doubles the CPU for the same time, and the graph needs the cores",
+                          read_only=True, range_=(1, 256))
         self.models = load_deployed(models_dir, DYNAMIC_ROLES)
+        if "torch" in sys.modules:  # the models are torch networks (an sklearn-only model set never imports it)
+            sys.modules["torch"].set_num_threads(threads)
         self.online_name = type(self.models.dg_online).__name__
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)

@@ -10,8 +10,9 @@ Collisions: the servo scales down motion that closes on the scene or the arm its
 it at the stop distance, and latches a contact stop above ``contact_force_threshold``
 (:mod:`gesture_hri.robot.collision`; parameters ``check_collisions`` ... in :func:`schema`).
 Publishes
-  ``joint_states`` (sensor_msgs/JointState, sensor QoS) and ``tool_pose``
-  (geometry_msgs/PoseStamped, sensor QoS) every control period;
+  ``joint_states`` (sensor_msgs/JointState, sensor QoS; built only while someone subscribes) and
+  ``tool_pose`` (geometry_msgs/PoseStamped, sensor QoS) every control period while the arm moves,
+  at ``still_pose_rate`` while it is still (the first period of a motion is always published);
   ``servo/status`` (gesture_hri_msgs/ServoStatus, reliable) on every change and at ``status_rate``;
   ``gripper/grasped`` (std_msgs/String, latched): the held object, "" when none;
   ``scene/<object>/pose`` (geometry_msgs/PoseStamped, sensor QoS) at ``object_pose_rate``.
@@ -115,6 +116,8 @@ def schema(model, base_frame_default: str, tool_frame_default: str) -> tuple:
               (0.0, 0.2)),
         Param("status_rate", 10.0, "Hz; status republished at least this often", (0.1, 1000.0)),
         Param("object_pose_rate", 20.0, "Hz; rate of scene/<object>/pose", (0.1, 1000.0)),
+        Param("still_pose_rate", 10.0, "Hz; rate of tool_pose and joint_states while the arm is still "
+              "(every control period while it moves)", (0.1, 1000.0)),
         Param("image_width", 320, "px; saved image width", (16, 4096)),
         Param("image_height", 240, "px; saved image height", (16, 4096)),
         *(Param(name, float(getattr(_JOG, name)), description, range_) for name, description, range_ in _JOG_PARAMS),
@@ -171,6 +174,7 @@ class IiwaSim(Node):
         self._last_status = (None, "")
         self._last_status_time = 0.0
         self._last_object_time = -np.inf
+        self._last_pose_time = -np.inf
         self._ticks = 0
         self._last_tick = None
         self._started = time.monotonic()
@@ -202,6 +206,7 @@ class IiwaSim(Node):
         self.sim.grasp_distance = float(values["grasp_distance"])
         self.status_period = 1.0 / values["status_rate"]
         self.object_period = 1.0 / values["object_pose_rate"]
+        self.still_pose_period = 1.0 / values["still_pose_rate"]
         self.image_size = (values["image_width"], values["image_height"])
 
     def on_set_parameters(self, params):
@@ -300,7 +305,19 @@ class IiwaSim(Node):
         self.sim.step(step.q, step.qdot)
         self.controller.guard.after_step(step.q)
         stamp = from_ns(int(now * 1e9))
-        if self.joint_pub.get_subscription_count():  # none in the pipeline: no message to build every period
+        if step.qdot.any() or now - self._last_pose_time >= self.still_pose_period:
+            self._last_pose_time = now
+            self.publish_arm(stamp, step)
+        self.publish_status(step.code, step.message)
+        if now - self._last_object_time >= self.object_period:
+            self._last_object_time = now
+            for name, (position, quaternion) in self.sim.object_poses().items():
+                self.object_pubs[name].publish(self.pose_message(stamp, position, quaternion))
+        self._ticks += 1
+
+    def publish_arm(self, stamp, step) -> None:
+        """The tool pose, and the joint states when someone subscribes (none in the pipeline: no message to build)."""
+        if self.joint_pub.get_subscription_count():
             joints = JointState()
             joints.header.stamp = stamp
             joints.header.frame_id = self.params.base_frame
@@ -310,12 +327,6 @@ class IiwaSim(Node):
             self.joint_pub.publish(joints)
         tool = self.controller.tool_pose
         self.pose_pub.publish(self.pose_message(stamp, tool.translation, pin.Quaternion(tool.rotation).coeffs()))
-        self.publish_status(step.code, step.message)
-        if now - self._last_object_time >= self.object_period:
-            self._last_object_time = now
-            for name, (position, quaternion) in self.sim.object_poses().items():
-                self.object_pubs[name].publish(self.pose_message(stamp, position, quaternion))
-        self._ticks += 1
 
     def pose_message(self, stamp, position, quaternion) -> PoseStamped:
         msg = PoseStamped()

@@ -7,10 +7,11 @@ event (the frame that produced the sample). A short static window instead of a
 single frame: the segmentation's ``static_sample_frames``. A static sample that is
 not 28 finite values with glove readings in 0..255, one stamped before the previous
 one, and a message that does not deserialize are dropped, counted by cause and
-logged (throttled per cause).
+logged (throttled per cause). The samples' stamps are checked for order only:
+their frames were checked against the clock by fusion and segmentation, and
+samples seconds apart of a replay faster than real time run ahead of any clock
+(gesture_hri/stamp_gate.py).
 """
-import time
-
 import numpy as np
 from gesture_hri_msgs.msg import GestureScores, SegmentEvent
 from rclpy.node import Node
@@ -47,7 +48,7 @@ class SGClassifier(Node):
         frame = np.asarray(msg.frame, dtype=np.float64)
         stamp = to_ns(msg.header.stamp)
         problem = fused_frame_problem(frame) or (None if np.all(np.isfinite(frame)) else "tracker_nan")
-        verdict = self.stamps.admit(stamp, time.time_ns()) if problem is None else None
+        verdict = self.stamps.admit(stamp) if problem is None else None
         if problem is not None or verdict in REJECTED:
             self.drops.drop(problem or verdict, f"static sample of segment {msg.segment_id} ({len(frame)} values, "
                             f"stamped {stamp * 1e-9:.3f} s)")

@@ -203,6 +203,7 @@ class JogController:
         self.half_range = 0.5 * (self.upper - self.lower)
         self._singularity_halted = False
         self._pose, self._jac = model.tool_jacobian(self.q)
+        self._condition_now = None  # condition number at q (computed when needed)
         self._dt = 1.0
         self.guard = None  # a CollisionGuard, or None: no collision checks
 
@@ -228,6 +229,7 @@ class JogController:
         self.twist = np.zeros(6)
         self._singularity_halted = False
         self._pose, self._jac = self.model.tool_jacobian(self.q)
+        self._condition_now = None
         if self.guard is not None:
             self.guard.reset()
 
@@ -395,8 +397,11 @@ class JogController:
         flags = set()
         self._dt = dt
         target, code, message = self._target_twist(command, now)
+        if self._holds(target):
+            return self._hold(code, message, dt, flags)
         target = self._workspace_clip(target, flags)
         inverse, null, condition = self._inverse(self._jac)
+        self._condition_now = condition
         qdot_target = self._joint_velocity(inverse, null, target)
         inverse, null, qdot_target, scale = self._lock_saturated(inverse, null, target, qdot_target, flags)
         scale *= self._singularity_scale(qdot_target, condition, dt, flags)
@@ -416,10 +421,28 @@ class JogController:
         else:
             self.q = q_next
             self._pose, self._jac = allowed
+            self._condition_now = None
             twist = jac_now @ qdot
             if self.guard is not None:
                 self.guard.advance(qdot, dt)
         self.twist = twist
+        return self._result(qdot, twist, code, message, condition, flags)
+
+    def _holds(self, target) -> bool:
+        """No motion asked of a still arm (the smoothing's twist is zero too)."""
+        return not target.any() and not self.twist.any()
+
+    def _hold(self, code, message, dt, flags) -> JogStep:
+        """A still arm asked for no motion: every stage of :meth:`step` gives zero, so nothing is solved (the
+        arm's idle periods cost a fraction of a moving one's); the collision guard still says why it holds."""
+        qdot = np.zeros(self.model.nq)
+        if self.guard is not None:
+            qdot = self.guard.limit(qdot, dt, self.params.max_linear_speed, flags)
+        if self._condition_now is None:
+            self._condition_now = self._condition(self._jac)
+        return self._result(qdot, np.zeros(6), code, message, self._condition_now, flags)
+
+    def _result(self, qdot, twist, code, message, condition, flags) -> JogStep:
         if ServoCode.CONTACT_STOP in flags:  # latched: says why even when the commands have stopped
             code, message = ServoCode.CONTACT_STOP, self.guard.describe()
         elif code == ServoCode.NO_WARNING:
