@@ -1,16 +1,19 @@
 """Closed-loop task success with the simulated operator (issue 10): breakfast by unseen operators.
 
 Each run is ``scripts/run_pipeline.sh --operator TASK --seed S`` at real time (the graph's nodes
-run on wall time: the operator cannot go faster), once with the recognition nodes and the
-models, once with perfect recognition (``--perfect``: the operator publishes the decisions of
-what it performs; the floor). Operators the models never saw: UC2017 static subjects left out
+run on wall time: the operator cannot go faster), per condition: ``real``, the recognition nodes
+with the models; ``enrolled``, with the models enrolled for the run's operator (scripts/
+enroll_operator.sh: the guided session params/scenarios/enrollment.yaml performed by that
+operator, then ``gesture-hri enroll --bag --prompts``; into ``RUN_ROOT/models-enrolled-<user>``,
+reused while up to date); ``perfect``, perfect recognition (``--perfect``: the operator publishes
+the decisions of what it performs; the floor). Operators the models never saw: UC2017 static subjects left out
 of training (``--users``, default 5 6 7, models from ``gesture-hri train --exclude-subjects 5 6
 7``), one per run in turn, with synthetic DG performers of generator seed 1 (the models' DG
 training set is seed 0's). Prints success rate, completion time (median, worst), repeats and
 wrong commands per task, and the recognition numbers of the runs.
 
 Usage: .venv/bin/python bench/task.py --models models-unseen-5-6-7 [--seeds 0 1 ... 9] [--users 5 6 7]
-       [--conditions real perfect] [--task breakfast] [--run-root runs/bench-task] [--json OUT]
+       [--conditions real enrolled perfect] [--task breakfast] [--run-root runs/bench-task] [--json OUT]
        [--domain-id N]
 """
 import argparse
@@ -22,6 +25,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
+
+from gesture_hri.atomic_io import write_text_atomic
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -40,11 +46,40 @@ def result_of(condition: str, seed: int, user: int, rc: int, wall: float, run_di
             "stale_commands": summary["robot"]["status_codes"].get("STALE_COMMAND", 0)}
 
 
+def models_dir(models: str) -> Path:
+    """``--models`` as given, else relative to the repository."""
+    return Path(models) if (Path(models) / "deployed.json").exists() else REPO / models
+
+
+def enrolled_models(args, user: int) -> Path:
+    """The models enrolled for ``user`` as the operator performs (scripts/enroll_operator.sh; reused while up
+    to date): its guided session composed as the operator of the task's stream, user ``user``."""
+    from gesture_hri.operator.session import operator_scenario
+    from gesture_hri.operator.task import load_task
+
+    root = Path(args.run_root).resolve()
+    scenario = root / f"operator-{user}.yaml"
+    text = yaml.safe_dump(operator_scenario(load_task(args.task), 0, subject=user), sort_keys=False)
+    if not scenario.is_file() or scenario.read_text() != text:
+        write_text_atomic(scenario, text)
+    out = root / f"models-enrolled-{user}"
+    with open(root / f"enroll-{user}.log", "w") as log:
+        rc = subprocess.call([str(REPO / "scripts/enroll_operator.sh"), "--models", str(models_dir(args.models).resolve()),
+                              "--scenario", str(scenario), "--out", str(out)], stdout=log, stderr=subprocess.STDOUT,
+                             cwd=REPO)
+    if rc != 0:
+        raise RuntimeError(f"enrolment of user {user} failed (rc {rc}): see {root / f'enroll-{user}.log'}")
+    return out
+
+
 def run_once(args, condition: str, seed: int, user: int, run_dir: Path) -> dict:
     cmd = [str(REPO / "scripts/run_pipeline.sh"), "--operator", args.task, "--seed", str(seed),
            "--set", f"operator:subject:={user}", "--run-dir", str(run_dir), "--no-video",
            "--max-duration", str(args.max_duration)]
-    cmd += ["--perfect"] if condition == "perfect" else ["--models", args.models]
+    if condition == "perfect":
+        cmd += ["--perfect"]
+    else:
+        cmd += ["--models", str(enrolled_models(args, user) if condition == "enrolled" else args.models)]
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     started = time.monotonic()
     with open(run_dir.parent / f"{run_dir.name}.log", "w") as log:
@@ -88,11 +123,10 @@ def table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
-CONDITIONS = ("real", "perfect")
+CONDITIONS = ("real", "enrolled", "perfect")
 
 
 def main(argv=None) -> int:
-    from gesture_hri.atomic_io import write_text_atomic
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", default="models-unseen-5-6-7",
@@ -120,8 +154,7 @@ def main(argv=None) -> int:
         if args.json:
             write_text_atomic(args.json, json.dumps(results, indent=2))
         return 0
-    if "real" in args.conditions and not (REPO / args.models / "deployed.json").exists() \
-            and not (Path(args.models) / "deployed.json").exists():
+    if {"real", "enrolled"} & set(args.conditions) and not (models_dir(args.models) / "deployed.json").exists():
         print(f"bench/task.py: no models in {args.models} (train: gesture-hri train --exclude-subjects "
               f"{' '.join(map(str, args.users))} --out {args.models})", file=sys.stderr)
         return 2
@@ -131,7 +164,11 @@ def main(argv=None) -> int:
     for seed in args.seeds:
         user = args.users[seed % len(args.users)]
         for condition in args.conditions:
-            result = run_once(args, condition, seed, user, root / f"{condition}-seed{seed}")
+            try:
+                result = run_once(args, condition, seed, user, root / f"{condition}-seed{seed}")
+            except RuntimeError as exc:  # an enrolment failed: its log says why
+                print(f"bench/task.py: {exc}", file=sys.stderr)
+                return 1
             results.append(result)
             t = result["task"]
             print(f"{condition:7s} seed {seed} user {user}: " + (

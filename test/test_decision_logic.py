@@ -189,6 +189,22 @@ def test_stream_scoring_matches_decisions_gesture_by_gesture():
     assert summary["latency_ms_p50"] == pytest.approx(5.0)
 
 
+def test_a_static_gesture_held_from_the_stream_start_counts_only_when_decided():
+    """Nothing but idle frames before SG1: no movement into it, so the segmentation cannot take it; missed,
+    it is left out of the events; decided, it is a true positive like any other."""
+    later = [ScoredDecision(350 * MS, "DG2"), ScoredDecision(550 * MS, "SG2")]
+    missed = score_stream(later, _events(), *_truth(), tolerance_s=0.3)
+    assert (missed.events, missed.true_positives, missed.held_from_start) == (2, 2, 1)
+    assert missed.recall == 1.0 and ("SG1", "none") not in missed.confusion
+    decided = score_stream([ScoredDecision(150 * MS, "SG1"), *later], _events(), *_truth(), tolerance_s=0.3)
+    assert (decided.events, decided.true_positives, decided.held_from_start) == (3, 3, 0)
+    stamps, phase = _truth()
+    phase[50:100] = TRANSITION  # a movement into SG1: it must be decided like the rest
+    moved_in = score_stream(later, _events(), stamps, phase, tolerance_s=0.3)
+    assert (moved_in.events, moved_in.held_from_start) == (3, 0) and moved_in.confusion[("SG1", "none")] == 1
+    assert missed.merge(moved_in).held_from_start == 1
+
+
 def test_decision_after_gesture_end_within_tolerance_counts():
     late = ScoredDecision(430 * MS, "DG2")  # 0.3 s after the end: the segmentation's lag
     score = score_stream([late], _events(), *_truth(), tolerance_s=0.5)

@@ -134,7 +134,9 @@ def format_results(r) -> str:
         f"segmentation: frame accuracy {100 * s['accuracy']:.2f} % (over {100 * s['over_segmentation']:.2f} %, "
         f"under {100 * s['under_segmentation']:.2f} %; {s['detected_blocks']} blocks, {s['true_blocks']} true)",
         f"events {r['events']}, decisions {r['decisions']}, correct {r['true_positives']}: precision "
-        f"{r['precision']:.3f}, recall {r['recall']:.3f}, F1 {r['f1']:.3f}",
+        f"{r['precision']:.3f}, recall {r['recall']:.3f}, F1 {r['f1']:.3f}" + (
+            f" ({r['held_from_start']} gesture(s) held from the stream's start, not decided: not counted)"
+            if r.get("held_from_start") else ""),
         f"false activations {r['false_activations']} in {r['idle_transition_min']:.2f} min of idle+transitions "
         f"({r['false_activations_per_10min']:.2f} per 10 min)",
         f"dynamic gestures decided correctly {r['dynamic_correct']} of {r['dynamic_events']}; non-gesture blocks "

@@ -11,6 +11,12 @@ gesture's span it is a confusion, outside every span (idle, transitions) a
 *false activation*. Earliness of a dynamic decision is the fraction of the
 gesture elapsed at its triggering frame.
 
+A static gesture *held from the stream's start* (nothing but idle frames before it:
+a composed stream that opens in the first gesture's pose) has no movement into it,
+so the segmentation never takes a static sample of it: by design no pose held when
+the system starts becomes a command. Such a gesture counts when it is decided and is
+left out of the events (recall's denominator) when it is not (``held_from_start``).
+
 Dynamic blocks of the segmentation can be scored too (`block_truth`): a block that
 covers at least ``DG_COVERAGE`` of a dynamic gesture's frames is that gesture; one
 that covers less than ``NG_COVERAGE`` of every dynamic gesture is a non-gesture
@@ -31,6 +37,7 @@ from gesture_hri.stream.compose import DYNAMIC, IDLE, TRANSITION
 NONE = "none"  # confusion label: no decision for a gesture
 DG_COVERAGE = 0.5  # a block covering at least this fraction of a dynamic gesture's frames is that gesture
 NG_COVERAGE = 0.2  # a block covering less than this of every dynamic gesture is a non-gesture
+_JITTER_SLACK_NS = 5_000_000  # half a glove period: a jittered sensor frame of a gesture may precede its start
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,7 @@ class StreamScore:
     dynamic_correct: int = 0  # dynamic gestures with a correct decision
     non_gesture_blocks: int = 0  # dynamic blocks that are no gesture (only when blocks were given)
     non_gesture_accepted: int = 0  # ... of them with a dynamic decision
+    held_from_start: int = 0  # static gestures held from the stream's start, not decided: not in ``events``
 
     @property
     def precision(self) -> float:
@@ -96,6 +104,7 @@ class StreamScore:
             "dynamic_correct_fraction": self.dynamic_correct / self.dynamic_events if self.dynamic_events
             else float("nan"),
             "non_gesture_blocks": self.non_gesture_blocks, "non_gesture_accepted": self.non_gesture_accepted,
+            "held_from_start": self.held_from_start,
             "non_gesture_accepted_fraction": self.non_gesture_accepted / self.non_gesture_blocks
             if self.non_gesture_blocks else float("nan"),
             "early_correct_fraction": self.early_correct / self.early_commits if self.early_commits else float("nan"),
@@ -110,7 +119,7 @@ class StreamScore:
         out = StreamScore()
         for name in ("events", "decisions", "true_positives", "false_activations", "idle_transition_s",
                      "early_commits", "early_correct", "dynamic_events", "dynamic_correct", "non_gesture_blocks",
-                     "non_gesture_accepted"):
+                     "non_gesture_accepted", "held_from_start"):
             setattr(out, name, getattr(self, name) + getattr(other, name))
         out.confusion = self.confusion + other.confusion
         for name in ("earliness", "after_end_s", "latency_s"):
@@ -165,6 +174,17 @@ def stream_blocks(segment_events, frame_stamps_ns, truth_stamps_ns, truth) -> li
     return out
 
 
+def held_from_start(events, truth_stamps_ns, phase) -> set[int]:
+    """Indices of the static ``events`` (sorted by start) before which the stream has only idle frames."""
+    stamps, phase = np.asarray(truth_stamps_ns, dtype=np.int64), np.asarray(phase)
+    moved = stamps[phase != IDLE]
+    held = set()
+    for i, e in enumerate(events):
+        if e.kind == "static" and not np.any(moved < e.start_stamp - _JITTER_SLACK_NS):
+            held.add(i)
+    return held
+
+
 def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float = 1.0, blocks=None) -> StreamScore:
     """Match ``decisions`` (ScoredDecision) with ``events`` (GestureEvent) and score them.
 
@@ -202,7 +222,12 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
                 score.early_correct += int(d.early)
         else:
             score.confusion[(event.label, d.label)] += 1
-    for event, ok in zip(events, matched):
+    held = held_from_start(events, truth_stamps_ns, phase)
+    for i, (event, ok) in enumerate(zip(events, matched)):
+        if not ok and i in held:
+            score.events -= 1
+            score.held_from_start += 1
+            continue
         if not ok:
             score.confusion[(event.label, NONE)] += 1
         if event.kind == "dynamic":

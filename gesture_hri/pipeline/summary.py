@@ -199,7 +199,8 @@ def summarize(record: RunRecord, tolerance_s: float = 0.6) -> dict:
         score = score_stream(scored, events, record.truth_stamps_ns, record.truth_phase, tolerance_s)
         numbers = score.summary()
         gestures.update({k: numbers[k] for k in ("events", "decisions", "true_positives", "precision", "recall",
-                                                  "f1", "false_activations", "early_commits", "confusion")})
+                                                  "f1", "false_activations", "early_commits", "confusion",
+                                                  "held_from_start")})
     origin = record.start_wall_ns or (record.decisions[0].receive_ns if record.decisions else 0)
     gestures["timeline"] = [
         {"t_s": round((lat["trigger_ns"] - origin) * 1e-9, 3), "label": d.label, "score": round(d.score, 3),
@@ -300,7 +301,9 @@ def format_summary(summary: dict) -> str:
     if "f1" in g:
         lines.append(f"  correct {g['true_positives']}/{g['events']}, precision {g['precision']:.2f}, "
                      f"recall {g['recall']:.2f}, false activations {g['false_activations']}, "
-                     f"early commits {g['early_commits']}")
+                     f"early commits {g['early_commits']}" + (
+                         f" ({g['held_from_start']} held from the start, not decided: not counted)"
+                         if g.get("held_from_start") else ""))
     lines.append(f"  commands: {c['nonzero_twists']} jog twists ({c['twists']} incl. stops), gripper "
                  f"{' '.join(c['gripper']) or '-'}; task: {' '.join(c['task_commands']) or '-'}")
     if "path_length_m" in r:
