@@ -75,6 +75,11 @@ def test_load_deployed_runtime_api(models_dir, static_set):
         p = dep.dynamic_step(state, frame)
     np.testing.assert_allclose(p, dep.dg_online.predict_proba_prefix(sample, len(sample)), atol=1e-9)
     assert dep.classify_full(sample).shape == (10,)
+    before = (dep.classify_static(static_set.frames[0]), dep.classify_full(sample, (0, 15)))
+    dep.warm_up((0, 15))  # one call of each model, nothing kept
+    np.testing.assert_array_equal(dep.classify_static(static_set.frames[0]), before[0])
+    np.testing.assert_array_equal(dep.classify_full(sample, (0, 15)), before[1])
+    load_deployed(models_dir[0], ("sg",)).warm_up()  # a role that is not loaded is skipped
 
 
 def test_each_classifier_node_loads_only_its_roles_and_the_static_one_stays_without_torch(models_dir):
@@ -88,7 +93,7 @@ def test_each_classifier_node_loads_only_its_roles_and_the_static_one_stays_with
     # the SG classifier's process (what its node loads) never imports torch: seconds of start-up and
     # hundreds of MB per process
     code = ("import sys; from gesture_hri.recognition.deployed import load_deployed, STATIC_ROLES; "
-            "m = load_deployed(sys.argv[1], STATIC_ROLES); "
+            "m = load_deployed(sys.argv[1], STATIC_ROLES); m.warm_up(); "
             "print(type(m.sg).__name__, m.dg_online is None, 'torch' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code, str(models_dir[0])], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["StaticGestureClassifier", "True", "False"], out.stdout + out.stderr

@@ -59,6 +59,7 @@ class DGClassifier(Node):
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)
         self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight, lead_crops)
+        self.models.warm_up(self.core.lead_crops)  # the first block must not pay the networks' set-up
         self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
         self.drops = DropLog(self.get_logger())
         subscribe_checked(self, HandFrame, "hand/frame", self.on_frame, qos.SENSOR,

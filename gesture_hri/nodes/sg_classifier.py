@@ -31,6 +31,7 @@ class SGClassifier(Node):
         super().__init__("sg_classifier")
         models_dir = declare(self, "models_dir", "models", "directory written by `gesture-hri train`", read_only=True)
         self.models = load_deployed(models_dir, STATIC_ROLES)
+        self.models.warm_up()
         self.model_name = type(self.models.sg).__name__
         self.pub = self.create_publisher(GestureScores, "gesture/static_scores", qos.RELIABLE)
         self.drops = DropLog(self.get_logger())

@@ -43,6 +43,18 @@ class DeployedModels:
         crops = [sample[k:] for k in lead_crops if len(sample) - k >= LEAD_CROP_MIN_FRAMES] or [sample]
         return self.dg_full.predict_proba(crops).mean(axis=0)
 
+    def warm_up(self, lead_crops=(0,)) -> None:
+        """One call of each loaded model on a neutral hand (no state kept): the first call of a network pays its
+        lazy set-up (26 ms instead of 5 for the full-gesture model), which must not delay the first live decision."""
+        frame = np.zeros(28)
+        frame[6:] = 128.0  # glove mid-range; position and angles at the origin
+        if self.sg is not None:
+            self.classify_static(frame)
+        if self.dg_online is not None:
+            self.dynamic_step(self.dynamic_start(), frame)
+        if self.dg_full is not None:
+            self.classify_full(np.repeat(frame[None, :], LEAD_CROP_MIN_FRAMES + max(lead_crops), axis=0), lead_crops)
+
 
 def load_deployed(models_dir, roles=ROLES) -> DeployedModels:
     """Load the models of ``roles`` written by `gesture-hri train` (see docs/recognition.md).
