@@ -190,14 +190,17 @@ def test_stream_scoring_matches_decisions_gesture_by_gesture():
 
 
 def test_a_static_gesture_held_from_the_stream_start_counts_only_when_decided():
-    """Nothing but idle frames before SG1: no movement into it, so the segmentation cannot take it; missed,
-    it is left out of the events; decided, it is a true positive like any other."""
+    """Nothing but idle frames before SG1: no movement into it, so the segmentation cannot take it; with no
+    decision in its span it is left out of the events; decided (right or wrong), it counts like any other."""
     later = [ScoredDecision(350 * MS, "DG2"), ScoredDecision(550 * MS, "SG2")]
     missed = score_stream(later, _events(), *_truth(), tolerance_s=0.3)
     assert (missed.events, missed.true_positives, missed.held_from_start) == (2, 2, 1)
     assert missed.recall == 1.0 and ("SG1", "none") not in missed.confusion
     decided = score_stream([ScoredDecision(150 * MS, "SG1"), *later], _events(), *_truth(), tolerance_s=0.3)
     assert (decided.events, decided.true_positives, decided.held_from_start) == (3, 3, 0)
+    wrong = score_stream([ScoredDecision(150 * MS, "SG3"), *later], _events(), *_truth(), tolerance_s=0.3)
+    assert (wrong.events, wrong.true_positives, wrong.held_from_start) == (3, 2, 0)  # a confusion counts
+    assert wrong.confusion[("SG1", "SG3")] == 1
     stamps, phase = _truth()
     phase[50:100] = TRANSITION  # a movement into SG1: it must be decided like the rest
     moved_in = score_stream(later, _events(), stamps, phase, tolerance_s=0.3)

@@ -97,6 +97,17 @@ def _record():
                      status=[(start, 6), (trigger + 30 * ms, 0)], hand_seq=list(range(190)), expected_frames=200)
 
 
+def test_moving_time_does_not_count_the_still_rate_gap_before_a_motion():
+    from gesture_hri.pipeline.summary import moving_seconds
+
+    ms = 1_000_000
+    # still at 10 Hz, then 0.2 s of motion sampled at 250 Hz (4 ms), then still again
+    stamps = np.r_[np.arange(0, 500, 100), 504 + np.arange(50) * 4, 704 + np.arange(0, 500, 100)] * ms
+    moving = np.r_[np.zeros(5, bool), np.ones(50, bool), np.zeros(5, bool)]
+    assert moving_seconds(stamps, moving) == pytest.approx(0.200)
+    assert moving_seconds(stamps[:1], moving[:1]) == 0.0
+
+
 def test_summary_scores_gestures_against_truth_and_measures_latency(tmp_path):
     record = _record()
     record.save(tmp_path / "record.json")

@@ -11,8 +11,9 @@ it at the stop distance, and latches a contact stop above ``contact_force_thresh
 (:mod:`gesture_hri.robot.collision`; parameters ``check_collisions`` ... in :func:`schema`).
 Publishes
   ``joint_states`` (sensor_msgs/JointState, sensor QoS; built only while someone subscribes) and
-  ``tool_pose`` (geometry_msgs/PoseStamped, sensor QoS) every control period while the arm moves,
-  at ``still_pose_rate`` while it is still (the first period of a motion is always published);
+  ``tool_pose`` (geometry_msgs/PoseStamped, sensor QoS) every control period while the arm moves
+  and in the period it stops, at ``still_pose_rate`` while it is still (motion starts and stops
+  are published when they happen);
   ``servo/status`` (gesture_hri_msgs/ServoStatus, reliable) on every change and at ``status_rate``;
   ``gripper/grasped`` (std_msgs/String, latched): the held object, "" when none;
   ``scene/<object>/pose`` (geometry_msgs/PoseStamped, sensor QoS) at ``object_pose_rate``.
@@ -175,6 +176,7 @@ class IiwaSim(Node):
         self._last_status_time = 0.0
         self._last_object_time = -np.inf
         self._last_pose_time = -np.inf
+        self._was_moving = False
         self._ticks = 0
         self._last_tick = None
         self._started = time.monotonic()
@@ -305,9 +307,11 @@ class IiwaSim(Node):
         self.sim.step(step.q, step.qdot)
         self.controller.guard.after_step(step.q)
         stamp = from_ns(int(now * 1e9))
-        if step.qdot.any() or now - self._last_pose_time >= self.still_pose_period:
-            self._last_pose_time = now
+        moving = bool(step.qdot.any())
+        if moving or self._was_moving or now - self._last_pose_time >= self.still_pose_period:
+            self._last_pose_time = now  # every moving period and the one it stopped in, then the still rate
             self.publish_arm(stamp, step)
+        self._was_moving = moving
         self.publish_status(step.code, step.message)
         if now - self._last_object_time >= self.object_period:
             self._last_object_time = now

@@ -96,15 +96,17 @@ def replay_decisions(record: ScoreRecord, params: DecisionParams, kinds=(STATIC,
     return [d for d in decisions if d.kind in kinds]
 
 
-def _counts(records, params, kinds) -> tuple[int, int, int, int]:
-    """(true positives, decisions, early commits, correct early commits) pooled over ``records``."""
-    tp = dec = early = early_ok = 0
+def _counts(records, params, kinds) -> tuple[int, int, int, int, int]:
+    """(true positives, decisions, early commits, correct early commits, gestures held from the start and left
+    out of the events) pooled over ``records``."""
+    tp = dec = early = early_ok = held = 0
     for r in records:
         decisions = [ScoredDecision(d.stamp_ns, d.label, d.early) for d in replay_decisions(r, params, kinds)]
         s = score_stream(decisions, r.events, r.truth_stamps_ns, r.phase)
         tp, dec, early, early_ok = tp + s.true_positives, dec + s.decisions, early + s.early_commits, \
             early_ok + s.early_correct
-    return tp, dec, early, early_ok
+        held += s.held_from_start
+    return tp, dec, early, early_ok, held
 
 
 def fit_decision_params(records, base: DecisionParams | None = None, min_early_precision: float = 0.95,
@@ -132,15 +134,17 @@ def fit_decision_params(records, base: DecisionParams | None = None, min_early_p
     dynamic = [(p, c) for p, c in dynamic if c[2] == 0 or c[3] / c[2] >= min_early_precision]
 
     best = None
-    for (ps, (tp_s, dec_s, _, _)), (pd, (tp_d, dec_d, early, early_ok)) in itertools.product(static, dynamic):
+    for (ps, (tp_s, dec_s, _, _, held)), (pd, (tp_d, dec_d, early, early_ok, _)) in itertools.product(static,
+                                                                                                        dynamic):
         tp, dec = tp_s + tp_d, dec_s + dec_d
-        f1 = 2 * tp / (n_events + dec) if n_events + dec else 0.0
+        events = n_events - held  # a static gesture held from the start counts only when decided (score_stream)
+        f1 = 2 * tp / (events + dec) if events + dec else 0.0
         key = (f1, early_ok, -dec)
         if best is None or key > best[0]:
             params = replace(pd, **{name: getattr(ps, name) for name in static_grid})
-            best = (key, params, tp, dec, early, early_ok)
-    _, params, tp, dec, early, early_ok = best
-    return DecisionFit(params, best[0][0], tp / dec if dec else 1.0, tp / n_events if n_events else 1.0, early,
+            best = (key, params, tp, dec, early, early_ok, events)
+    _, params, tp, dec, early, early_ok, events = best
+    return DecisionFit(params, best[0][0], tp / dec if dec else 1.0, tp / events if events else 1.0, early,
                        early_ok / early if early else float("nan"), len(static) * len(dynamic))
 
 

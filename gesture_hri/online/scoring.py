@@ -14,8 +14,9 @@ gesture elapsed at its triggering frame.
 A static gesture *held from the stream's start* (nothing but idle frames before it:
 a composed stream that opens in the first gesture's pose) has no movement into it,
 so the segmentation never takes a static sample of it: by design no pose held when
-the system starts becomes a command. Such a gesture counts when it is decided and is
-left out of the events (recall's denominator) when it is not (``held_from_start``).
+the system starts becomes a command. Such a gesture counts when a decision falls in
+its span (right or wrong) and is left out of the events (recall's denominator) when
+none does (``held_from_start``).
 
 Dynamic blocks of the segmentation can be scored too (`block_truth`): a block that
 covers at least ``DG_COVERAGE`` of a dynamic gesture's frames is that gesture; one
@@ -198,6 +199,7 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
     score = StreamScore(events=len(events), decisions=len(decisions),
                         idle_transition_s=idle_transition_seconds(truth_stamps_ns, phase))
     matched = [False] * len(events)
+    touched = [False] * len(events)  # a decision fell in the gesture's span (right or wrong)
     for d in sorted(decisions, key=lambda d: d.stamp_ns):
         if d.early:
             score.early_commits += 1
@@ -209,6 +211,7 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
             score.confusion[(NONE, d.label)] += 1
             continue
         event = events[hit]
+        touched[hit] = True
         if d.label == event.label and not matched[hit]:
             matched[hit] = True
             score.true_positives += 1
@@ -224,7 +227,7 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
             score.confusion[(event.label, d.label)] += 1
     held = held_from_start(events, truth_stamps_ns, phase)
     for i, (event, ok) in enumerate(zip(events, matched)):
-        if not ok and i in held:
+        if not touched[i] and i in held:
             score.events -= 1
             score.held_from_start += 1
             continue

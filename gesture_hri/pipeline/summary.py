@@ -159,6 +159,19 @@ def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
     return out
 
 
+def moving_seconds(stamps, moving) -> float:
+    """Time the tool moved: the spacing before each sample that moved, the spacing before a motion's first
+    sample at most that of the moving samples (iiwa_sim publishes a still arm's pose at a low rate)."""
+    if len(stamps) < 2:
+        return 0.0
+    dt = np.diff(stamps).astype(float)
+    runs = moving[1:] & moving[:-1]
+    onset = moving[1:] & ~moving[:-1]
+    if runs.any():
+        dt[onset] = np.minimum(dt[onset], np.median(dt[runs]))
+    return float(np.sum(dt[moving[1:]]) * 1e-9)
+
+
 def robot_motion(record: RunRecord) -> dict:
     """Path length, displacement, rotation, top speed and status codes of the tool."""
     tool = np.asarray(record.tool, dtype=float).reshape(-1, 8)
@@ -168,7 +181,7 @@ def robot_motion(record: RunRecord) -> dict:
         codes[name] = codes.get(name, 0) + 1
     stamps, moving = tool_motion(record)
     result = {"tool_samples": int(len(tool)), "status_codes": codes,
-              "moving_s": float(np.sum(np.diff(stamps)[moving[1:]]) * 1e-9) if len(stamps) > 1 else 0.0,
+              "moving_s": moving_seconds(stamps, moving),
               "last_motion_ns": int(stamps[moving][-1]) if moving.any() else None,
               "still_at_end": still_at_end(record)}
     if len(tool) < 2:
