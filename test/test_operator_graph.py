@@ -32,7 +32,7 @@ TASK_MANAGER = {"linear_speed": 0.01, "angular_speed": 0.3, "jog_hold_time": 3.0
 def test_operator_repeats_a_missed_gesture_stops_a_wrong_jog_and_reports_a_time_out(nodes, probe, tmp_path):
     task = tmp_path / "reactions.yaml"
     task.write_text(TASK)
-    events_msgs = probe.collect(String, "/operator/events", qos.RELIABLE)
+    events_msgs = probe.collect(String, "/operator/events", qos.EVENT_LOG)  # all, however late matched
     poses = probe.collect(PoseStamped, "/tool_pose", qos.SENSOR)
     states = probe.collect(TaskState, "/task/state", qos.RELIABLE)  # every change, not only the last
     nodes.start("iiwa_sim", "iiwa_sim", "--params-file", str(REPO_ROOT / "params/iiwa_sim.yaml"))
@@ -71,8 +71,9 @@ def test_operator_repeats_a_missed_gesture_stops_a_wrong_jog_and_reports_a_time_
     seen = list(poses)  # one snapshot: the probe goes on collecting
     z = np.array([m.pose.position.z for _, m in seen])
     stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in seen])
-    before, after = z[stamps <= wrong_ns], z[stamps > wrong_ns]
-    dip = before[-200:].max() - after[:int(5 * 250)].min()  # within 5 s of 250 Hz tool poses
+    before = z[(stamps <= wrong_ns) & (stamps > wrong_ns - 10**9)]  # the second before the wrong motion was seen
+    after = z[(stamps > wrong_ns) & (stamps <= wrong_ns + 5 * 10**9)]  # and the 5 s after it
+    dip = before.max() - after.min()
     assert 0.002 < dip < 0.028, f"the wrong jog was not cut short (went down {dip:.3f} m of 0.03)"
     reached = events("goal_reached")
     assert reached and reached[0]["goal"] == "up 6 cm"

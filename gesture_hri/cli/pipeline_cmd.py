@@ -265,7 +265,7 @@ def monitor_cmd(args) -> int:
         (ServoStatus, "/servo/status", lambda m: record.status.append((time.time_ns(), int(m.code))), qos.RELIABLE),
         (TaskState, "/task/state", on_task, qos.LATCHED),
         (HandFrame, "/hand/frame", on_hand_frame, qos.SENSOR),
-        (String, "/operator/events", lambda m: record.operator_events.append(json.loads(m.data)), qos.RELIABLE),
+        (String, "/operator/events", lambda m: record.operator_events.append(json.loads(m.data)), qos.EVENT_LOG),
     ]
     if args.operator and not args.no_image:  # the run's pictures and video: iiwa_sim builds joint states only for them
         subscriptions += [(JointState, "/joint_states", on_joints, qos.SENSOR),

@@ -3,7 +3,7 @@
 Publishes ``glove/raw`` (gesture_hri_msgs/GloveFrame, sensor QoS, 100 Hz), ``tracker/pose``
 (geometry_msgs/PoseStamped, sensor QoS, 120 Hz) and ``ground_truth`` (what the hand performs),
 like the drivers, but live: the hand signal grows with each gesture the operator chooses
-(gesture_hri.operator). ``operator/events`` (std_msgs/String, reliable, one JSON object per
+(gesture_hri.operator). ``operator/events`` (std_msgs/String, reliable + transient local, one JSON object per
 event: gesture, goal_started, goal_reached, wrong_motion, gave_up, task_done). With
 ``perfect`` it also publishes ``gesture/decision`` itself (ground-truth recognition: run it
 without the recognition nodes).
@@ -64,7 +64,7 @@ class Operator(Node):
         self.glove_pub = self.create_publisher(GloveFrame, "glove/raw", qos.SENSOR)
         self.tracker_pub = self.create_publisher(PoseStamped, "tracker/pose", qos.SENSOR)
         self.truth_pub = self.create_publisher(GroundTruth, "ground_truth", qos.RELIABLE)
-        self.event_pub = self.create_publisher(String, "operator/events", qos.RELIABLE)
+        self.event_pub = self.create_publisher(String, "operator/events", qos.EVENT_LOG)
         self.decision_pub = self.create_publisher(GestureDecision, "gesture/decision", qos.RELIABLE) \
             if v["perfect"] else None
         self.create_subscription(PoseStamped, "tool_pose", self.on_tool, qos.SENSOR)

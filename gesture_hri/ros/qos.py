@@ -6,6 +6,9 @@
   a fraction of a second when replaying faster than real time.
 - ``RELIABLE``: events, decisions and commands: reliable, keep last 50.
 - ``LATCHED``: state topics a late joiner must see: reliable + transient local.
+- ``EVENT_LOG``: a record of events a subscriber must see whole even when it matched the
+  publisher after the first ones (the operator's events): reliable + transient local, keep
+  the last 1000.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -26,6 +29,13 @@ RELIABLE = QoSProfile(
 LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+EVENT_LOG = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
