@@ -51,9 +51,14 @@ def models_dir(models: str) -> Path:
     return Path(models) if (Path(models) / "deployed.json").exists() else REPO / models
 
 
+_ENROLLED: dict[int, Path] = {}  # user -> enrolled models of this benchmark run (enrolled once per user)
+
+
 def enrolled_models(args, user: int) -> Path:
     """The models enrolled for ``user`` as the operator performs (scripts/enroll_operator.sh; reused while up
     to date): its guided session composed as the operator of the task's stream, user ``user``."""
+    if user in _ENROLLED:
+        return _ENROLLED[user]
     from gesture_hri.operator.session import operator_scenario
     from gesture_hri.operator.task import load_task
 
@@ -64,11 +69,12 @@ def enrolled_models(args, user: int) -> Path:
         write_text_atomic(scenario, text)
     out = root / f"models-enrolled-{user}"
     with open(root / f"enroll-{user}.log", "w") as log:
-        rc = subprocess.call([str(REPO / "scripts/enroll_operator.sh"), "--models", str(models_dir(args.models).resolve()),
-                              "--scenario", str(scenario), "--out", str(out)], stdout=log, stderr=subprocess.STDOUT,
-                             cwd=REPO)
+        rc = subprocess.call([str(REPO / "scripts/enroll_operator.sh"), "--models",
+                              str(models_dir(args.models).resolve()), "--scenario", str(scenario), "--out", str(out)],
+                             stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
     if rc != 0:
         raise RuntimeError(f"enrolment of user {user} failed (rc {rc}): see {root / f'enroll-{user}.log'}")
+    _ENROLLED[user] = out
     return out
 
 
@@ -127,7 +133,6 @@ CONDITIONS = ("real", "enrolled", "perfect")
 
 
 def main(argv=None) -> int:
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", default="models-unseen-5-6-7",
                         help="models trained without --users (gesture-hri train --exclude-subjects ...)")

@@ -71,7 +71,7 @@ class StreamScore:
     dynamic_correct: int = 0  # dynamic gestures with a correct decision
     non_gesture_blocks: int = 0  # dynamic blocks that are no gesture (only when blocks were given)
     non_gesture_accepted: int = 0  # ... of them with a dynamic decision
-    held_from_start: int = 0  # static gestures held from the stream's start, not decided: not in ``events``
+    held_from_start: int = 0  # static gestures held from the start, no decision in their span: not in ``events``
 
     @property
     def precision(self) -> float:

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gesture_hri import channels
 from gesture_hri.recognition.persistence import ModelFormatError, load_model
 
 ROLES = ("sg", "dg_online", "dg_full")
@@ -46,8 +47,8 @@ class DeployedModels:
     def warm_up(self, lead_crops=(0,)) -> None:
         """One call of each loaded model on a neutral hand (no state kept): the first call of a network pays its
         lazy set-up (26 ms instead of 5 for the full-gesture model), which must not delay the first live decision."""
-        frame = np.zeros(28)
-        frame[6:] = 128.0  # glove mid-range; position and angles at the origin
+        frame = np.zeros(channels.N_CHANNELS)
+        frame[channels.GLOVE] = np.mean(channels.GLOVE_RANGE)  # position and angles at the origin
         if self.sg is not None:
             self.classify_static(frame)
         if self.dg_online is not None:
