@@ -5,9 +5,12 @@ Pure Python: the fusion node is a thin adapter around :class:`NearestFrameFusion
 Two policies (``policy``). ``nearest`` (the paper's): each glove frame is paired
 with the tracker frame nearest to it in sensor time.
 Because the nearer tracker frame may arrive *after* the glove frame, a glove frame
-waits until a tracker frame stamped at or after it has arrived (then the nearest
-is known) or until ``max_wait_s`` of wall time has passed (then the nearest seen
-so far is used). Normally the wait ends with the next tracker frame (a few ms);
+waits until its nearest tracker frame is known — a tracker frame stamped at or after
+it has arrived, or the newest one is so close before it that the next cannot be
+nearer (the next comes at least the stream's shortest spacing so far after it, and
+at most ``MIN_SPACING_FRACTION`` of a nominal period is assumed: about 4 glove frames
+in 10 are fused at once) — or until ``max_wait_s`` of wall time has passed (then
+the nearest seen so far is used). Normally the wait ends with the next tracker frame (a few ms);
 the timeout only matters in a tracker dropout, and is long enough (0.1 s) that a
 tracker stream lagging behind the glove stream — as when replaying many times
 faster than real time on a loaded machine — is still paired correctly. If no
@@ -71,6 +74,7 @@ class NearestFrameFusion:
     """Pairs glove frames with the nearest tracker frame; see the module docstring."""
 
     GAP_PERIODS = 1.5  # a stamp gap of more than this many nominal periods has frames missing
+    MIN_SPACING_FRACTION = 0.75  # tracker frames are taken to come at least this many nominal periods apart
 
     def __init__(self, stale_timeout_s: float = 0.05, max_wait_s: float = 0.1, buffer_s: float = 2.0,
                  stamps: StampLimits | None = None, policy: str = DEFAULT_POLICY,
@@ -93,6 +97,8 @@ class NearestFrameFusion:
         self._seq = 0
         self._period_ns = {"glove": 1e9 / glove_rate_hz, "tracker": 1e9 / tracker_rate_hz}
         self._last_stamp: dict[str, int] = {}  # newest admitted stamp per stream
+        # the tracker's spacing a next frame is taken to keep at least: the nominal bound, or less if seen less
+        self._tracker_spacing_ns = self.MIN_SPACING_FRACTION * self._period_ns["tracker"]
         self._rejected_since: Counter[str] = Counter()  # per stream: frames dropped since its last admitted one
         self.missing: Counter[str] = Counter()  # frames missing by stamp gaps, per stream
         self.last_gap: tuple[str, int, int] | None = None  # (stream, frames missing, gap ns) of the latest gap
@@ -163,6 +169,8 @@ class NearestFrameFusion:
         if last is None:
             return
         gap_ns, period = stamp_ns - last, self._period_ns[stream]
+        if stream == "tracker":
+            self._tracker_spacing_ns = min(self._tracker_spacing_ns, max(gap_ns, 0))
         if gap_ns > self.GAP_PERIODS * period:
             lost = int(round(gap_ns / period)) - 1 - rejected
             if lost > 0:
@@ -183,10 +191,12 @@ class NearestFrameFusion:
         (policy ``latest``: every queued glove frame)."""
         out = []
         newest = self._tracker_stamps[-1] if self._tracker_stamps else None
+        # a glove frame stamped up to `known` has its nearest tracker frame: the next one cannot be nearer
+        known = -1 if newest is None else newest + self._tracker_spacing_ns // 2
         wait = self.policy == "nearest"
         while self._pending:
             stamp, values, arrival = self._pending[0]
-            if wait and not ((newest is not None and newest >= stamp) or now_ns - arrival >= self.max_wait_ns):
+            if wait and not (stamp <= known or now_ns - arrival >= self.max_wait_ns):
                 break
             self._pending.popleft()
             out.append(self._fuse(stamp, values))

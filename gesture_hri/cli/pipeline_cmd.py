@@ -161,6 +161,7 @@ def monitor_cmd(args) -> int:
     from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
     from gesture_hri.pipeline.summary import DecisionRecord, RunRecord
     from gesture_hri.ros import qos
+    from gesture_hri.ros.bad_input import subscribe_checked
     from gesture_hri.ros.node_main import executor_kind, loopback_default, make_executor
     from gesture_hri.ros.parent_watch import start_parent_watch
     from gesture_hri.ros.time import from_ns, to_ns
@@ -271,8 +272,16 @@ def monitor_cmd(args) -> int:
         subscriptions += [(JointState, "/joint_states", on_joints, qos.SENSOR),
                           *((PoseStamped, f"/scene/{o.name}/pose", lambda m, name=o.name: on_object(name, m),
                              qos.SENSOR) for o in BREAKFAST.objects)]
-    for msg_type, topic, callback, profile in subscriptions:
-        node.create_subscription(msg_type, topic, callback, profile)
+    malformed = set()
+
+    def on_malformed(topic, exc):
+        if topic not in malformed:  # once per topic
+            malformed.add(topic)
+            print(f"[monitor] a message on {topic} does not deserialize (dropped; further ones silently): {exc}",
+                  flush=True)
+
+    for msg_type, topic, callback, profile in subscriptions:  # decoded by rosbags: the monitor takes every frame
+        subscribe_checked(node, msg_type, topic, callback, profile, lambda exc, topic=topic: on_malformed(topic, exc))
     expected = config.expected_endpoints(include_drivers=args.start_drivers)
     if args.recorder:
         expected += [(args.recorder, "sub", t) for s in inputs for t in s.publishes]

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from gesture_hri.online.decision import DecisionParams
 from gesture_hri.online.decision_stage import DecisionStage
 from gesture_hri.ros import qos
+from gesture_hri.ros.bad_input import subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
 from gesture_hri.ros.time import from_ns, to_ns
@@ -56,10 +57,13 @@ class Decision(Node):
         self.stage = DecisionStage(DecisionParams(**values), settle_timeout, report=self.report_input)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.pub = self.create_publisher(GestureDecision, "gesture/decision", qos.RELIABLE)
-        self.create_subscription(GestureScores, "gesture/static_scores", self.on_static, qos.RELIABLE)
-        self.create_subscription(GestureScores, "gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE)
-        self.create_subscription(SegmentEvent, "segment/events", self.on_event, qos.RELIABLE)
-        self.create_subscription(MotionState, "motion/state", self.on_motion, qos.SENSOR)
+        for msg_type, topic, callback, profile in (
+                (GestureScores, "gesture/static_scores", self.on_static, qos.RELIABLE),
+                (GestureScores, "gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE),
+                (SegmentEvent, "segment/events", self.on_event, qos.RELIABLE),
+                (MotionState, "motion/state", self.on_motion, qos.SENSOR)):
+            subscribe_checked(self, msg_type, topic, callback, profile, lambda exc, topic=topic: self.stage.drop(
+                "malformed", f"a message on {topic} that does not deserialize (truncated?): {exc}"))
         self.create_timer(0.05, lambda: self.publish(self.stage.expire(time.monotonic())))
         self.decisions = 0
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)

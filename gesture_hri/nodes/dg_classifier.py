@@ -25,11 +25,11 @@ from rclpy.node import Node
 from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, ONLINE_WEIGHT,
                                               BlockScores, DynamicBlockClassifier)
 from gesture_hri.recognition.deployed import DYNAMIC_ROLES, LEAD_CROP_MIN_FRAMES, load_deployed
-from gesture_hri.ros import qos
+from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
-from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.ros.time import to_ns
 
 
 class DGClassifier(Node):
@@ -61,6 +61,7 @@ class DGClassifier(Node):
         self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight, lead_crops)
         self.models.warm_up(self.core.lead_crops)  # the first block must not pay the networks' set-up
         self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
+        self.wire = wire.Wire(GestureScores)  # one per frame inside a block: sent serialized
         self.drops = DropLog(self.get_logger())
         subscribe_checked(self, HandFrame, "hand/frame", self.on_frame, qos.SENSOR,
                           self.drops.malformed("frame_malformed", "hand frame"))
@@ -71,7 +72,7 @@ class DGClassifier(Node):
         self.get_logger().info(f"online model {self.online_name}, full model {self.full_name} from {models_dir}")
 
     def on_frame(self, msg: HandFrame):
-        frame = np.asarray(msg.channels, dtype=np.float64)
+        frame = np.array(msg.channels, dtype=np.float64)  # a copy: the message's array is read-only
         if msg.tracker_stale:
             frame[:6] = np.nan
         scores = self.core.add_frame(to_ns(msg.header.stamp), frame, time.time_ns())
@@ -99,17 +100,11 @@ class DGClassifier(Node):
             self.drops.drop("unknown_event", f"segment event of unknown kind {msg.event} (segment {msg.segment_id})")
 
     def publish(self, scores, stamp_ns: int, model: str):
-        out = GestureScores()
-        out.header.stamp = from_ns(stamp_ns)
-        out.header.frame_id = "hand"
-        out.kind = GestureScores.DYNAMIC
-        out.class_names = self.names
-        out.scores = [float(p) for p in scores.proba]
-        out.segment_id = int(scores.segment_id)
-        out.elapsed_frames = int(scores.elapsed_frames)
-        out.final = bool(scores.final)
-        out.model = model if len(scores.proba) else ""
-        self.pub.publish(out)
+        self.pub.publish(self.wire.encode(self.wire.new(
+            header=wire.header(stamp_ns, "hand"), kind=GestureScores.DYNAMIC, class_names=self.names,
+            scores=np.asarray(scores.proba, dtype=np.float32), segment_id=int(scores.segment_id),
+            elapsed_frames=int(scores.elapsed_frames), final=bool(scores.final),
+            model=model if len(scores.proba) else "")))
 
     def counters(self) -> dict:
         return {**self.core.counters, **self.drops.counts}

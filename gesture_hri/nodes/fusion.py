@@ -17,11 +17,11 @@ from rclpy.node import Node
 
 from gesture_hri import channels
 from gesture_hri.fusion import DEFAULT_POLICY, POLICIES, NearestFrameFusion
-from gesture_hri.ros import qos
+from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
-from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.ros.time import to_ns
 from gesture_hri.stamp_gate import StampLimits
 from gesture_hri.stream.conversions import pose_to_tracker
 
@@ -53,6 +53,7 @@ class Fusion(Node):
                                        glove_rate_hz=glove_rate, tracker_rate_hz=tracker_rate)
         self.drops = DropLog(self.get_logger())
         self.pub = self.create_publisher(HandFrame, "hand/frame", qos.SENSOR)
+        self.wire = wire.Wire(HandFrame)  # sent serialized: rclpy's message conversion costs more than fusion
         subscribe_checked(self, GloveFrame, "glove/raw", self.on_glove, qos.SENSOR,
                           lambda exc: self.on_malformed("glove", exc))
         subscribe_checked(self, PoseStamped, "tracker/pose", self.on_tracker, qos.SENSOR,
@@ -103,15 +104,10 @@ class Fusion(Node):
 
     def publish(self, frames):
         for frame in frames:
-            msg = HandFrame()
-            msg.header.stamp = from_ns(frame.stamp_ns)
-            msg.header.frame_id = "hand"
-            msg.channels = frame.channels.tolist()
-            msg.tracker_stamp = from_ns(frame.tracker_stamp_ns)
-            msg.tracker_offset = float(frame.tracker_offset_s)
-            msg.tracker_stale = bool(frame.tracker_stale)
-            msg.seq = frame.seq
-            self.pub.publish(msg)
+            self.pub.publish(self.wire.encode(self.wire.new(
+                header=wire.header(frame.stamp_ns, "hand"), channels=frame.channels,
+                tracker_stamp=wire.stamp(frame.tracker_stamp_ns), tracker_offset=float(frame.tracker_offset_s),
+                tracker_stale=bool(frame.tracker_stale), seq=frame.seq)))
 
     def note_first(self, stream: str, stamp_ns: int):
         """Log the stamp of a stream's first admitted frame (frames a sender published before it was

@@ -3,13 +3,13 @@
 Publishes ``/glove/raw`` (gesture_hri_msgs/GloveFrame, sensor-data QoS) and, when the
 recording has one, ``/ground_truth`` (gesture_hri_msgs/GroundTruth, reliable).
 """
+import numpy as np
 from gesture_hri_msgs.msg import GloveFrame, GroundTruth
 
-from gesture_hri.ros import qos
+from gesture_hri.ros import qos, wire
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
 from gesture_hri.ros.replay_driver import ReplayDriver
-from gesture_hri.ros.time import from_ns
 
 
 class GloveDriver(ReplayDriver):
@@ -22,7 +22,8 @@ class GloveDriver(ReplayDriver):
         self.pub = self.create_publisher(GloveFrame, "glove/raw", qos.SENSOR)
         self.truth_pub = self.create_publisher(GroundTruth, "ground_truth", qos.RELIABLE)
         self.truth = recording.truth if self.publish_truth else []
-        self.values = recording.glove.astype(float).tolist()
+        self.values = recording.glove.astype(np.float64)
+        self.glove_wire, self.truth_wire = wire.Wire(GloveFrame), wire.Wire(GroundTruth)  # sent serialized
 
     def frames(self):
         rec = self.recording
@@ -30,22 +31,12 @@ class GloveDriver(ReplayDriver):
             yield int(stamp), i
 
     def publish_frame(self, stamp_ns, index):
-        msg = GloveFrame()
-        msg.header.stamp = from_ns(stamp_ns)
-        msg.header.frame_id = self.frame_id
-        msg.sensors = self.values[index]
-        self.pub.publish(msg)
+        header = wire.header(stamp_ns, self.frame_id)
+        self.pub.publish(self.glove_wire.encode(self.glove_wire.new(header=header, sensors=self.values[index])))
         if self.truth:
             t = self.truth[index]
-            gt = GroundTruth()
-            gt.header.stamp = msg.header.stamp
-            gt.header.frame_id = self.frame_id
-            gt.phase = int(t["phase"])
-            gt.label = str(t["label"])
-            gt.gesture_index = int(t["gesture_index"])
-            gt.completion = float(t["completion"])
-            gt.subject = str(t["subject"])
-            self.truth_pub.publish(gt)
-
+            self.truth_pub.publish(self.truth_wire.encode(self.truth_wire.new(
+                header=header, phase=int(t["phase"]), label=str(t["label"]), gesture_index=int(t["gesture_index"]),
+                completion=float(t["completion"]), subject=str(t["subject"]))))
 
 main = node_entry(GloveDriver)

@@ -19,7 +19,7 @@ from rclpy.node import Node
 
 from gesture_hri.fusion import fused_frame_problem
 from gesture_hri.online.segmentation import EVENT_NAMES, SegmentationParams, Segmenter
-from gesture_hri.ros import qos
+from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
@@ -50,6 +50,7 @@ class Segmentation(Node):
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
         self.core = Segmenter(SegmentationParams.from_dict(values, "segmentation node parameters"))
         self.state_pub = self.create_publisher(MotionState, "motion/state", qos.SENSOR)
+        self.state_wire = wire.Wire(MotionState)  # one per frame: sent serialized
         self.event_pub = self.create_publisher(SegmentEvent, "segment/events", qos.RELIABLE)
         self.drops = DropLog(self.get_logger())
         self.stamps = StampGate()
@@ -65,7 +66,7 @@ class Segmentation(Node):
             self.missed_frames += msg.seq - self._last_seq - 1
         self._last_seq = msg.seq
         stamp = to_ns(msg.header.stamp)
-        frame = np.asarray(msg.channels, dtype=np.float64)
+        frame = np.array(msg.channels, dtype=np.float64)  # a copy: the message's array is read-only
         problem = fused_frame_problem(frame)
         verdict = self.stamps.admit(stamp, time.time_ns()) if problem is None else None
         if problem is not None or verdict in REJECTED:
@@ -77,14 +78,12 @@ class Segmentation(Node):
         if msg.tracker_stale:
             frame[:6] = np.nan  # no tracker data, whatever the message holds
         result = self.core.process(stamp, frame)
-        state = MotionState()
-        state.header.stamp = from_ns(result.stamp_ns if result.measure is not None else stamp)
-        state.header.frame_id = msg.header.frame_id
-        state.state = int(result.state)
-        state.velocity_ratio = result.measure.velocity_ratio if result.measure is not None else math.nan
-        state.acceleration_ratio = result.measure.acceleration_ratio if result.measure is not None else math.nan
-        state.seq = msg.seq
-        self.state_pub.publish(state)
+        measure = result.measure
+        self.state_pub.publish(self.state_wire.encode(self.state_wire.new(
+            header=wire.header(result.stamp_ns if measure is not None else stamp, msg.header.frame_id),
+            state=int(result.state), velocity_ratio=float(measure.velocity_ratio) if measure is not None else math.nan,
+            acceleration_ratio=float(measure.acceleration_ratio) if measure is not None else math.nan,
+            seq=int(msg.seq))))
         for event in result.events:
             out = SegmentEvent()
             out.header.stamp = from_ns(event.stamp_ns)

@@ -22,7 +22,7 @@ from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
-from gesture_hri.ros.time import to_ns
+from gesture_hri.ros.time import from_ns, to_ns
 from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 
@@ -58,7 +58,8 @@ class SGClassifier(Node):
             self.drops.note(RESYNC, f"stamps resynchronised at the static sample of segment {msg.segment_id}")
         proba = self.models.classify_static(frame)
         out = GestureScores()
-        out.header = msg.header
+        out.header.stamp = from_ns(stamp)
+        out.header.frame_id = msg.header.frame_id
         out.kind = GestureScores.STATIC
         out.class_names = list(self.models.static_class_names)
         out.scores = [float(p) for p in proba]

@@ -44,6 +44,7 @@ from gesture_hri.robot.servo_interface import SHARED_NAMES, ServoInterface, from
 from gesture_hri.robot.status import halt_reason
 from gesture_hri.robot.task_logic import COMMANDS, DEFAULT_GESTURES, TaskConfig, TaskLogic
 from gesture_hri.ros import qos
+from gesture_hri.ros.bad_input import subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import Param, declare_schema, parameter_values
 from gesture_hri.ros.time import from_ns, to_ns, to_sec
@@ -128,7 +129,9 @@ class TaskManager(Node):
         self.release_client = self.create_client(Trigger, "servo/release_contact_stop")
         self._release_until = None  # a release asked for by a stop gesture, pending until then (monotonic s)
         self.create_subscription(GestureDecision, "gesture/decision", self.on_decision, qos.RELIABLE)
-        self.create_subscription(HandFrame, "hand/frame", self.on_hand_frame, qos.SENSOR)
+        subscribe_checked(self, HandFrame, "hand/frame", self.on_hand_frame, qos.SENSOR,
+                          lambda exc: self.get_logger().warning(f"dropped a hand frame that does not deserialize: "
+                                                                f"{exc}", throttle_duration_sec=5.0))
         self.create_subscription(PoseStamped, "tool_pose", self.on_tool_pose, qos.SENSOR)
         self.robot_halt = ""
         self.create_subscription(ServoStatus, "servo/status", self.on_servo_status, qos.RELIABLE)

@@ -5,11 +5,10 @@ sensor-data QoS).
 """
 from geometry_msgs.msg import PoseStamped
 
-from gesture_hri.ros import qos
+from gesture_hri.ros import qos, wire
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
 from gesture_hri.ros.replay_driver import ReplayDriver
-from gesture_hri.ros.time import from_ns
 from gesture_hri.stream.conversions import tracker_to_pose
 
 
@@ -23,20 +22,16 @@ class TrackerDriver(ReplayDriver):
         # Converted once for the whole stream (vectorised), not per message.
         positions, quaternions = tracker_to_pose(recording.tracker)
         self.poses = list(zip(positions.tolist(), quaternions.tolist()))
+        self.wire = wire.Wire(PoseStamped)  # sent serialized
 
     def frames(self):
         for i, stamp in enumerate(self.recording.tracker_stamps_ns):
             yield int(stamp), i
 
     def publish_frame(self, stamp_ns, index):
-        position, quaternion = self.poses[index]
-        msg = PoseStamped()
-        msg.header.stamp = from_ns(stamp_ns)
-        msg.header.frame_id = self.frame_id
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in position)
-        o = msg.pose.orientation
-        o.x, o.y, o.z, o.w = (float(v) for v in quaternion)
-        self.pub.publish(msg)
-
+        (x, y, z), (qx, qy, qz, qw) = self.poses[index]
+        pose = wire.message("geometry_msgs/msg/Pose", position=wire.message("geometry_msgs/msg/Point", x=x, y=y, z=z),
+                            orientation=wire.message("geometry_msgs/msg/Quaternion", x=qx, y=qy, z=qz, w=qw))
+        self.pub.publish(self.wire.encode(self.wire.new(header=wire.header(stamp_ns, self.frame_id), pose=pose)))
 
 main = node_entry(TrackerDriver)

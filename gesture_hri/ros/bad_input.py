@@ -5,15 +5,16 @@ message would hide the first of another kind. :class:`DropLog` logs the first dr
 of each cause at once, then at most one line per cause and period, saying how many
 drops of that cause the period held. :func:`subscribe_checked` subscribes to the
 serialized messages and deserializes them itself, because rmw drops a message that
-fails to deserialize (a truncated array) without a word.
+fails to deserialize (a truncated array) without a word; the callback gets the
+message decoded by :class:`gesture_hri.ros.wire.Wire` (a rosbags message object with
+the ROS field names, its arrays read-only: much cheaper than rclpy's conversion).
 """
 from __future__ import annotations
 
 import time
 from collections import Counter
 
-from rclpy.impl.implementation_singleton import rclpy_implementation
-from rclpy.serialization import deserialize_message
+from gesture_hri.ros.wire import MalformedMessage, Wire
 
 
 class DropLog:
@@ -57,12 +58,14 @@ class DropLog:
 
 
 def subscribe_checked(node, msg_type, topic: str, callback, qos_profile, on_malformed):
-    """``node.create_subscription``, but a message that does not deserialize calls ``on_malformed(error)``."""
+    """``node.create_subscription``, but a message that does not deserialize calls ``on_malformed(error)``;
+    ``callback`` gets the message as :meth:`Wire.decode` gives it."""
+    wire = Wire(msg_type)
 
     def on_serialized(data: bytes):
         try:
-            msg = deserialize_message(data, msg_type)
-        except rclpy_implementation.RMWError as exc:
+            msg = wire.decode(data)
+        except MalformedMessage as exc:
             on_malformed(exc)
             return
         callback(msg)
