@@ -42,6 +42,8 @@ iiwa_sim:
     grasp_zone: 0.06                            # m; the gripper may touch the object it is grasping
     status_rate: 10.0
     object_pose_rate: 20.0
+    still_pose_rate: 10.0            # Hz; tool_pose / joint_states while the arm is still
+    idle_rate: 50.0                  # Hz; control loop while nothing moves (<= control_rate)
     image_width: 320
     image_height: 240
     report_period: 10.0              # s between reports of the rejected-command counts

@@ -95,6 +95,21 @@ def test_ci_reproduces_samples_at_knots():
     np.testing.assert_allclose(feats[0, 28:56], sample[2])  # frame-major flattening
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6, 9, 20, 21, 57, 150, 401])
+def test_ci_is_scipys_not_a_knot_spline(n):
+    from scipy.interpolate import CubicSpline
+
+    sample = np.random.default_rng(n).normal(100.0, 40.0, size=(n, 28))
+    expected = (np.repeat(sample, 20, axis=0) if n == 1
+                else CubicSpline(np.linspace(0, 1, n), sample, axis=0)(np.linspace(0, 1, 20)))
+    np.testing.assert_allclose(cubic_resample(sample, 20), expected, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(cubic_resample(sample[:, :1], 7)[:, 0], cubic_resample(sample, 7)[:, 0])
+    if n > 1:
+        sample[n // 2, 3] = np.nan
+        with pytest.raises(ValueError, match="finite"):
+            cubic_resample(sample)
+
+
 def test_ci_is_exact_for_cubic_trajectories():
     t = np.linspace(0, 1, 57)[:, None]
     sample = np.hstack([t ** 3 - t, 2 * t ** 2, np.ones_like(t)])

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
-from gesture_hri_msgs.msg import GestureScores, GloveFrame, GroundTruth, HandFrame, MotionState
+from gesture_hri_msgs.msg import GestureScores, GloveFrame, GroundTruth, HandFrame, MotionState, SegmentEvent
 from rclpy.serialization import deserialize_message, serialize_message
 
 from gesture_hri.ros import wire
@@ -98,3 +98,28 @@ def test_decoded_arrays_are_read_only_views():
     channels = w.decode(serialize_message(theirs)).channels
     with pytest.raises(ValueError):
         channels[0] = 1.0
+
+
+def test_trailing_bytes_are_ignored_as_rclpy_does():
+    w = wire.Wire(SegmentEvent)
+    data = serialize_message(SegmentEvent())  # an empty frame_id and an empty array: rclpy pads 4 bytes more
+    assert w.decode(data).event == 0
+    assert w.decode(data + bytes(16)).event == deserialize_message(data + bytes(16), SegmentEvent).event == 0
+    with pytest.raises(wire.MalformedMessage):
+        w.decode(b"\x07\x00" + data[2:])  # not a CDR encapsulation
+
+
+@pytest.mark.parametrize("type_name", ["gesture_hri_msgs/msg/" + n for n in (
+    "GloveFrame", "HandFrame", "SegmentEvent", "GestureScores", "MotionState", "GroundTruth", "GestureDecision",
+    "ServoStatus", "TaskState")] + ["geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TwistStamped",
+                                    "std_msgs/msg/Bool", "std_msgs/msg/String", "sensor_msgs/msg/JointState"])
+def test_every_type_the_nodes_take_decodes_rclpys_messages(type_name):
+    """The types of every subscribe_checked subscription: rclpy's default message (empty strings and arrays, the
+    alignment corner cases) decodes, and encodes back to a message rclpy reads as the same."""
+    import importlib
+
+    package, _, name = type_name.split("/")
+    msg_type = getattr(importlib.import_module(f"{package}.msg"), name)
+    w = wire.Wire(msg_type)
+    data = serialize_message(msg_type())
+    assert deserialize_message(w.encode(w.decode(data)), msg_type) == msg_type()

@@ -23,6 +23,8 @@ Services
   obstacle at run time (an intrusion, e.g. a person's hand); it counts from the next control period on;
   ``servo/release_contact_stop`` (std_srvs/Trigger): the deliberate release of a latched contact
   stop (the task manager calls it on the stop gesture); success False when none was latched.
+Control loop: ``control_rate``, slowed to ``idle_rate`` once nothing has moved for a while and back
+at once on any input (:mod:`gesture_hri.robot.idle_rate`).
 Parameters: :func:`schema` (one table). The writable ones are validated when set and apply
 from the next control period; what is read only at start-up is read-only.
 Status codes: see :mod:`gesture_hri.robot.status`.
@@ -42,6 +44,7 @@ from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from gesture_hri.robot.collision import SCALING_LAWS, CollisionGuard, CollisionParameters
+from gesture_hri.robot.idle_rate import IDLE_AFTER_S, IdleRate
 from gesture_hri.robot.jog_controller import JogCommand, JogController, JogParameters, validate_command
 from gesture_hri.robot.model import ROBOTS, load_robot
 from gesture_hri.robot.rejections import RejectionCounter
@@ -119,6 +122,9 @@ def schema(model, base_frame_default: str, tool_frame_default: str) -> tuple:
         Param("object_pose_rate", 20.0, "Hz; rate of scene/<object>/pose", (0.1, 1000.0)),
         Param("still_pose_rate", 10.0, "Hz; rate of tool_pose and joint_states while the arm is still "
               "(every control period while it moves)", (0.1, 1000.0)),
+        Param("idle_rate", 50.0, f"Hz; control and physics rate while nothing moves (the arm still and asked for no "
+              f"motion, the scene's objects at rest, for {IDLE_AFTER_S:g} s); a command, a gripper or scene change "
+              f"returns to control_rate at once; <= control_rate", (1.0, 2000.0)),
         Param("image_width", 320, "px; saved image width", (16, 4096)),
         Param("image_height", 240, "px; saved image height", (16, 4096)),
         *(Param(name, float(getattr(_JOG, name)), description, range_) for name, description, range_ in _JOG_PARAMS),
@@ -174,14 +180,15 @@ class IiwaSim(Node):
         self._reported = "none"
         self._last_status = (None, "")
         self._last_status_time = 0.0
-        self._last_object_time = -np.inf
+        self._next_object_time = -np.inf
         self._last_pose_time = -np.inf
         self._was_moving = False
         self._ticks = 0
         self._last_tick = None
+        self.idle = IdleRate()  # when the control loop may run at idle_rate
         self._started = time.monotonic()
         self.publish_grasped()
-        self.create_timer(1.0 / self.rate, self.on_tick)
+        self.tick_timer = self.create_timer(1.0 / self.rate, self.on_tick)
         self.create_timer(values["report_period"], self.report)
         self.get_logger().info(
             f"{robot} ready: {self.model.nq} joints, base {self.params.base_frame!r}, tool {self.params.tool_frame!r}, "
@@ -204,7 +211,15 @@ class IiwaSim(Node):
         """CollisionParameters from parameter values (raises ValueError with the reason when inconsistent)."""
         return CollisionParameters(**{name: values[name] for name in COLLISION_NAMES})
 
+    @staticmethod
+    def check_idle_rate(values: dict) -> None:
+        if values["idle_rate"] > values["control_rate"]:
+            raise ValueError(f"idle_rate ({values['idle_rate']:g} Hz) must be <= control_rate "
+                             f"({values['control_rate']:g} Hz)")
+
     def apply_node_settings(self, values: dict) -> None:
+        self.check_idle_rate(values)
+        self.idle_period = 1.0 / values["idle_rate"]
         self.sim.grasp_distance = float(values["grasp_distance"])
         self.status_period = 1.0 / values["status_rate"]
         self.object_period = 1.0 / values["object_pose_rate"]
@@ -217,6 +232,7 @@ class IiwaSim(Node):
         try:
             self.jog_parameters(values)
             self.collision_parameters(values)
+            self.check_idle_rate(values)
         except (TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -227,6 +243,7 @@ class IiwaSim(Node):
         self.controller.params = self.jog_parameters(values)
         self.controller.guard.params = self.collision_parameters(values)
         self.apply_node_settings(values)
+        self.wake()  # a new idle_rate (or anything else) applies from a full-rate period
         self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in params))
 
     def now(self) -> float:
@@ -244,6 +261,7 @@ class IiwaSim(Node):
                                           f"(rejected so far: {self.rejections.summary()})")
                 self.publish_status(check.code, check.message, force=True)
         self.command = command  # a rejected command replaces the last one: the robot halts
+        self.wake()
 
     def report(self):
         summary = self.rejections.summary()
@@ -259,6 +277,7 @@ class IiwaSim(Node):
             self.sim.open_gripper()
             self.get_logger().info("gripper opened")
         self.publish_grasped()
+        self.wake()
 
     def publish_grasped(self):
         self.grasped_pub.publish(String(data=self.sim.grasped or ""))
@@ -286,6 +305,7 @@ class IiwaSim(Node):
         except ValueError as exc:
             response.success, response.message = False, str(exc)
         self.get_logger().info(response.message)
+        self.wake()
         return response
 
     def on_release_contact_stop(self, request, response):
@@ -293,7 +313,27 @@ class IiwaSim(Node):
         response.message = "contact stop released" if response.success else "no contact stop latched"
         if response.success:
             self.get_logger().info(response.message)
+            self.wake()
         return response
+
+    def wake(self) -> None:
+        """An input that may move something (a command, a gripper or scene change): back to control_rate, and
+        a control period at once if the loop was idle."""
+        if self.idle.wake():
+            self.set_period(1.0 / self.rate)
+            self._last_tick = None  # the first period integrates a nominal one, not the idle gap
+            self.on_tick()
+
+    def set_period(self, period_s: float) -> None:
+        self.tick_timer.timer_period_ns = int(period_s * 1e9)
+        self.tick_timer.reset()
+
+    def settle_rate(self, now: float, moving: bool) -> None:
+        """idle_rate once nothing has moved for IDLE_AFTER_S, control_rate as soon as something does."""
+        quiet = not (moving or self._was_moving) and self.controller.holding and self.sim.at_rest()
+        change = self.idle.observe(now, quiet)
+        if change is not None:
+            self.set_period(self.idle_period if change else 1.0 / self.rate)
 
     def on_tick(self):
         now = self.now()
@@ -311,10 +351,11 @@ class IiwaSim(Node):
         if moving or self._was_moving or now - self._last_pose_time >= self.still_pose_period:
             self._last_pose_time = now  # every moving period and the one it stopped in, then the still rate
             self.publish_arm(stamp, step)
+        self.settle_rate(now, moving)
         self._was_moving = moving
         self.publish_status(step.code, step.message)
-        if now - self._last_object_time >= self.object_period:
-            self._last_object_time = now
+        if now >= self._next_object_time:  # due times: the rate holds on average at any loop rate
+            self._next_object_time = max(self._next_object_time + self.object_period, now)
             for name, (position, quaternion) in self.sim.object_poses().items():
                 self.object_pubs[name].publish(self.pose_message(stamp, position, quaternion))
         self._ticks += 1

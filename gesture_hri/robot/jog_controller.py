@@ -206,6 +206,7 @@ class JogController:
         self._condition_now = None  # condition number at q (computed when needed)
         self._dt = 1.0
         self.guard = None  # a CollisionGuard, or None: no collision checks
+        self.holding = True  # the last step was asked for no motion of a still arm
 
     @property
     def params(self) -> JogParameters:
@@ -397,7 +398,8 @@ class JogController:
         flags = set()
         self._dt = dt
         target, code, message = self._target_twist(command, now)
-        if self._holds(target):
+        self.holding = self._holds(target)
+        if self.holding:
             return self._hold(code, message, dt, flags)
         target = self._workspace_clip(target, flags)
         inverse, null, condition = self._inverse(self._jac)

@@ -190,6 +190,14 @@ class BreakfastSim:
     def object_poses(self) -> dict:
         return {name: self.object_pose(name) for name in self.bodies}
 
+    def at_rest(self, linear: float = 1e-3, angular: float = 1e-2) -> bool:
+        """Every scene object slower than ``linear`` m/s and ``angular`` rad/s (nothing falls, slides or rolls)."""
+        for body in self.bodies.values():
+            v, w = pb.getBaseVelocity(body, physicsClientId=self.client)
+            if max(abs(c) for c in v) > linear or max(abs(c) for c in w) > angular:
+                return False
+        return True
+
     def grasp_point(self, name: str) -> np.ndarray:
         """World position of an object's grasp point."""
         obj = self.scene.object(name)

@@ -16,6 +16,9 @@ changing it. A message that does not deserialize (truncated, wrong size) raises
 """
 from __future__ import annotations
 
+import struct
+
+from rclpy.serialization import serialize_message
 from rosbags.serde import SerdeError
 
 from gesture_hri.stream.typestore import make_typestore
@@ -39,12 +42,21 @@ class Wire:
         self.typename = typename(msg_type)
         self._store = make_typestore()
         self._cls = self._store.types[self.typename]
+        self._msgdef = self._store.get_msgdef(self.typename)
+        # rosbags generates a type's code on its first use (~10 ms): pay it here, not on the first live message
+        self.encode(self.decode(serialize_message(msg_type())))
 
     def decode(self, data: bytes):
+        """The message in ``data`` (CDR with its encapsulation header); bytes after it are ignored, as rclpy
+        does (its serializer pads some messages), a short one is `MalformedMessage`."""
+        if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):
+            raise MalformedMessage(f"{self.typename}: not a CDR message (encapsulation {bytes(data[:2]).hex()})")
+        deserialize = self._msgdef.deserialize_cdr_le if data[1] else self._msgdef.deserialize_cdr_be
         try:
-            return self._store.deserialize_cdr(data, self.typename)
-        except SerdeError as exc:
-            raise MalformedMessage(str(exc)) from None
+            msg, _ = deserialize(memoryview(data)[4:], 0, self._cls, self._store)
+        except (SerdeError, struct.error, UnicodeDecodeError, ValueError, IndexError) as exc:
+            raise MalformedMessage(f"{self.typename}: {exc}") from None
+        return msg
 
     def encode(self, msg) -> bytes:
         return bytes(self._store.serialize_cdr(msg, self.typename))
