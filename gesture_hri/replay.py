@@ -80,8 +80,12 @@ class ReplayClock:
                            self.out_stamp_ns(self.t0_ns) + loop_ns)
 
 
-def sleep_until(wall_ns: int, stop=lambda: False, spin_ns: int = 300_000) -> bool:
+def sleep_until(wall_ns: int, stop=lambda: False, spin_ns: int = 100_000) -> bool:
     """Sleep until ``time.time_ns() >= wall_ns`` (coarse sleep, then a short busy wait).
+
+    ``spin_ns``: the busy wait. A sleep overshoots by about 0.2 ms here; 0.1 ms of busy wait halves
+    that for a third of the CPU of 0.3 ms (1.1 % instead of 2.7 % of a core per 100 Hz stream, a one-off
+    measurement on the 2-core VM).
 
     Returns False if ``stop()`` became true first.
     """
