@@ -152,9 +152,10 @@ class NearestFrameFusion:
         if verdict == RESYNC:
             self.resyncs[f"{stream}_resync"] += 1
             self._last_stamp.pop(stream, None)  # a new time line: no gap to the old one
-            if stream == "tracker":  # the buffered frames belong to the old time line
+            if stream == "tracker":  # the buffered frames (and their spacing) belong to the old time line
                 self._tracker_stamps.clear()
                 self._tracker_values.clear()
+                self._tracker_spacing_ns = self.MIN_SPACING_FRACTION * self._period_ns["tracker"]
         elif verdict != ADMITTED:
             self.reject(f"{stream}_{verdict}")
             return False
@@ -192,7 +193,7 @@ class NearestFrameFusion:
         out = []
         newest = self._tracker_stamps[-1] if self._tracker_stamps else None
         # a glove frame stamped up to `known` has its nearest tracker frame: the next one cannot be nearer
-        known = -1 if newest is None else newest + self._tracker_spacing_ns // 2
+        known = -1 if newest is None else newest + int(self._tracker_spacing_ns) // 2
         wait = self.policy == "nearest"
         while self._pending:
             stamp, values, arrival = self._pending[0]

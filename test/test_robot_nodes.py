@@ -3,6 +3,7 @@
 Tests wait for events (a status, the robot being still), never for fixed times; how fast the
 robot reacts (decision -> motion, stale -> halt, stop -> halt) is measured by bench/robot.py.
 """
+import re
 import subprocess
 import sys
 import threading
@@ -156,6 +157,10 @@ def test_sim_jogs_in_base_and_tool_frame_halts_on_stale_rejects_bad_commands_and
     assert future.result().success, future.result().message
     assert (tmp_path / "scene.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     nodes.assert_alive()
+    # between the jogs (each from a still arm: the loop had slowed to idle_rate) it ran at idle_rate
+    assert nodes.stop("iiwa_sim") == 0
+    idle = re.search(r"(\d+) control periods in .*?, (\d+) of them at idle_rate", nodes.log("iiwa_sim"))
+    assert idle and 0 < int(idle.group(2)) < int(idle.group(1)), nodes.log("iiwa_sim")[-2000:]
 
 
 def test_sim_reports_joint_limit_singularity_and_workspace_halts(nodes, probe):

@@ -39,4 +39,5 @@ class GloveDriver(ReplayDriver):
                 header=header, phase=int(t["phase"]), label=str(t["label"]), gesture_index=int(t["gesture_index"]),
                 completion=float(t["completion"]), subject=str(t["subject"]))))
 
+
 main = node_entry(GloveDriver)

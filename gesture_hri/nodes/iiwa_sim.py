@@ -160,6 +160,9 @@ class IiwaSim(Node):
         self.controller.guard = CollisionGuard(self.model, self.sim, self.collision_parameters(values))
         if values["gui"] and not self.sim.gui:
             self.get_logger().warning("gui requested but no DISPLAY: running headless")
+        if values["idle_rate"] > values["control_rate"]:  # (a change at run time is refused)
+            self.get_logger().warning(f"idle_rate {values['idle_rate']:g} Hz is above control_rate "
+                                      f"{values['control_rate']:g} Hz: the loop stays at control_rate")
         self.apply_node_settings(values)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
@@ -180,10 +183,11 @@ class IiwaSim(Node):
         self._reported = "none"
         self._last_status = (None, "")
         self._last_status_time = 0.0
-        self._next_object_time = -np.inf
+        self._last_object_time = -np.inf  # when the latest object poses were due
         self._last_pose_time = -np.inf
         self._was_moving = False
         self._ticks = 0
+        self._idle_ticks = 0  # of them at idle_rate
         self._last_tick = None
         self.idle = IdleRate()  # when the control loop may run at idle_rate
         self._started = time.monotonic()
@@ -218,8 +222,7 @@ class IiwaSim(Node):
                              f"({values['control_rate']:g} Hz)")
 
     def apply_node_settings(self, values: dict) -> None:
-        self.check_idle_rate(values)
-        self.idle_period = 1.0 / values["idle_rate"]
+        self.idle_period = 1.0 / min(values["idle_rate"], values["control_rate"])  # start-up: see __init__
         self.sim.grasp_distance = float(values["grasp_distance"])
         self.status_period = 1.0 / values["status_rate"]
         self.object_period = 1.0 / values["object_pose_rate"]
@@ -354,11 +357,14 @@ class IiwaSim(Node):
         self.settle_rate(now, moving)
         self._was_moving = moving
         self.publish_status(step.code, step.message)
-        if now >= self._next_object_time:  # due times: the rate holds on average at any loop rate
-            self._next_object_time = max(self._next_object_time + self.object_period, now)
+        since = now - self._last_object_time
+        if since >= self.object_period:  # counted from when they were due: the rate holds on average at a
+            late = min(since - self.object_period, self.object_period)  # loop rate that is no multiple of it
+            self._last_object_time = now - late if np.isfinite(since) else now
             for name, (position, quaternion) in self.sim.object_poses().items():
                 self.object_pubs[name].publish(self.pose_message(stamp, position, quaternion))
         self._ticks += 1
+        self._idle_ticks += self.idle.idle
 
     def publish_arm(self, stamp, step) -> None:
         """The tool pose, and the joint states when someone subscribes (none in the pipeline: no message to build)."""
@@ -396,7 +402,8 @@ class IiwaSim(Node):
     def close(self):
         elapsed = time.monotonic() - self._started
         self.get_logger().info(f"{self._ticks} control periods in {elapsed:.1f} s "
-                               f"({self._ticks / max(elapsed, 1e-9):.1f} Hz); "
+                               f"({self._ticks / max(elapsed, 1e-9):.1f} Hz on average), {self._idle_ticks} of "
+                               f"them at idle_rate; "
                                f"rejected commands: {self.rejections.summary()}; {self.controller.guard.summary()}")
         self.sim.close()
 

@@ -34,4 +34,5 @@ class TrackerDriver(ReplayDriver):
                             orientation=wire.message("geometry_msgs/msg/Quaternion", x=qx, y=qy, z=qz, w=qw))
         self.pub.publish(self.wire.encode(self.wire.new(header=wire.header(stamp_ns, self.frame_id), pose=pose)))
 
+
 main = node_entry(TrackerDriver)

@@ -43,6 +43,11 @@ class Wire:
         self._store = make_typestore()
         self._cls = self._store.types[self.typename]
         self._msgdef = self._store.get_msgdef(self.typename)
+        ours = [name for name, _ in self._msgdef.fields]
+        theirs = list(msg_type.get_fields_and_field_types())
+        if ours != theirs:
+            raise TypeError(f"{self.typename}: the .msg definition the codec read has the fields {ours}, the built "
+                            f"message type {theirs} (msg_defs/ out of date with the installed package?)")
         # rosbags generates a type's code on its first use (~10 ms): pay it here, not on the first live message
         self.encode(self.decode(serialize_message(msg_type())))
 
@@ -74,13 +79,9 @@ def message(type_name: str, **fields):
 def stamp(ns: int):
     """A ``builtin_interfaces/Time`` message object from nanoseconds."""
     ns = int(ns)
-    return _TIME(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return make_typestore().types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def header(stamp_ns: int, frame_id: str):
     """A ``std_msgs/Header`` message object."""
-    return _HEADER(stamp=stamp(stamp_ns), frame_id=frame_id)
-
-
-_TIME = make_typestore().types["builtin_interfaces/msg/Time"]
-_HEADER = make_typestore().types["std_msgs/msg/Header"]
+    return make_typestore().types["std_msgs/msg/Header"](stamp=stamp(stamp_ns), frame_id=frame_id)

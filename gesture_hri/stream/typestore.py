@@ -17,13 +17,26 @@ MSG_PACKAGE = "gesture_hri_msgs"
 _REPO_MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / MSG_PACKAGE / "msg"
 
 
+def _installed_share() -> list[Path]:
+    """The package's share directory as the ament index has it (a ROS install), if it does."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:
+        return []
+    try:
+        return [Path(get_package_share_directory(MSG_PACKAGE)) / "msg"]
+    except (PackageNotFoundError, ValueError, OSError):  # not indexed, or no AMENT_PREFIX_PATH
+        return []
+
+
 def msg_definition_dir() -> Path:
     """Directory holding the ``gesture_hri_msgs`` ``.msg`` files.
 
-    The repository's ``msg_defs/gesture_hri_msgs/msg`` is used when present,
-    else the installed ``<sys.prefix>/share/gesture_hri_msgs/msg``.
+    The repository's ``msg_defs/gesture_hri_msgs/msg`` is used when present, else the
+    installed ``<sys.prefix>/share/gesture_hri_msgs/msg``, else the package's share
+    directory in the ament index (``AMENT_PREFIX_PATH``: a ROS install).
     """
-    candidates = [_REPO_MSG_DIR, Path(sys.prefix) / "share" / MSG_PACKAGE / "msg"]
+    candidates = [_REPO_MSG_DIR, Path(sys.prefix) / "share" / MSG_PACKAGE / "msg", *_installed_share()]
     for candidate in candidates:
         if any(candidate.glob("*.msg")):
             return candidate
