@@ -135,6 +135,39 @@ def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_block
         DynamicBlockClassifier(models, online_weight=1.5)
 
 
+def test_a_block_classified_at_its_pause_ends_with_the_same_scores_without_classifying_again():
+    def stepped(models):
+        dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.5)
+        dg.start(1, 0)
+        for i in range(40):
+            dg.add_frame(i * MS, frame(i))
+        return dg
+
+    reference = stepped(FakeModels()).end(1, length=30)
+    models = FakeModels()
+    dg = stepped(models)
+    dg.pause(1, 25)  # the hand paused, then moved on: another pause, and the end matches the second one
+    dg.pause(1, 30)
+    assert len(models.full) == 2
+    final = dg.end(1, length=30)
+    assert len(models.full) == 2 and dg.counters["classified_ahead"] == 2
+    assert (final.segment_id, final.stamp_ns, final.elapsed_frames, final.final) == \
+        (reference.segment_id, reference.stamp_ns, reference.elapsed_frames, reference.final) == (1, 29 * MS, 30, True)
+    np.testing.assert_array_equal(final.proba, reference.proba)
+    other = stepped(FakeModels())
+    other.pause(1, 25)
+    assert other.end(1, length=30).elapsed_frames == 30 and len(other.models.full) == 2  # no match: classified
+    late = stepped(FakeModels())
+    late.pause(1, 60)  # more frames than it has (they have not arrived): nothing ahead
+    assert late.models.full == [] and late.end(1, length=40).elapsed_frames == 40
+    small = DynamicBlockClassifier(FakeModels(), min_excursion_cm=5.0)
+    small.start(1, 0)
+    for i in range(10):
+        small.add_frame(i * MS, frame(i))  # it never moves
+    small.pause(1, 8)
+    assert small.models.full == [] and small.end(1, 8) is None
+
+
 def test_fuse_final_is_a_normalised_weighted_geometric_mean():
     full, online = np.array([0.7, 0.2, 0.1]), np.array([0.1, 0.0, 0.9])  # a zero is floored, not -inf
     fused = fuse_final(full, online, 0.25)

@@ -5,7 +5,7 @@ import pytest
 from gesture_hri.data.uc2017 import NON_GESTURE
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams
 from gesture_hri.online.decision_stage import DecisionStage
-from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START
+from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START
 
 SG = ("SG1", "SG2", "SG3")
 DG = ("DG1", "DG2", NON_GESTURE)
@@ -156,6 +156,7 @@ def test_invalid_scores_are_dropped_counted_by_cause_and_reported(cause, bad):
 def test_unknown_segment_event_is_dropped_and_restarted_ids_start_over():
     s, notices = stage()
     s.segment_event(9, 1)
+    s.segment_event(DYNAMIC_PAUSE, 1)  # the DG classifier's hint: no decision input, not an error
     assert dict(s.dropped) == {"bad_event": 1}
     for k in (1, 2, 3):
         block(s, k, 1000 * k, final=None)

@@ -97,6 +97,18 @@ def _record():
                      status=[(start, 6), (trigger + 30 * ms, 0)], hand_seq=list(range(190)), expected_frames=200)
 
 
+def test_motion_latency_is_measured_when_the_robot_moves_before_the_monitor_has_the_decision():
+    from dataclasses import replace
+
+    from gesture_hri.pipeline.summary import motion_latencies
+
+    record = _record()  # the robot starts 30 ms after the SG6 decision's triggering frame
+    late = [replace(d, receive_ns=d.receive_ns + 40_000_000) if d.label == "SG6" else d for d in record.decisions]
+    (sg6,) = [e for e in motion_latencies(replace(record, decisions=late)) if e["label"] == "SG6"]
+    assert sg6["decision_s"] == pytest.approx(0.060) and 0.030 < sg6["motion_s"] <= 0.034
+    assert sg6["twist_s"] == pytest.approx(0.025)
+
+
 def test_moving_time_does_not_count_the_still_rate_gap_before_a_motion():
     from gesture_hri.pipeline.summary import moving_seconds
 

@@ -10,8 +10,8 @@ from gesture_hri.online.calibration import calibrate_segmentation, score_segment
 from gesture_hri.online.motion import MotionDetector, MotionThresholds, raw_measures
 from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import read_node_parameters
-from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
-                                             SegmentationParams, Segmenter, segment_frames)
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START,
+                                             STATIC_SAMPLE, SegmentationParams, Segmenter, segment_frames)
 from gesture_hri.ros.graph import REPO
 from gesture_hri.stream.compose import compose, minimum_jerk
 
@@ -85,6 +85,22 @@ def test_one_block_with_events_in_order_and_static_sample_after_it():
     gamma = gamma_from_events(stamps, events)
     assert np.mean(gamma == truth) > 0.93
     assert seg.counters["blocks"] == 1 and seg.counters["static_samples"] == 1
+
+
+def test_a_pause_at_the_first_still_frame_gives_the_blocks_length_before_its_end():
+    for reverse in (False, True):
+        stamps, frames, _ = synthetic_stream(reverse=reverse, move=100)
+        seg, pauses, events = Segmenter(PARAMS), [], []
+        for s, f in zip(stamps, frames):
+            result = seg.process(int(s), f)
+            pauses += [result.pause] if result.pause is not None else []
+            events += [(e, len(pauses)) for e in result.events]
+        (end, pauses_before_end), = [(e, n) for e, n in events if e.event == DYNAMIC_END]
+        last = [p for p in pauses[:pauses_before_end]][-1]
+        assert last.event == DYNAMIC_PAUSE and last.segment_id == end.segment_id
+        assert last.length == end.length and last.start_stamp_ns == end.start_stamp_ns
+        assert end.stamp_ns - last.stamp_ns == (PARAMS.min_static_frames - 1) * MS
+        assert len(pauses) == pauses_before_end  # none once the block ended
 
 
 def test_reversal_inside_a_gesture_does_not_split_it():

@@ -10,7 +10,9 @@ mean over the crops that leave out the block's first ``full_lead_crops`` frames,
 fused with the online model's (final=true,
 stamped like the event; a block that moved less than ``min_excursion_cm`` gets
 a final with no scores and no model name, so the decision node knows its
-outcome at once); on DYNAMIC_ABORT the block is dropped. Logic:
+outcome at once); on DYNAMIC_PAUSE (the block's motion stopped) the block as it would end there is
+classified ahead, and its DYNAMIC_END with that length publishes those scores at once (the same
+numbers); on DYNAMIC_ABORT the block is dropped. Logic:
 :class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`. Bad frames (wrong
 size, NaN glove, stamps out of order or in the future), events of unknown kind and messages that do
 not deserialize are dropped, counted by cause and logged (throttled per cause).
@@ -93,6 +95,8 @@ class DGClassifier(Node):
             if scores is None:  # announce the block's end unscored, so the decision need not wait for it
                 scores = BlockScores(int(msg.segment_id), to_ns(msg.header.stamp), np.zeros(0), int(msg.length), True)
             self.publish(scores, to_ns(msg.header.stamp), self.full_name)
+        elif msg.event == SegmentEvent.DYNAMIC_PAUSE:
+            self.core.pause(msg.segment_id, msg.length)  # classify ahead: the end's scores are then ready
         elif msg.event == SegmentEvent.DYNAMIC_ABORT:
             self.core.abort(msg.segment_id)
             self.get_logger().info(f"block {msg.segment_id} aborted: not classified")

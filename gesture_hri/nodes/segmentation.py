@@ -2,8 +2,10 @@
 
 Subscribes ``/hand/frame`` (HandFrame, sensor QoS); publishes ``/motion/state``
 (MotionState, sensor QoS, one per frame) and ``/segment/events`` (SegmentEvent,
-reliable): DYNAMIC_START / DYNAMIC_END of each dynamic block, STATIC_SAMPLE, and
-DYNAMIC_ABORT when a tracker dropout (NaN channels) interrupts a block. The logic
+reliable): DYNAMIC_START / DYNAMIC_END of each dynamic block, STATIC_SAMPLE,
+DYNAMIC_ABORT when a tracker dropout (NaN channels) interrupts a block, and
+DYNAMIC_PAUSE when an open block's motion stops (the hint that lets dg_classifier
+classify the block before its end is confirmed). The logic
 is :class:`gesture_hri.online.segmentation.Segmenter`; parameters in
 params/segmentation.yaml (fitted by `gesture-hri calibrate`). Malformed frames (wrong
 size, NaN or out-of-range glove channels; NaN tracker channels are a dropout, not an
@@ -84,7 +86,7 @@ class Segmentation(Node):
             state=int(result.state), velocity_ratio=float(measure.velocity_ratio) if measure is not None else math.nan,
             acceleration_ratio=float(measure.acceleration_ratio) if measure is not None else math.nan,
             seq=int(msg.seq))))
-        for event in result.events:
+        for event in result.events + ([result.pause] if result.pause is not None else []):
             out = SegmentEvent()
             out.header.stamp = from_ns(event.stamp_ns)
             out.header.frame_id = msg.header.frame_id

@@ -32,7 +32,7 @@ import numpy as np
 
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE, SG_CLASS_NAMES
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate, ScoreInput
-from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE
+from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START, STATIC_SAMPLE
 
 STATIC_LABELS = SG_CLASS_NAMES
 DYNAMIC_LABELS = DG_CLASS_NAMES + (NON_GESTURE,)
@@ -84,7 +84,7 @@ class DecisionStage:
             if event == DYNAMIC_ABORT:
                 self.rule.abort(segment_id)
                 return self._settle(segment_id)
-        elif event != STATIC_SAMPLE:
+        elif event not in (STATIC_SAMPLE, DYNAMIC_PAUSE):  # (a pause is the DG classifier's hint)
             self.drop("bad_event", f"segment event {event!r} unknown")
         return []
 

@@ -108,6 +108,7 @@ class DynamicBlockClassifier:
         self._state = None
         self._frames: list[tuple[int, np.ndarray]] = []
         self._online: list[np.ndarray] = []  # the online model's scores after each of the block's frames
+        self._ahead: tuple[int, np.ndarray] | None = None  # (length, final scores) classified at a pause
         self._start_ns = 0
         self._stamps = StampGate()
         self.last_drop: str | None = None  # why the latest frame was dropped (None: it was not)
@@ -160,6 +161,16 @@ class DynamicBlockClassifier:
                 scores = self._step(stamp, frame)
         return scores
 
+    def pause(self, segment_id: int, length: int) -> None:
+        """The open block's motion stopped: classify its first ``length`` frames now, so that `end` with the
+        same length (the hand stayed still) has the scores at once. The same numbers as `end` computes."""
+        length = max(int(length), 1)
+        if self.segment_id != int(segment_id) or len(self._frames) < length \
+                or self.excursion_cm < self.min_excursion_cm:
+            return  # not this block, frames missing, or too small so far: `end` decides
+        self._ahead = (length, self._final_scores(length))
+        self.counters["classified_ahead"] = self.counters.get("classified_ahead", 0) + 1
+
     def end(self, segment_id: int, length: int) -> BlockScores | None:
         """Close the block: full-gesture scores of its first ``length`` frames (None if not open)."""
         if self.segment_id != int(segment_id) or not self._frames:
@@ -169,13 +180,18 @@ class DynamicBlockClassifier:
             self.counters["below_excursion"] += 1
             self._close()
             return None
-        frames = self._frames[: max(int(length), 1)]
-        proba = self.models.classify_full(np.stack([f for _, f in frames]), self.lead_crops)
-        if self.online_weight > 0.0:
-            proba = fuse_final(proba, self._online[len(frames) - 1], self.online_weight)
-        scores = BlockScores(int(segment_id), frames[-1][0], proba, len(frames), True)
+        n = min(max(int(length), 1), len(self._frames))
+        proba = self._ahead[1] if self._ahead is not None and self._ahead[0] == n else self._final_scores(n)
+        scores = BlockScores(int(segment_id), self._frames[n - 1][0], proba, n, True)
         self._close()
         return scores
+
+    def _final_scores(self, n: int) -> np.ndarray:
+        """The final scores of the block's first ``n`` frames: the full-gesture model's, fused with the online's."""
+        proba = self.models.classify_full(np.stack([f for _, f in self._frames[:n]]), self.lead_crops)
+        if self.online_weight > 0.0:
+            proba = fuse_final(proba, self._online[n - 1], self.online_weight)
+        return proba
 
     def abort(self, segment_id: int) -> None:
         """Drop the open block without classifying it."""
@@ -196,4 +212,5 @@ class DynamicBlockClassifier:
 
     def _close(self):
         self.segment_id, self._state, self._frames, self._online = None, None, [], []
+        self._ahead = None
         self.excursion_cm = 0.0

@@ -36,7 +36,8 @@ from gesture_hri.online.motion import MotionDetector, MotionMeasure, MotionThres
 
 STATIC, DYNAMIC = 0, 1  # values of MotionState.state
 DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE, DYNAMIC_ABORT = 0, 1, 2, 3  # values of SegmentEvent.event
-EVENT_NAMES = ("DYNAMIC_START", "DYNAMIC_END", "STATIC_SAMPLE", "DYNAMIC_ABORT")
+DYNAMIC_PAUSE = 4  # SegmentEvent.event of FrameResult.pause_length: a hint, not a segment event
+EVENT_NAMES = ("DYNAMIC_START", "DYNAMIC_END", "STATIC_SAMPLE", "DYNAMIC_ABORT", "DYNAMIC_PAUSE")
 
 
 @dataclass(frozen=True)
@@ -114,6 +115,9 @@ class FrameResult:
     state: int  # STATIC or DYNAMIC (the debounced state at stamp_ns)
     measure: MotionMeasure | None  # None when no frame could be measured
     events: list
+    # DYNAMIC_PAUSE at the first still frame of an open block, its length the block's if it ends in this still
+    # run (its DYNAMIC_END comes ``min_static_frames - 1`` frames later unless the hand moves first); else None
+    pause: SegmentEventData | None = None
 
 
 class Segmenter:
@@ -154,9 +158,12 @@ class Segmenter:
         moving = measure.moving
         self._moving_run = self._moving_run + 1 if moving else 0
         self._still_run = 0 if moving else self._still_run + 1
-        events = []
+        events, pause = [], None
         if self.state == DYNAMIC:
             self._block_length += 1
+            if self._still_run == 1:
+                pause = SegmentEventData(DYNAMIC_PAUSE, int(stamp_ns), self.segment_id, self._block_start_ns,
+                                         self._block_length - 1 + self.params.margin_frames)
         elif not self._armed:
             self._moved_disarmed |= moving
             self._armed = self._still_run >= self.params.min_static_frames
@@ -177,7 +184,7 @@ class Segmenter:
             length = self._block_length - m + margin
             events.append(SegmentEventData(DYNAMIC_END, int(stamp_ns), self.segment_id, self._block_start_ns, length))
             events.append(self._static_sample(stamp_ns, length))
-        return FrameResult(centre_ns, self.state, measure, events)
+        return FrameResult(centre_ns, self.state, measure, events, pause if self.state == DYNAMIC else None)
 
     def _static_sample(self, stamp_ns: int, length: int) -> SegmentEventData:
         """The static sample: the first still frames of the current still run (after the margin)."""

@@ -131,28 +131,30 @@ def _percentiles(values_s) -> dict:
 def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
     """Per decision: triggering frame -> decision received, -> first twist, -> first robot motion.
 
-    The robot counts as starting for a decision only if it was still just before
-    the decision arrived and a non-zero twist followed within ``window_s``;
-    otherwise the motion fields are None (stop, gripper, unmapped gestures, or a
-    robot already moving).
+    The robot counts as starting for a decision only if it was still when the
+    triggering frame was published and a non-zero twist followed within ``window_s``
+    of the decision; otherwise the motion fields are None (stop, gripper, unmapped
+    gestures, or a robot already moving). (From the triggering frame, not from the
+    monitor's receipt of the decision: the task manager and the robot may act on a
+    decision before the monitor has it.)
     """
     twists = np.asarray([t for t in record.twists if np.any(np.asarray(t[2:]) != 0.0)], dtype=float).reshape(-1, 8)
     stamps, moving = tool_motion(record)
     out = []
     window = int(window_s * 1e9)
-    received = [d.receive_ns for d in record.decisions]
+    triggers = [record.publish_time_ns(d.stamp_ns) for d in record.decisions]
     for k, d in enumerate(record.decisions):
-        trigger = record.publish_time_ns(d.stamp_ns)
+        trigger = triggers[k]
         entry = {"label": d.label, "early": d.early, "trigger_ns": trigger,
                  "decision_s": (d.receive_ns - trigger) * 1e-9, "twist_s": None, "motion_s": None}
-        # a twist or motion belongs to the latest decision before it
-        until = min([d.receive_ns + window] + [r for r in received[k + 1:] if r > d.receive_ns])
-        after = twists[(twists[:, 0] >= d.receive_ns - 1e6) & (twists[:, 0] <= until)]
-        before = np.flatnonzero(stamps < d.receive_ns)
+        # a twist or motion belongs to the latest decision triggered before it
+        until = min([d.receive_ns + window] + [t for t in triggers[k + 1:] if t > trigger])
+        after = twists[(twists[:, 0] >= trigger) & (twists[:, 0] <= until)]
+        before = np.flatnonzero(stamps < trigger)
         still = len(before) == 0 or not moving[before[-1]]
         if len(after) and still:
             entry["twist_s"] = (after[0, 0] - trigger) * 1e-9
-            started = stamps[(stamps >= d.receive_ns) & moving]
+            started = stamps[(stamps >= trigger) & moving]
             if len(started) and started[0] <= until:
                 entry["motion_s"] = (started[0] - trigger) * 1e-9
         out.append(entry)
