@@ -75,7 +75,8 @@ def test_nodes_command_prints_one_command_line_per_node_with_models_and_override
 
 
 def _record():
-    """2 s replay from t = 10 s: a static SG6 then a dynamic DG1; the robot starts 30 ms after the SG6 decision."""
+    """2 s replay from t = 10 s: a static SG6 then a dynamic DG1; the robot starts 30 ms after the SG6 decision's
+    triggering frame (10 ms after the monitor has the decision)."""
     start = 10_000_000_000
     ms = 1_000_000
     stamps = [start + k * 10 * ms for k in range(200)]
@@ -107,6 +108,10 @@ def test_motion_latency_is_measured_when_the_robot_moves_before_the_monitor_has_
     (sg6,) = [e for e in motion_latencies(replace(record, decisions=late)) if e["label"] == "SG6"]
     assert sg6["decision_s"] == pytest.approx(0.060) and 0.030 < sg6["motion_s"] <= 0.034
     assert sg6["twist_s"] == pytest.approx(0.025)
+    # a static gesture decided after the end-pose dwell shares the DG's trigger: the DG's motion is not its own
+    dwelled = DecisionRecord(late[1].receive_ns + 1_500_000_000, late[1].stamp_ns, "SG7", 0, 0.9, False, 1, 1)
+    entries = motion_latencies(replace(record, decisions=late[:2] + [dwelled] + late[2:]))
+    assert [e["label"] for e in entries if e["motion_s"] is not None] == ["SG6"]
 
 
 def test_moving_time_does_not_count_the_still_rate_gap_before_a_motion():

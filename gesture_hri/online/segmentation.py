@@ -36,7 +36,7 @@ from gesture_hri.online.motion import MotionDetector, MotionMeasure, MotionThres
 
 STATIC, DYNAMIC = 0, 1  # values of MotionState.state
 DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE, DYNAMIC_ABORT = 0, 1, 2, 3  # values of SegmentEvent.event
-DYNAMIC_PAUSE = 4  # SegmentEvent.event of FrameResult.pause_length: a hint, not a segment event
+DYNAMIC_PAUSE = 4  # SegmentEvent.event of FrameResult.pause: a hint, not one of FrameResult.events
 EVENT_NAMES = ("DYNAMIC_START", "DYNAMIC_END", "STATIC_SAMPLE", "DYNAMIC_ABORT", "DYNAMIC_PAUSE")
 
 

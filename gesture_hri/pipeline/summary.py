@@ -26,6 +26,8 @@ from gesture_hri.stream.compose import DYNAMIC, STATIC, GestureEvent
 MOTION_EPS_M = 1e-7
 """m: a tool-pose sample that moved more than this from the previous one (or turned MOTION_EPS_RAD) is motion."""
 MOTION_EPS_RAD = 1e-6
+MONITOR_LAG_S = 0.05
+"""s: how much earlier than the run monitor the task manager and the robot may act on a decision."""
 
 
 @dataclass
@@ -131,30 +133,32 @@ def _percentiles(values_s) -> dict:
 def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
     """Per decision: triggering frame -> decision received, -> first twist, -> first robot motion.
 
-    The robot counts as starting for a decision only if it was still when the
-    triggering frame was published and a non-zero twist followed within ``window_s``
-    of the decision; otherwise the motion fields are None (stop, gripper, unmapped
-    gestures, or a robot already moving). (From the triggering frame, not from the
-    monitor's receipt of the decision: the task manager and the robot may act on a
-    decision before the monitor has it.)
+    A decision's robot response is looked for from ``MONITOR_LAG_S`` before the
+    monitor received it (the task manager and the robot may act on it before the
+    monitor has it), not before its triggering frame, until ``window_s`` after it or
+    the next decision's start. The robot counts as starting for a decision only if
+    it was still then and a non-zero twist followed; otherwise the motion fields are
+    None (stop, gripper, unmapped gestures, or a robot already moving).
     """
     twists = np.asarray([t for t in record.twists if np.any(np.asarray(t[2:]) != 0.0)], dtype=float).reshape(-1, 8)
     stamps, moving = tool_motion(record)
     out = []
-    window = int(window_s * 1e9)
+    window, lag = int(window_s * 1e9), int(MONITOR_LAG_S * 1e9)
     triggers = [record.publish_time_ns(d.stamp_ns) for d in record.decisions]
+    # (a static gesture decided after the end-pose dwell shares its DG's trigger: it starts at its own receipt)
+    starts = [max(t, d.receive_ns - lag) for t, d in zip(triggers, record.decisions)]
     for k, d in enumerate(record.decisions):
-        trigger = triggers[k]
+        trigger, start = triggers[k], starts[k]
         entry = {"label": d.label, "early": d.early, "trigger_ns": trigger,
                  "decision_s": (d.receive_ns - trigger) * 1e-9, "twist_s": None, "motion_s": None}
-        # a twist or motion belongs to the latest decision triggered before it
-        until = min([d.receive_ns + window] + [t for t in triggers[k + 1:] if t > trigger])
-        after = twists[(twists[:, 0] >= trigger) & (twists[:, 0] <= until)]
-        before = np.flatnonzero(stamps < trigger)
+        # a twist or motion belongs to the decision that started latest before it
+        until = min([d.receive_ns + window] + [s for j, s in enumerate(starts) if j != k and s > start])
+        after = twists[(twists[:, 0] >= start) & (twists[:, 0] <= until)]
+        before = np.flatnonzero(stamps < start)
         still = len(before) == 0 or not moving[before[-1]]
         if len(after) and still:
             entry["twist_s"] = (after[0, 0] - trigger) * 1e-9
-            started = stamps[(stamps >= trigger) & moving]
+            started = stamps[(stamps >= start) & moving]
             if len(started) and started[0] <= until:
                 entry["motion_s"] = (started[0] - trigger) * 1e-9
         out.append(entry)
