@@ -150,7 +150,7 @@ def test_a_block_classified_at_its_pause_ends_with_the_same_scores_without_class
     dg.pause(1, 30)
     assert len(models.full) == 2
     final = dg.end(1, length=30)
-    assert len(models.full) == 2 and dg.counters["classified_ahead"] == 2
+    assert len(models.full) == 2 and dg.counters["classified_ahead"] == 2 and dg.counters["ahead_used"] == 1
     assert (final.segment_id, final.stamp_ns, final.elapsed_frames, final.final) == \
         (reference.segment_id, reference.stamp_ns, reference.elapsed_frames, reference.final) == (1, 29 * MS, 30, True)
     np.testing.assert_array_equal(final.proba, reference.proba)

@@ -181,7 +181,11 @@ class DynamicBlockClassifier:
             self._close()
             return None
         n = min(max(int(length), 1), len(self._frames))
-        proba = self._ahead[1] if self._ahead is not None and self._ahead[0] == n else self._final_scores(n)
+        if self._ahead is not None and self._ahead[0] == n:
+            proba = self._ahead[1]
+            self.counters["ahead_used"] = self.counters.get("ahead_used", 0) + 1
+        else:
+            proba = self._final_scores(n)
         scores = BlockScores(int(segment_id), self._frames[n - 1][0], proba, n, True)
         self._close()
         return scores
