@@ -97,8 +97,9 @@ class NearestFrameFusion:
         self._seq = 0
         self._period_ns = {"glove": 1e9 / glove_rate_hz, "tracker": 1e9 / tracker_rate_hz}
         self._last_stamp: dict[str, int] = {}  # newest admitted stamp per stream
-        # the tracker's spacing a next frame is taken to keep at least: the nominal bound, or less if seen less
-        self._tracker_spacing_ns = self.MIN_SPACING_FRACTION * self._period_ns["tracker"]
+        # the tracker's spacing a next frame is taken to keep at least: the assumed bound, or less if seen less
+        self._assumed_spacing_ns = self.MIN_SPACING_FRACTION * self._period_ns["tracker"]
+        self._tracker_spacing_ns = self._assumed_spacing_ns
         self._rejected_since: Counter[str] = Counter()  # per stream: frames dropped since its last admitted one
         self.missing: Counter[str] = Counter()  # frames missing by stamp gaps, per stream
         self.last_gap: tuple[str, int, int] | None = None  # (stream, frames missing, gap ns) of the latest gap
@@ -155,7 +156,7 @@ class NearestFrameFusion:
             if stream == "tracker":  # the buffered frames (and their spacing) belong to the old time line
                 self._tracker_stamps.clear()
                 self._tracker_values.clear()
-                self._tracker_spacing_ns = self.MIN_SPACING_FRACTION * self._period_ns["tracker"]
+                self._tracker_spacing_ns = self._assumed_spacing_ns
         elif verdict != ADMITTED:
             self.reject(f"{stream}_{verdict}")
             return False

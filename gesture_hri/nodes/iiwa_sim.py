@@ -160,9 +160,10 @@ class IiwaSim(Node):
         self.controller.guard = CollisionGuard(self.model, self.sim, self.collision_parameters(values))
         if values["gui"] and not self.sim.gui:
             self.get_logger().warning("gui requested but no DISPLAY: running headless")
-        if values["idle_rate"] > values["control_rate"]:  # (a change at run time is refused)
-            self.get_logger().warning(f"idle_rate {values['idle_rate']:g} Hz is above control_rate "
-                                      f"{values['control_rate']:g} Hz: the loop stays at control_rate")
+        try:  # (a change at run time is refused)
+            self.check_idle_rate(values)
+        except ValueError as exc:
+            self.get_logger().warning(f"{exc}: the loop stays at control_rate")
         self.apply_node_settings(values)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)

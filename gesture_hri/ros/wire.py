@@ -6,8 +6,9 @@ states, per-frame scores) that conversion costs more than the node's own work. T
 per-frame topics are therefore taken and sent serialized (``raw=True``
 subscriptions; ``Publisher.publish(bytes)``) and (de)serialized with the rosbags
 typestore's generated CDR code (:mod:`gesture_hri.stream.typestore`, the same
-types the bags use), several times faster. Byte-compatible with rclpy's
-serializer (``test/test_wire.py``).
+types the bags use), several times faster. Compatible with rclpy's serializer both
+ways (``test/test_wire.py``; byte for byte up to the alignment padding, which rclpy
+leaves uninitialised).
 
 A decoded message is a rosbags dataclass with the ROS field names (``msg.header.stamp.sec``);
 its primitive arrays are read-only numpy views of the received bytes: copy one before
@@ -16,6 +17,7 @@ changing it. A message that does not deserialize (truncated, wrong size) raises
 """
 from __future__ import annotations
 
+import functools
 import struct
 
 from rclpy.serialization import serialize_message
@@ -71,17 +73,22 @@ class Wire:
         return self._cls(**fields)
 
 
+@functools.lru_cache(maxsize=None)
+def _message_class(type_name: str):
+    return make_typestore().types[type_name]
+
+
 def message(type_name: str, **fields):
     """A rosbags message object of any registered type, e.g. ``message('std_msgs/msg/Header', ...)``."""
-    return make_typestore().types[type_name](**fields)
+    return _message_class(type_name)(**fields)
 
 
 def stamp(ns: int):
     """A ``builtin_interfaces/Time`` message object from nanoseconds."""
     ns = int(ns)
-    return make_typestore().types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return message("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def header(stamp_ns: int, frame_id: str):
     """A ``std_msgs/Header`` message object."""
-    return make_typestore().types["std_msgs/msg/Header"](stamp=stamp(stamp_ns), frame_id=frame_id)
+    return message("std_msgs/msg/Header", stamp=stamp(stamp_ns), frame_id=frame_id)
