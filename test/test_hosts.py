@@ -150,7 +150,9 @@ def test_run_hosts_without_root_says_so_and_changes_nothing(tmp_path, who):
     assert "not started" in result.stderr
     assert ("need root" if who == "nobody" else "could not build the hosts") in result.stderr
     assert not (tmp_path / "run").exists()
-    assert set(netns.existing_namespaces()) <= before, "the script left a namespace behind"
+    # New namespaces of a live owner belong to a run beside this one (CI runs its two parts at once).
+    left = set(netns.existing_namespaces()) - before
+    assert not netns.stale_tags(left), f"the script left a namespace behind: {sorted(left)}"
 
 
 # ---- the whole graph across hosts ----
