@@ -5,7 +5,7 @@ import pytest
 from gesture_hri.data.uc2017 import NON_GESTURE
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams
 from gesture_hri.online.decision_stage import DecisionStage
-from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START
+from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START, STATIC_SAMPLE
 
 SG = ("SG1", "SG2", "SG3")
 DG = ("DG1", "DG2", NON_GESTURE)
@@ -120,6 +120,40 @@ def test_a_block_too_small_to_score_costs_no_dwell():
     off, _ = stage(end_pose_dwell_s=0.0)  # dwell off: decided at once after any block
     assert block(off, 1, 0, final=[0.5, 0.3, 0.2]) == []
     assert labels(off.scores(STATIC, 1, SG1, SG, 800 * MS)) == ["SG1"]
+
+
+def test_a_new_hand_shape_after_a_classified_block_needs_no_dwell():
+    s, _ = stage(new_pose_change=20.0)
+    assert block(s, 1, 0, final=[0.5, 0.3, 0.2]) == []  # rejected
+    s.segment_event(STATIC_SAMPLE, 1, pose_change=25.0)  # the hand changed shape as it came to rest
+    d = s.scores(STATIC, 1, SG1, SG, 800 * MS)
+    assert labels(d) == ["SG1"] and d[0].stamp_ns == 800 * MS
+    for k, change in ((2, 19.9), (4, float("nan"))):  # the shape the movement was made in (or unknown): dwell
+        assert block(s, k, 1000 * k, final=[0.7, 0.2, 0.1]) != []
+        s.segment_event(STATIC_SAMPLE, k, pose_change=change)
+        assert s.scores(STATIC, k, SG1, SG, (1000 * k + 800) * MS) == [] and s.pending == 1
+        s.segment_event(DYNAMIC_START, k + 1)  # the hand moved on: dropped
+        assert s.pending == 0
+    # Scores that come before their event wait out the dwell until the event says it is a new pose.
+    s2, _ = stage()
+    block(s2, 1, 0, final=[0.5, 0.3, 0.2])
+    assert s2.scores(STATIC, 1, SG1, SG, 800 * MS) == [] and s2.pending == 1
+    assert labels(s2.segment_event(STATIC_SAMPLE, 1, pose_change=60.0)) == ["SG1"] and s2.pending == 0
+    # A settle wait that times out: a new pose is decided at once, the block's outcome does not matter.
+    s3, _ = stage()
+    s3.segment_event(DYNAMIC_START, 1)
+    s3.segment_event(DYNAMIC_END, 1)
+    s3.segment_event(STATIC_SAMPLE, 1, pose_change=60.0)
+    assert s3.scores(STATIC, 1, SG1, SG, 800 * MS, now=5.0) == []
+    assert labels(s3.expire(5.3)) == ["SG1"]
+    # 256 (above any glove change): the dwell always applies.
+    never, _ = stage(new_pose_change=256.0)
+    block(never, 1, 0, final=[0.5, 0.3, 0.2])
+    never.segment_event(STATIC_SAMPLE, 1, pose_change=255.0)
+    assert never.scores(STATIC, 1, SG1, SG, 800 * MS) == [] and never.pending == 1
+    for bad in (-1.0, 300.0):
+        with pytest.raises(ValueError, match="new_pose_change"):
+            DecisionParams(new_pose_change=bad)
 
 
 BAD = [

@@ -87,6 +87,24 @@ def test_one_block_with_events_in_order_and_static_sample_after_it():
     assert seg.counters["blocks"] == 1 and seg.counters["static_samples"] == 1
 
 
+def test_static_sample_pose_change_is_the_glove_change_before_it():
+    stamps, frames, _ = synthetic_stream(move=80)
+    for change in (0.0, 30.0):
+        shaped = frames.copy()
+        # the hand closes by ``change`` on one sensor over the last 20 frames of the movement (frames 160-179)
+        shaped[160:, 9] += change * np.clip((np.arange(len(frames) - 160) + 1) / 20, 0, 1)
+        _, events = run_online(stamps, shaped)
+        (end,) = [e for e in events if e.event == DYNAMIC_END]
+        (sample,) = [e for e in events if e.event == STATIC_SAMPLE]
+        first = int(end.start_stamp_ns // MS) + end.length  # the sample's frame: the first after the block
+        np.testing.assert_array_equal(sample.frame, shaped[first])
+        before = shaped[first - PARAMS.pose_change_frames, 6:]
+        assert sample.pose_change == pytest.approx(np.max(np.abs(sample.frame[6:] - before)))
+        assert (sample.pose_change > change - 5.0) if change else sample.pose_change < 5.0  # 1-unit noise
+    with pytest.raises(ValueError, match="pose_change_frames"):
+        SegmentationParams(pose_change_frames=0)
+
+
 def test_a_pause_at_the_first_still_frame_gives_the_blocks_length_before_its_end():
     for reverse in (False, True):
         stamps, frames, _ = synthetic_stream(reverse=reverse, move=100)

@@ -27,7 +27,7 @@ def register(subparsers):
                    help="parameter file to write (default: params/segmentation.yaml, or params/decision.yaml)")
     d = p.add_argument_group("decision thresholds (--decision)")
     d.add_argument("--decision", action="store_true",
-                   help="fit tau_static, tau_dynamic, tau_early, early_frames, min_early_frames instead")
+                   help="fit tau_static, new_pose_change, tau_dynamic, tau_early, early_frames, min_early_frames instead")
     d.add_argument("--models", default="models", help="deployed models (gesture-hri train); the static model is "
                                                       "refitted per stream without that stream's subjects")
     d.add_argument("--dg-subjects", nargs="+", type=int, default=[101, 102, 103, 104],
@@ -128,7 +128,8 @@ def run_decision(args) -> int:
               "keeps an online score >= tau_early for early_frames consecutive frames, at least\n"
               "min_early_frames into the block; the non-gesture class NG is never accepted. At most one\n"
               "decision per segment; the static sample right after a classified dynamic block, accepted or\n"
-              "rejected (perhaps only its end pose), only after end_pose_dwell_s still.\n"
+              "rejected (perhaps only its end pose), only after end_pose_dwell_s still, unless the hand\n"
+              "changed shape by new_pose_change (raw glove units) as it came to rest (a new pose).\n"
               f"Written by `gesture-hri calibrate --decision` (grid search, early commits >= "
               f"{100 * args.min_early_precision:.0f} % correct) for the models of {args.models} (DG final scores with "
               f"final_online_weight {online_weight:g}, full_lead_crops {list(block['lead_crops'])}), static model\n"

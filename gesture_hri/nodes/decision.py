@@ -11,7 +11,7 @@ offline pipeline runs): the settle wait for a block's outcome, the end-pose dwel
 after a classified dynamic block, the check of every incoming message (invalid
 ones are dropped, counted by cause and logged throttled by cause). Its
 thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames,
-early_commit, end_pose_dwell_s) can be changed at run time (`gesture-hri param
+early_commit, end_pose_dwell_s, new_pose_change) can be changed at run time (`gesture-hri param
 set decision tau_static 0.9`); invalid values are refused with the reason.
 """
 import time
@@ -39,7 +39,11 @@ DESCRIPTIONS = {
     "early_commit": "allow early commits of dynamic gestures",
     "end_pose_dwell_s": "s the hand must stay still before the static sample after a classified dynamic block "
                         "(accepted or rejected) is decided (0: at once)",
+    "new_pose_change": "raw glove units: a static sample whose hand changed shape by this much as it came to rest "
+                       "(largest sensor, the segmentation's pose_change) is a new pose and needs no end-pose dwell "
+                       "(256: never)",
 }
+RANGES = {"end_pose_dwell_s": (0.0, 10.0), "new_pose_change": (0.0, 256.0)}  # as DecisionParams checks them
 
 
 class Decision(Node):
@@ -48,7 +52,7 @@ class Decision(Node):
         defaults = DecisionParams().as_dict()
         values = {}
         for name, default in defaults.items():
-            range_ = (0.0, 1.0) if name.startswith("tau_") else None
+            range_ = (0.0, 1.0) if name.startswith("tau_") else RANGES.get(name)
             values[name] = declare(self, name, default, DESCRIPTIONS[name], range_=range_)
         settle_timeout = declare(self, "settle_timeout", 0.3,
                                  "s a static sample waits for the outcome of the block it ends", read_only=True,
@@ -91,7 +95,7 @@ class Decision(Node):
         self._loggers[cause].warning(message, throttle_duration_sec=LOG_THROTTLE_S)
 
     def on_event(self, msg: SegmentEvent):
-        self.publish(self.stage.segment_event(msg.event, msg.segment_id))
+        self.publish(self.stage.segment_event(msg.event, msg.segment_id, msg.pose_change))
 
     def on_static(self, msg: GestureScores):
         self.on_scores(msg, GestureScores.STATIC)

@@ -40,6 +40,8 @@ DESCRIPTIONS = {
     "margin_frames": "still frames added to each side of a block",
     "static_sample_frames": "frames averaged into the static sample (1 = the paper's first static frame)",
     "max_invalid_frames": "consecutive frames without tracker data skipped before an open block is aborted",
+    "pose_change_frames": "frames before the static sample whose glove it is compared with (its pose_change: a "
+                          "new hand shape needs no end-pose dwell in the decision)",
 }
 
 
@@ -96,6 +98,7 @@ class Segmentation(Node):
             out.length = int(event.length)
             if event.frame is not None:
                 out.frame = event.frame.tolist()
+            out.pose_change = float(event.pose_change)
             self.event_pub.publish(out)
             if event.event == SegmentEvent.DYNAMIC_ABORT:
                 self.get_logger().warning(

@@ -22,7 +22,11 @@
   passes ``held_s``). A user who pauses briefly after a dynamic gesture and moves
   on gets no spurious static gesture; one who goes straight to a static gesture
   and holds it gets it, ``end_pose_dwell_s`` later. A block too small to be
-  scored (`block_unscored`: a slight adjustment) is no gesture and costs no dwell.
+  scored (`block_unscored`: a slight adjustment) is no gesture and costs no dwell,
+  nor does a sample whose hand changed shape as it came to rest (its
+  ``pose_change`` from the segmentation >= ``new_pose_change``, `static_sample`):
+  that is a new pose, not the one the movement was made in (a transition into a
+  static gesture, which the classifier may have taken for a dynamic one).
 
 The waiting itself (the settle wait for a block's outcome, the dwell on the
 stream's clock) is `gesture_hri.online.decision_stage.DecisionStage`.
@@ -53,6 +57,7 @@ class DecisionParams:
     min_early_frames: int = 10
     early_commit: bool = True
     end_pose_dwell_s: float = 1.5
+    new_pose_change: float = 40.0
 
     def __post_init__(self):
         for name in ("tau_static", "tau_dynamic", "tau_early"):
@@ -61,6 +66,9 @@ class DecisionParams:
                 raise ValueError(f"{name} must be in [0, 1], got {value!r}")
         if not 0.0 <= self.end_pose_dwell_s <= 10.0:
             raise ValueError(f"end_pose_dwell_s must be in [0, 10] s, got {self.end_pose_dwell_s!r}")
+        if not 0.0 <= self.new_pose_change <= 256.0:
+            raise ValueError(f"new_pose_change must be in [0, 256] raw glove units (256: never), "
+                             f"got {self.new_pose_change!r}")
         if self.early_frames < 1 or self.min_early_frames < 1:
             raise ValueError("early_frames and min_early_frames must be >= 1")
 
@@ -138,11 +146,23 @@ class DecisionRule:
         self.params = params or DecisionParams()
         self._decided: set[tuple[int, int]] = set()
         self._classified: set[int] = set()  # blocks the dynamic classifier classified (accepted or rejected)
+        self._new_pose: set[int] = set()  # segments whose static sample is a new hand shape (no dwell)
         self._streak: dict[int, tuple[int, int]] = {}  # segment -> (class index, consecutive frames)
 
     def needs_dwell(self, segment_id: int) -> bool:
         """Whether the static sample of ``segment_id`` follows a classified block (wait out the dwell before deciding)."""
-        return int(segment_id) in self._classified and self.params.end_pose_dwell_s > 0
+        segment_id = int(segment_id)
+        return (segment_id in self._classified and segment_id not in self._new_pose
+                and self.params.end_pose_dwell_s > 0)
+
+    def static_sample(self, segment_id: int, pose_change: float) -> None:
+        """The segmentation's static sample of ``segment_id`` came with ``pose_change`` (see the module docstring)."""
+        if pose_change >= self.params.new_pose_change:  # (NaN: not a new pose)
+            self._new_pose.add(int(segment_id))
+
+    def new_pose(self, segment_id: int) -> bool:
+        """Whether the static sample of ``segment_id`` is a new hand shape (`static_sample`)."""
+        return int(segment_id) in self._new_pose
 
     def static_scores(self, segment_id: int, proba, class_names, stamp_ns: int, motion_static: bool,
                       held_s: float = float("inf")) -> Decision | None:
@@ -211,6 +231,7 @@ class DecisionRule:
         """Forget every segment (the segmentation restarted and reuses ids)."""
         self._decided.clear()
         self._classified.clear()
+        self._new_pose.clear()
         self._streak.clear()
 
     def abort(self, segment_id: int) -> None:

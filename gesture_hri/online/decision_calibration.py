@@ -1,4 +1,5 @@
-"""Calibration of the decision thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames).
+"""Calibration of the decision thresholds (tau_static, new_pose_change, tau_dynamic, tau_early, early_frames,
+min_early_frames).
 
 The decision rule does not feed back into segmentation or classification, so the
 inputs of the decision stage on a stream (`PipelineRun.trace`: segment events,
@@ -26,7 +27,8 @@ from gesture_hri.online.decision_stage import DecisionStage
 from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 
-STATIC_GRID = {"tau_static": tuple(round(0.2 + 0.05 * i, 2) for i in range(16))}  # 0.2 .. 0.95
+STATIC_GRID = {"tau_static": tuple(round(0.2 + 0.05 * i, 2) for i in range(16)),  # 0.2 .. 0.95
+               "new_pose_change": (15.0, 20.0, 25.0, 30.0, 40.0, 60.0, 256.0)}  # 256: always the dwell
 DYNAMIC_GRID = {
     "tau_dynamic": (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9),
     "tau_early": (0.8, 0.9, 0.95, 0.98, 0.99, 0.995),
@@ -90,7 +92,7 @@ def replay_decisions(record: ScoreRecord, params: DecisionParams, kinds=(STATIC,
         if item[0] == "score":
             decisions += stage.apply(item[1])
         elif item[0] == "event":
-            decisions += stage.segment_event(item[1], item[2])
+            decisions += stage.segment_event(*item[1:])
         else:
             decisions += stage.tick(item[1])
     return [d for d in decisions if d.kind in kinds]

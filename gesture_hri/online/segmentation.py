@@ -14,7 +14,11 @@ blocks:
   slow start and end of a movement (minimum-jerk-like) stay below any useful
   threshold, yet belong to it;
 - the static sample is the first still frame after a block and its margin (the
-  paper's X^S = S_i+k), or the mean of the first ``static_sample_frames`` of them.
+  paper's X^S = S_i+k), or the mean of the first ``static_sample_frames`` of them;
+  its ``pose_change`` is the largest glove-sensor change (raw units) from the frame
+  ``pose_change_frames`` before it: a hand that changed shape as it came to rest
+  holds a new pose, not the one its movement was made in (the decision's end-pose
+  dwell, `gesture_hri.online.decision`).
 
 A frame without valid motion information (NaN channels: a tracker dropout) is
 skipped; more than ``max_invalid_frames`` in a row abort an open block
@@ -52,10 +56,13 @@ class SegmentationParams:
     margin_frames: int = 0
     static_sample_frames: int = 1
     max_invalid_frames: int = 3
+    pose_change_frames: int = 30
 
     def __post_init__(self):
         if self.min_dynamic_frames < 1 or self.min_static_frames < 1:
             raise ValueError("min_dynamic_frames and min_static_frames must be >= 1")
+        if not 1 <= self.pose_change_frames <= 500:
+            raise ValueError(f"pose_change_frames must be in 1..500, got {self.pose_change_frames}")
         if self.max_invalid_frames < 0:
             raise ValueError(f"max_invalid_frames must be >= 0, got {self.max_invalid_frames}")
         if not 0 <= 2 * self.margin_frames < self.min_static_frames:
@@ -86,7 +93,8 @@ class SegmentationParams:
         out = self.thresholds.as_dict()
         out.update(window=self.window, frame_rate_hz=self.frame_rate_hz, min_dynamic_frames=self.min_dynamic_frames,
                    min_static_frames=self.min_static_frames, margin_frames=self.margin_frames,
-                   static_sample_frames=self.static_sample_frames, max_invalid_frames=self.max_invalid_frames)
+                   static_sample_frames=self.static_sample_frames, max_invalid_frames=self.max_invalid_frames,
+                   pose_change_frames=self.pose_change_frames)
         return out
 
 
@@ -100,6 +108,7 @@ class SegmentEventData:
     start_stamp_ns: int  # the block's first frame
     length: int  # frames in the block (so far)
     frame: np.ndarray | None = None  # STATIC_SAMPLE: the static sample (28,)
+    pose_change: float = 0.0  # STATIC_SAMPLE: largest glove change from pose_change_frames before the sample
 
 
 @dataclass(frozen=True)
@@ -131,6 +140,8 @@ class Segmenter:
         self._incoming: deque[tuple[int, np.ndarray]] = deque(maxlen=self.delay + 1)
         self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=max(p.min_dynamic_frames + p.margin_frames,
                                                                              p.min_static_frames))
+        # glove channels of the measured frames back to pose_change_frames before the static sample's first frame
+        self._gloves: deque[np.ndarray] = deque(maxlen=p.pose_change_frames + p.min_static_frames)
         self.state = STATIC
         self._moving_run = 0
         self._still_run = 0
@@ -155,6 +166,7 @@ class Segmenter:
             return FrameResult(0, self.state, None, [])
         centre_ns, centre = self._incoming[0]
         self._recent.append((centre_ns, centre))
+        self._gloves.append(centre[channels.GLOVE])
         moving = measure.moving
         self._moving_run = self._moving_run + 1 if moving else 0
         self._still_run = 0 if moving else self._still_run + 1
@@ -190,9 +202,12 @@ class Segmenter:
         """The static sample: the first still frames of the current still run (after the margin)."""
         first = -self.params.min_static_frames + self.params.margin_frames
         still = [f for _, f in list(self._recent)[first:][: self.params.static_sample_frames]]
+        sample = np.mean(still, axis=0)
+        # the frame pose_change_frames before the sample's first (the oldest kept, after a reset)
+        before = self._gloves[max(len(self._gloves) + first - self.params.pose_change_frames, 0)]
         self.counters["static_samples"] += 1
         return SegmentEventData(STATIC_SAMPLE, int(stamp_ns), self.segment_id, self._block_start_ns, length,
-                                np.mean(still, axis=0))
+                                sample, float(np.max(np.abs(sample[channels.GLOVE] - before))))
 
     def _invalid(self, stamp_ns: int) -> list:
         self.counters["invalid_frames"] += 1
@@ -204,6 +219,7 @@ class Segmenter:
         self.detector.reset()
         self._incoming.clear()
         self._recent.clear()
+        self._gloves.clear()
         self._moving_run = self._still_run = 0
         self._armed, self._moved_disarmed = False, False
         if self.state != DYNAMIC:

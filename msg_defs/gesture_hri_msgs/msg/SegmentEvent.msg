@@ -20,3 +20,7 @@ builtin_interfaces/Time start_stamp
 uint32 length
 # For STATIC_SAMPLE: the 28-channel frame that is the static sample.
 float64[] frame
+# For STATIC_SAMPLE: the largest glove-sensor change (raw units) from the frame
+# pose_change_frames before the sample to the sample: a hand that changed shape
+# as it came to rest holds a new pose, not the one its movement was made in.
+float32 pose_change
