@@ -6,8 +6,8 @@
 # score >= tau_early for early_frames consecutive frames, at least min_early_frames into the
 # block; the non-gesture class NG is never accepted. At most one decision per segment; the
 # static sample right after a classified dynamic block, accepted or rejected (perhaps only its
-# end pose), only after end_pose_dwell_s still, unless the hand changed shape by new_pose_change
-# (raw glove units) as it came to rest (a new pose).
+# end pose), only after end_pose_dwell_s still - after a rejected block at once if the hand
+# changed shape by new_pose_change (raw glove units) as it came to rest (a new pose).
 # Written by `gesture-hri calibrate --decision --subjects 1 2 3 4 --seeds 10 11 12 13 14
 # --online-weight 0.5` (grid search, early commits >= 95 % correct) for models trained as
 # `gesture-hri train --exclude-subjects 5 6 7` (segmented streams, NG class, 12 synthetic DG
@@ -19,13 +19,15 @@
 # default (seed 14, subjects [1, 2], DG subjects [101, 102], 94 s). DG subjects: the composer's
 # synthetic set (seed 1), unseen by the DG models (seed 0).
 # Event F1 on these streams 0.834 (precision 0.894, recall 0.781), 15 early commits, 100 % correct
-# (2026-12-17; the models of 6 DG performers x 22 before: F1 0.837 with early_frames 20).
+# (2026-12-17, before new_pose_change; the models of 6 DG performers x 22 before: F1 0.837 with
+# early_frames 20).
 # Re-run after retraining the models: the scores' scale depends on the model.
-# new_pose_change (added 2026-12-17, same calibration streams, models retrained the same way):
-# event F1 0.844 / 0.859 / 0.866 / 0.866 / 0.863 / 0.862 for 256 (always the dwell) / 10 / 15 /
-# 20 / 25 / 40 at the thresholds below; 20, the plateau's upper end, set by hand. (A full re-run
-# on those models picks tau_dynamic 0.4; on the unseen users of bench/online.py that adds wrong
-# decisions and no right ones, so 0.6 stays.)
+# new_pose_change (added 2026-12-17, same calibration streams, models retrained the same way,
+# the exemption after rejected blocks only): event F1 0.844 / 0.863 / 0.865 / 0.865 / 0.862 /
+# 0.859 for 256 (always the dwell) / 10 / 15 / 20 / 25 / 40 at the thresholds below; 20 (the
+# calibration's tie-break keeps the larger). A full re-run on those models picks tau_dynamic 0.4;
+# on the unseen users of bench/online.py that adds wrong decisions and no right ones, so 0.6
+# stays.
 decision:
   ros__parameters:
     tau_static: 0.25

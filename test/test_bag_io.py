@@ -48,7 +48,7 @@ def sample_messages(k: int) -> dict:
             header=header(nanosec=k), state=1, velocity_ratio=1.5, acceleration_ratio=0.25, seq=k),
         "gesture_hri_msgs/msg/SegmentEvent": M["SegmentEvent"](
             header=header(nanosec=k), event=2, segment_id=k, start_stamp=time_(1_699_999_999, 999_999_999),
-            length=57, frame=rng.normal(size=28)),
+            length=57, frame=rng.normal(size=28), pose_change=np.float32(12.5)),
         "gesture_hri_msgs/msg/ServoStatus": M["ServoStatus"](
             header=header(nanosec=k), code=5, message="halt: workspace"),
         "gesture_hri_msgs/msg/TaskState": M["TaskState"](

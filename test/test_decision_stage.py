@@ -122,36 +122,50 @@ def test_a_block_too_small_to_score_costs_no_dwell():
     assert labels(off.scores(STATIC, 1, SG1, SG, 800 * MS)) == ["SG1"]
 
 
-def test_a_new_hand_shape_after_a_classified_block_needs_no_dwell():
+def test_a_new_hand_shape_after_a_rejected_block_needs_no_dwell():
     s, _ = stage(new_pose_change=20.0)
     assert block(s, 1, 0, final=[0.5, 0.3, 0.2]) == []  # rejected
     s.segment_event(STATIC_SAMPLE, 1, pose_change=25.0)  # the hand changed shape as it came to rest
     d = s.scores(STATIC, 1, SG1, SG, 800 * MS)
     assert labels(d) == ["SG1"] and d[0].stamp_ns == 800 * MS
-    for k, change in ((2, 19.9), (4, float("nan"))):  # the shape the movement was made in (or unknown): dwell
-        assert block(s, k, 1000 * k, final=[0.7, 0.2, 0.1]) != []
+    # The dwell stays: the shape the movement was made in (or unknown) after a rejected block; any end pose
+    # of an accepted dynamic gesture (it must not become a second command).
+    rejected, accepted = [0.5, 0.3, 0.2], [0.7, 0.2, 0.1]
+    for k, final, change in ((2, rejected, 19.9), (4, rejected, float("nan")), (6, accepted, 90.0)):
+        block(s, k, 1000 * k, final=final)
         s.segment_event(STATIC_SAMPLE, k, pose_change=change)
-        assert s.scores(STATIC, k, SG1, SG, (1000 * k + 800) * MS) == [] and s.pending == 1
+        assert s.scores(STATIC, k, SG1, SG, (1000 * k + 800) * MS) == [] and s.pending == 1, k
         s.segment_event(DYNAMIC_START, k + 1)  # the hand moved on: dropped
         assert s.pending == 0
     # Scores that come before their event wait out the dwell until the event says it is a new pose.
     s2, _ = stage()
     block(s2, 1, 0, final=[0.5, 0.3, 0.2])
     assert s2.scores(STATIC, 1, SG1, SG, 800 * MS) == [] and s2.pending == 1
-    assert labels(s2.segment_event(STATIC_SAMPLE, 1, pose_change=60.0)) == ["SG1"] and s2.pending == 0
-    # A settle wait that times out: a new pose is decided at once, the block's outcome does not matter.
+    assert labels(s2.segment_event(STATIC_SAMPLE, 1, pose_change=60.0, stamp_ns=800 * MS)) == ["SG1"]
+    assert s2.pending == 0
+    # A later rest with the same segment id (after a dropout): the earlier sample still dwelling is dropped,
+    # not decided, and the new one is decided on its own.
+    s4, _ = stage()
+    block(s4, 1, 0, final=[0.5, 0.3, 0.2])
+    assert s4.scores(STATIC, 1, SG1, SG, 800 * MS) == [] and s4.pending == 1
+    assert s4.segment_event(STATIC_SAMPLE, 1, pose_change=60.0, stamp_ns=1500 * MS) == [] and s4.pending == 0
+    assert labels(s4.scores(STATIC, 1, [0.1, 0.8, 0.1], SG, 1500 * MS)) == ["SG2"]
+    # A settle wait that times out: the block may have been an accepted gesture, so the dwell applies.
     s3, _ = stage()
     s3.segment_event(DYNAMIC_START, 1)
     s3.segment_event(DYNAMIC_END, 1)
     s3.segment_event(STATIC_SAMPLE, 1, pose_change=60.0)
     assert s3.scores(STATIC, 1, SG1, SG, 800 * MS, now=5.0) == []
-    assert labels(s3.expire(5.3)) == ["SG1"]
-    # 256 (above any glove change): the dwell always applies.
+    assert s3.expire(5.3) == [] and s3.pending == 1
+    # 256 (above any glove change): always the dwell; a run-time change applies to a sample not yet decided.
     never, _ = stage(new_pose_change=256.0)
-    block(never, 1, 0, final=[0.5, 0.3, 0.2])
+    never.segment_event(DYNAMIC_START, 1)
+    never.segment_event(DYNAMIC_END, 1)
     never.segment_event(STATIC_SAMPLE, 1, pose_change=255.0)
-    assert never.scores(STATIC, 1, SG1, SG, 800 * MS) == [] and never.pending == 1
-    for bad in (-1.0, 300.0):
+    assert never.scores(STATIC, 1, SG1, SG, 800 * MS, now=1.0) == [] and never.pending == 1  # settle wait
+    never.params = DecisionParams(**{**never.params.as_dict(), "new_pose_change": 30.0})
+    assert labels(never.scores(DYNAMIC, 1, [0.5, 0.3, 0.2], DG, 800 * MS, 80, True)) == ["SG1"]
+    for bad in (-1.0, 300.0, float("nan")):
         with pytest.raises(ValueError, match="new_pose_change"):
             DecisionParams(new_pose_change=bad)
 
@@ -244,6 +258,18 @@ def test_offline_pipeline_decides_through_the_stage():
     assert replay_decisions(record, DecisionParams(**params)) == run.decisions
     no_dwell = replay_decisions(record, DecisionParams(**{**params, "end_pose_dwell_s": 0.0}))
     assert [d.segment_id for d in no_dwell] == [1, 2]  # without it the first end pose would be a command
+    # The hand closes (one glove sensor +60) during the transition back: a new pose, decided at its sample.
+    closing = len(x) - 3 * rate - rate // 4  # over the transition's last 0.25 s
+    frames[closing:, 10] += 60.0 * np.clip(np.arange(len(x) - closing) / (rate // 4), 0, 1)
+    run = OnlineRecognizer(Models(), SegmentationParams(), DecisionParams(**params), min_excursion_cm=8.0).run(
+        stamps, frames, record_trace=True)
+    sample = next(e for e in run.events if e.event == 2 and e.segment_id == 2)
+    assert sample.pose_change > 40.0 and labels(run.decisions) == ["SG1"]
+    assert run.decisions[0].stamp_ns == sample.stamp_ns  # no dwell
+    record = ScoreRecord(run.scores, [], stamps, np.zeros(len(x)), run.trace)
+    assert replay_decisions(record, DecisionParams(**params)) == run.decisions
+    always = replay_decisions(record, DecisionParams(**{**params, "new_pose_change": 256.0}))
+    assert always[0].stamp_ns - sample.stamp_ns == pytest.approx(1.5e9, abs=0.1e9)
 
 
 def test_a_clock_tick_from_the_future_neither_completes_a_dwell_nor_stops_the_clock():

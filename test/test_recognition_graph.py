@@ -129,6 +129,11 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     assert len(offline_labels) >= 4
     assert sum((Counter(live_labels) - Counter(offline_labels)).values()) <= 1, (live_labels, offline_labels)
     assert sum((Counter(offline_labels) - Counter(live_labels)).values()) <= 1, (live_labels, offline_labels)
+    # The static samples' pose_change goes out with them, as offline (float32 on the wire).
+    live_change = {m.segment_id: m.pose_change for _, m in events if m.event == SegmentEvent.STATIC_SAMPLE}
+    offline_change = {e.segment_id: e.pose_change for e in offline.events if e.event == SegmentEvent.STATIC_SAMPLE}
+    same = [k for k, v in live_change.items() if abs(offline_change.get(k, -1.0) - v) < 1e-3]
+    assert max(live_change.values()) > 5.0 and len(same) >= 0.8 * len(live_change), (live_change, offline_change)
     for name in ("segmentation", "dg_classifier", "decision"):
         assert nodes.stop(name) == 0
     # One motion state per frame: segmentation's own count of the fused frames it processed (best-effort

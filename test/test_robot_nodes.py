@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
 from gesture_hri.robot.breakfast import BreakfastMonitor, BreakfastOperator, breakfast_script
+from gesture_hri.robot.idle_rate import IDLE_AFTER_S
 from gesture_hri.robot.jog_controller import JogCommand, JogController
 from gesture_hri.robot.model import load_robot
 from gesture_hri.robot.scene import BREAKFAST
@@ -157,7 +158,11 @@ def test_sim_jogs_in_base_and_tool_frame_halts_on_stale_rejects_bad_commands_and
     assert future.result().success, future.result().message
     assert (tmp_path / "scene.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     nodes.assert_alive()
-    # between the jogs (each from a still arm: the loop had slowed to idle_rate) it ran at idle_rate
+    # still, with no input, for longer than the idle delay (IDLE_AFTER_S, 0.5 s), by its own joint states
+    # (at still_pose_rate): the loop slows to idle_rate
+    quiet_from = time.time_ns()
+    assert probe.wait_for(lambda: robot.still_since(quiet_from)
+                          and any(t > quiet_from + 1.5 * IDLE_AFTER_S * 1e9 for t, _ in list(robot.joints)), 10.0)
     assert nodes.stop("iiwa_sim") == 0
     idle = re.search(r"(\d+) control periods in .*?, (\d+) of them at idle_rate", nodes.log("iiwa_sim"))
     assert idle and 0 < int(idle.group(2)) < int(idle.group(1)), nodes.log("iiwa_sim")[-2000:]

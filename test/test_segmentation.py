@@ -3,6 +3,8 @@
 The composed-stream tests run on UC2017 static gestures or, without the files, on the SYNTHETIC ones
 (compose's fallback); the dynamic gestures and transitions are synthetic in both cases.
 """
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -89,17 +91,18 @@ def test_one_block_with_events_in_order_and_static_sample_after_it():
 
 def test_static_sample_pose_change_is_the_glove_change_before_it():
     stamps, frames, _ = synthetic_stream(move=80)
-    for change in (0.0, 30.0):
+    for change, averaged in ((0.0, 1), (30.0, 1), (30.0, 4)):
+        params = dataclasses.replace(PARAMS, static_sample_frames=averaged)
         shaped = frames.copy()
         # the hand closes by ``change`` on one sensor over the last 20 frames of the movement (frames 160-179)
         shaped[160:, 9] += change * np.clip((np.arange(len(frames) - 160) + 1) / 20, 0, 1)
-        _, events = run_online(stamps, shaped)
+        _, events = run_online(stamps, shaped, params)
         (end,) = [e for e in events if e.event == DYNAMIC_END]
         (sample,) = [e for e in events if e.event == STATIC_SAMPLE]
-        first = int(end.start_stamp_ns // MS) + end.length  # the sample's frame: the first after the block
-        np.testing.assert_array_equal(sample.frame, shaped[first])
-        before = shaped[first - PARAMS.pose_change_frames, 6:]
-        assert sample.pose_change == pytest.approx(np.max(np.abs(sample.frame[6:] - before)))
+        first = int(end.start_stamp_ns // MS) + end.length  # the sample's first frame: the first after the block
+        np.testing.assert_allclose(sample.frame, shaped[first:first + averaged].mean(axis=0))
+        before = shaped[first - params.pose_change_frames, 6:]
+        assert sample.pose_change == pytest.approx(np.max(np.abs(sample.frame[6:] - before)), rel=1e-6)
         assert (sample.pose_change > change - 5.0) if change else sample.pose_change < 5.0  # 1-unit noise
     with pytest.raises(ValueError, match="pose_change_frames"):
         SegmentationParams(pose_change_frames=0)
@@ -144,6 +147,7 @@ def test_nan_burst_aborts_the_open_block_and_the_rest_of_the_move_opens_none():
     seg, events = run_online(stamps, frames)
     assert [e.event for e in events] == [DYNAMIC_START, DYNAMIC_ABORT, STATIC_SAMPLE]
     assert events[2].length == 0 and events[2].stamp_ns > 185 * MS  # the rest once the hand stopped
+    assert 0.0 <= events[2].pose_change < 10.0  # from the frames kept since the dropout (the glove did not change)
     assert events[1].stamp_ns == 143 * MS  # the 4th invalid frame in a row (max_invalid_frames = 3)
     assert seg.counters["invalid_frames"] == 10 and seg.counters["aborted_blocks"] == 1
     # the segmenter is armed again after the hand was still: the next move is a block

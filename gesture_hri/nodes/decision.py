@@ -40,8 +40,8 @@ DESCRIPTIONS = {
     "end_pose_dwell_s": "s the hand must stay still before the static sample after a classified dynamic block "
                         "(accepted or rejected) is decided (0: at once)",
     "new_pose_change": "raw glove units: a static sample whose hand changed shape by this much as it came to rest "
-                       "(largest sensor, the segmentation's pose_change) is a new pose and needs no end-pose dwell "
-                       "(256: never)",
+                       "(largest sensor, the segmentation's pose_change) after a rejected block is a new pose and "
+                       "needs no end-pose dwell (256: never)",
 }
 RANGES = {"end_pose_dwell_s": (0.0, 10.0), "new_pose_change": (0.0, 256.0)}  # as DecisionParams checks them
 
@@ -95,7 +95,7 @@ class Decision(Node):
         self._loggers[cause].warning(message, throttle_duration_sec=LOG_THROTTLE_S)
 
     def on_event(self, msg: SegmentEvent):
-        self.publish(self.stage.segment_event(msg.event, msg.segment_id, msg.pose_change))
+        self.publish(self.stage.segment_event(msg.event, msg.segment_id, msg.pose_change, to_ns(msg.header.stamp)))
 
     def on_static(self, msg: GestureScores):
         self.on_scores(msg, GestureScores.STATIC)

@@ -23,10 +23,12 @@
   on gets no spurious static gesture; one who goes straight to a static gesture
   and holds it gets it, ``end_pose_dwell_s`` later. A block too small to be
   scored (`block_unscored`: a slight adjustment) is no gesture and costs no dwell,
-  nor does a sample whose hand changed shape as it came to rest (its
-  ``pose_change`` from the segmentation >= ``new_pose_change``, `static_sample`):
-  that is a new pose, not the one the movement was made in (a transition into a
-  static gesture, which the classifier may have taken for a dynamic one).
+  nor does, after a *rejected* block, a sample whose hand changed shape as it came
+  to rest (its ``pose_change`` from the segmentation >= ``new_pose_change``,
+  `static_sample`): that is a new pose, not the one the movement was made in (a
+  transition into a static gesture, which the classifier took for a non-gesture
+  or a weak dynamic one). After an accepted dynamic gesture the dwell always
+  applies: its end pose must not become a second command.
 
 The waiting itself (the settle wait for a block's outcome, the dwell on the
 stream's clock) is `gesture_hri.online.decision_stage.DecisionStage`.
@@ -37,6 +39,7 @@ state from another moment when the machine is loaded and topics queue up.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -146,23 +149,26 @@ class DecisionRule:
         self.params = params or DecisionParams()
         self._decided: set[tuple[int, int]] = set()
         self._classified: set[int] = set()  # blocks the dynamic classifier classified (accepted or rejected)
-        self._new_pose: set[int] = set()  # segments whose static sample is a new hand shape (no dwell)
+        self._accepted: set[int] = set()  # blocks with an accepted dynamic gesture (early or final)
+        self._pose_change: dict[int, float] = {}  # segment -> pose_change of its static sample (`static_sample`)
         self._streak: dict[int, tuple[int, int]] = {}  # segment -> (class index, consecutive frames)
 
     def needs_dwell(self, segment_id: int) -> bool:
-        """Whether the static sample of ``segment_id`` follows a classified block (wait out the dwell before deciding)."""
+        """Whether the static sample of ``segment_id`` must wait out the dwell before it is decided: it follows a
+        classified block, and that block's gesture was accepted or the sample is no new pose."""
         segment_id = int(segment_id)
-        return (segment_id in self._classified and segment_id not in self._new_pose
-                and self.params.end_pose_dwell_s > 0)
+        if segment_id not in self._classified or self.params.end_pose_dwell_s <= 0:
+            return False
+        return segment_id in self._accepted or not self.new_pose(segment_id)
 
     def static_sample(self, segment_id: int, pose_change: float) -> None:
         """The segmentation's static sample of ``segment_id`` came with ``pose_change`` (see the module docstring)."""
-        if pose_change >= self.params.new_pose_change:  # (NaN: not a new pose)
-            self._new_pose.add(int(segment_id))
+        self._pose_change[int(segment_id)] = float(pose_change)
 
     def new_pose(self, segment_id: int) -> bool:
-        """Whether the static sample of ``segment_id`` is a new hand shape (`static_sample`)."""
-        return int(segment_id) in self._new_pose
+        """Whether the static sample of ``segment_id`` is a new hand shape: its pose_change >= new_pose_change now
+        (a run-time change of the threshold applies to samples still waiting; unknown or NaN: no)."""
+        return self._pose_change.get(int(segment_id), math.nan) >= self.params.new_pose_change
 
     def static_scores(self, segment_id: int, proba, class_names, stamp_ns: int, motion_static: bool,
                       held_s: float = float("inf")) -> Decision | None:
@@ -193,6 +199,7 @@ class DecisionRule:
             self._classified.add(int(segment_id))
             if score < p.tau_dynamic or not gesture:
                 return None
+            self._accepted.add(int(segment_id))
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), False,
                             int(elapsed_frames))
         if not (p.early_commit and motion_dynamic):
@@ -205,6 +212,7 @@ class DecisionRule:
         if count >= p.early_frames and elapsed_frames >= p.min_early_frames:
             self._decided.add(key)
             self._classified.add(int(segment_id))
+            self._accepted.add(int(segment_id))
             self._streak.pop(int(segment_id), None)
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), True,
                             int(elapsed_frames))
@@ -231,7 +239,8 @@ class DecisionRule:
         """Forget every segment (the segmentation restarted and reuses ids)."""
         self._decided.clear()
         self._classified.clear()
-        self._new_pose.clear()
+        self._accepted.clear()
+        self._pose_change.clear()
         self._streak.clear()
 
     def abort(self, segment_id: int) -> None:

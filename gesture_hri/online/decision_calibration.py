@@ -28,7 +28,8 @@ from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 
 STATIC_GRID = {"tau_static": tuple(round(0.2 + 0.05 * i, 2) for i in range(16)),  # 0.2 .. 0.95
-               "new_pose_change": (15.0, 20.0, 25.0, 30.0, 40.0, 60.0, 256.0)}  # 256: always the dwell
+               # conservative first (ties keep the first): 256 = always the dwell
+               "new_pose_change": (256.0, 60.0, 40.0, 30.0, 25.0, 20.0, 15.0)}
 DYNAMIC_GRID = {
     "tau_dynamic": (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9),
     "tau_early": (0.8, 0.9, 0.95, 0.98, 0.99, 0.995),

@@ -17,14 +17,14 @@ The settle wait: a static sample that ends block k waits for block k's outcome
 outcome says whether the sample needs the end-pose dwell. Offline the outcome of
 a block always comes before its sample, so nothing waits; live it is the
 full-gesture classification's few ms, or ``settle_timeout_s`` if dg_classifier
-is down (the sample then gets the dwell unless it is a new pose: the block may have
-been a gesture).
+is down (the sample then gets the dwell: the block may have been a gesture).
 
 The dwell: a sample that needs it (`DecisionRule.needs_dwell`) is decided once the
 stream clock is ``end_pose_dwell_s`` past its stamp, and dropped if a new block
 starts first (the hand moved on). Its STATIC_SAMPLE event's ``pose_change`` says
-whether it is a new hand shape (no dwell); live the event comes before the
-sample's scores, and a sample whose scores came first is decided when it does.
+whether it is a new hand shape (no dwell after a rejected block); live the event
+comes before the sample's scores, and a sample whose scores came first is decided
+when it does.
 """
 from __future__ import annotations
 
@@ -71,9 +71,14 @@ class DecisionStage:
     def params(self, value: DecisionParams) -> None:
         self.rule.params = value
 
-    def segment_event(self, event: int, segment_id: int, pose_change: float = 0.0) -> list:
-        """A segment event; a STATIC_SAMPLE's scores come by `scores`, its ``pose_change`` says whether it needs
-        the end-pose dwell (`DecisionRule.static_sample`: a sample already waiting it out is decided at once)."""
+    def segment_event(self, event: int, segment_id: int, pose_change: float = 0.0, stamp_ns: int | None = None
+                      ) -> list:
+        """A segment event stamped ``stamp_ns``. A STATIC_SAMPLE's scores come by `scores` (with its stamp); its
+        ``pose_change`` says whether it needs the end-pose dwell (`DecisionRule.static_sample`): its scores, if
+        they came first and wait out the dwell, are decided at once when it needs none. A sample of the same
+        segment still dwelling from an earlier stamp is dropped (the hand moved and came to rest again: after a
+        dropout the segmentation takes such a rest with the last block's id). ``stamp_ns`` None: the event
+        is taken as the dwelling sample's own."""
         segment_id = int(segment_id)
         if event == DYNAMIC_START:
             if self.gate.event(True, segment_id):
@@ -91,7 +96,10 @@ class DecisionStage:
         elif event == STATIC_SAMPLE:
             self.rule.static_sample(segment_id, pose_change)
             dwelling = self._dwelling.get(segment_id)
-            if dwelling is not None and not self.rule.needs_dwell(segment_id):  # its scores came first
+            if dwelling is not None and stamp_ns is not None and dwelling.stamp_ns != int(stamp_ns):
+                del self._dwelling[segment_id]  # an earlier rest of this segment: the hand moved on from it
+            elif (dwelling is not None and self.rule.dynamic_settled(segment_id)
+                  and not self.rule.needs_dwell(segment_id)):  # its scores came first
                 del self._dwelling[segment_id]
                 return self._decide_static(dwelling)
         elif event != DYNAMIC_PAUSE:  # (a pause is the DG classifier's hint)
@@ -193,7 +201,7 @@ class DecisionStage:
             self.report("settle_timeout", f"no outcome of block {k} within {self.settle_timeout_s:g} s "
                                           f"(dg_classifier down?): its static sample waits out the dwell")
             score, _ = self._waiting.pop(k)
-            decisions += self._dwell_or_decide(score, needs_dwell=not self.rule.new_pose(k))
+            decisions += self._dwell_or_decide(score, needs_dwell=True)
         return decisions
 
     def reset(self) -> None:

@@ -30,8 +30,8 @@ class PipelineRun:
     scores: list = field(default_factory=list)  # ScoreInput: every valid classifier output given to the stage
     dropped: dict = field(default_factory=dict)  # invalid classifier outputs by cause (DecisionStage.dropped)
     trace: list = field(default_factory=list)  # with run(record_trace=True): the stage's inputs in order,
-    #       ("event", kind, segment, pose_change), ("score", ScoreInput), ("tick", stamp_ns): replayed by decision
-    #       calibration
+    #       ("event", kind, segment, pose_change, stamp_ns), ("score", ScoreInput), ("tick", stamp_ns): replayed
+    #       by decision calibration
 
 
 class OnlineRecognizer:
@@ -80,8 +80,8 @@ class OnlineRecognizer:
         scores = self.dynamic.add_frame(stamp_ns, frame)
         for event in result.events:
             out.events.append(event)
-            self._trace(("event", event.event, event.segment_id, event.pose_change))
-            decisions.extend(stage.segment_event(event.event, event.segment_id, event.pose_change))
+            self._trace(("event", event.event, event.segment_id, event.pose_change, event.stamp_ns))
+            decisions.extend(stage.segment_event(event.event, event.segment_id, event.pose_change, event.stamp_ns))
             if event.event == DYNAMIC_START:
                 scores = self.dynamic.start(event.segment_id, event.start_stamp_ns)
             elif event.event == DYNAMIC_END:

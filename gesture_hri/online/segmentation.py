@@ -207,7 +207,7 @@ class Segmenter:
         before = self._gloves[max(len(self._gloves) + first - self.params.pose_change_frames, 0)]
         self.counters["static_samples"] += 1
         return SegmentEventData(STATIC_SAMPLE, int(stamp_ns), self.segment_id, self._block_start_ns, length,
-                                sample, float(np.max(np.abs(sample[channels.GLOVE] - before))))
+                                sample, float(np.float32(np.max(np.abs(sample[channels.GLOVE] - before)))))  # as sent
 
     def _invalid(self, stamp_ns: int) -> list:
         self.counters["invalid_frames"] += 1
