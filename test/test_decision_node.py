@@ -71,18 +71,18 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
     assert probe.wait_for(lambda: clock(9100) or len(decisions) >= 5, timeout=5), [m.label for _, m in decisions]
     assert [(m.label, m.segment_id) for _, m in decisions] == [("DG1", 1), ("SG1", 1), ("DG1", 2), ("DG1", 4),
                                                               ("SG1", 4)]
-    # A sample whose hand changed shape as it came to rest (the segmentation's pose_change) is a new pose:
-    # decided at once, with no clock stamp after it.
+    # After a rejected block, a sample whose hand changed shape as it came to rest (the segmentation's
+    # pose_change) is a new pose: decided at once, with no clock stamp after it.
     event(SegmentEvent.DYNAMIC_START, 5, 10000)
     event(SegmentEvent.DYNAMIC_END, 5, 11000)
     sample = SegmentEvent(event=SegmentEvent.STATIC_SAMPLE, segment_id=5, length=100, pose_change=60.0)
     sample.header.stamp = from_ns(T0 + 11000 * MS)
     events.publish(sample)
     assert events.wait_for_all_acked(Duration(seconds=5))
-    scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2"], [0.3, 0.7], 5, 11000, final=True)
+    scores(dynamic, GestureScores.DYNAMIC, ["DG1", "NG"], [0.1, 0.9], 5, 11000, final=True)  # rejected: NG
     scores(static, GestureScores.STATIC, ["SG1", "SG2"], [0.9, 0.1], 5, 11000)
-    assert probe.wait_for(lambda: len(decisions) >= 7, timeout=5), [m.label for _, m in decisions]
-    assert [(m.label, m.segment_id) for _, m in decisions][5:] == [("DG2", 5), ("SG1", 5)]
+    assert probe.wait_for(lambda: len(decisions) >= 6, timeout=5), [m.label for _, m in decisions]
+    assert [(m.label, m.segment_id) for _, m in decisions][5:] == [("SG1", 5)]
     assert decisions[-1][1].header.stamp == from_ns(T0 + 11000 * MS)  # the sample's own stamp: no dwell
     nodes.assert_alive()
 
