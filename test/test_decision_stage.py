@@ -122,7 +122,7 @@ def test_a_block_too_small_to_score_costs_no_dwell():
     assert labels(off.scores(STATIC, 1, SG1, SG, 800 * MS)) == ["SG1"]
 
 
-def test_a_new_hand_shape_after_a_rejected_block_needs_no_dwell():
+def test_a_new_hand_shape_needs_no_dwell_after_a_rejected_block_and_an_accepted_gestures_end_pose_is_no_command():
     s, _ = stage(new_pose_change=20.0)
     assert block(s, 1, 0, final=[0.5, 0.3, 0.2]) == []  # rejected
     s.segment_event(STATIC_SAMPLE, 1, pose_change=25.0)  # the hand changed shape as it came to rest
@@ -137,6 +137,18 @@ def test_a_new_hand_shape_after_a_rejected_block_needs_no_dwell():
         assert s.scores(STATIC, k, SG1, SG, (1000 * k + 800) * MS) == [] and s.pending == 1, k
         s.segment_event(DYNAMIC_START, k + 1)  # the hand moved on: dropped
         assert s.pending == 0
+    # After an accepted dynamic gesture: the pose it ended in is never a command, however long held; a new
+    # hand shape is taken after the dwell.
+    acc, _ = stage()
+    assert labels(block(acc, 1, 0, final=accepted)) == ["DG1"]
+    acc.segment_event(STATIC_SAMPLE, 1, pose_change=5.0)
+    assert acc.scores(STATIC, 1, SG1, SG, 800 * MS) == [] and acc.pending == 0
+    assert hold(acc, 800, 5000) == []
+    assert labels(block(acc, 2, 5000, final=accepted)) == ["DG1"]
+    acc.segment_event(STATIC_SAMPLE, 2, pose_change=60.0)
+    assert acc.scores(STATIC, 2, SG1, SG, 5800 * MS) == [] and acc.pending == 1
+    d = hold(acc, 5800, 7000)
+    assert labels(d) == ["SG1"] and d[0].stamp_ns == 6800 * MS
     # Scores that come before their event wait out the dwell until the event says it is a new pose.
     s2, _ = stage()
     block(s2, 1, 0, final=[0.5, 0.3, 0.2])

@@ -28,7 +28,10 @@
   `static_sample`): that is a new pose, not the one the movement was made in (a
   transition into a static gesture, which the classifier took for a non-gesture
   or a weak dynamic one). After an accepted dynamic gesture the dwell always
-  applies: its end pose must not become a second command.
+  applies, and the sample is taken only if it is a new pose: the pose the
+  accepted gesture ended in is never a command, however long it is held
+  (`end_pose_only`: a resting hand after a gesture is no second command; a
+  static gesture of the same hand shape needs a movement first).
 
 The waiting itself (the settle wait for a block's outcome, the dwell on the
 stream's clock) is `gesture_hri.online.decision_stage.DecisionStage`.
@@ -165,6 +168,13 @@ class DecisionRule:
         """The segmentation's static sample of ``segment_id`` came with ``pose_change`` (see the module docstring)."""
         self._pose_change[int(segment_id)] = float(pose_change)
 
+    def end_pose_only(self, segment_id: int) -> bool:
+        """Whether the static sample of ``segment_id`` is the pose an accepted dynamic gesture ended in: its block
+        was accepted and the segmentation's pose_change of the sample is known and below new_pose_change."""
+        segment_id = int(segment_id)
+        return (segment_id in self._accepted and segment_id in self._pose_change
+                and not self.new_pose(segment_id))
+
     def new_pose(self, segment_id: int) -> bool:
         """Whether the static sample of ``segment_id`` is a new hand shape: its pose_change >= new_pose_change now
         (a run-time change of the threshold applies to samples still waiting; unknown or NaN: no)."""
@@ -176,6 +186,8 @@ class DecisionRule:
         key = (STATIC, int(segment_id))
         if key in self._decided or not motion_static:
             return None
+        if self.end_pose_only(segment_id):
+            return None  # the pose an accepted dynamic gesture ended in
         if self.needs_dwell(segment_id) and held_s < self.params.end_pose_dwell_s:
             return None  # perhaps only the pose the dynamic gesture ended in
         best, score = _top(proba)

@@ -223,6 +223,8 @@ class DecisionStage:
         return self._decide_static(waiting[0]) if waiting is not None else []
 
     def _decide_static(self, score: ScoreInput) -> list:
+        if self.rule.end_pose_only(score.segment_id):
+            return []  # the pose an accepted dynamic gesture ended in: never a command
         return self._dwell_or_decide(score, self.rule.needs_dwell(score.segment_id))
 
     def _dwell_or_decide(self, score: ScoreInput, needs_dwell: bool) -> list:
