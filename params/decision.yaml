@@ -7,7 +7,8 @@
 # block; the non-gesture class NG is never accepted. At most one decision per segment; the
 # static sample right after a classified dynamic block, accepted or rejected (perhaps only its
 # end pose), only after end_pose_dwell_s still - after a rejected block at once if the hand
-# changed shape by new_pose_change (raw glove units) as it came to rest (a new pose).
+# changed shape by new_pose_change (raw glove units) as it came to rest (a new pose); after an
+# accepted one only if it is such a new pose (the gesture's end pose is never a command).
 # Written by `gesture-hri calibrate --decision --subjects 1 2 3 4 --seeds 10 11 12 13 14
 # --online-weight 0.5` (grid search, early commits >= 95 % correct) for models trained as
 # `gesture-hri train --exclude-subjects 5 6 7` (segmented streams, NG class, 12 synthetic DG

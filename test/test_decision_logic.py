@@ -344,6 +344,12 @@ def test_the_pose_a_classified_dynamic_block_ends_in_must_be_held_to_count():
     rule.block_unscored(4)
     assert rule.dynamic_settled(4) and not rule.dynamic_settled(7) and not rule.needs_dwell(4)
     assert rule.static_scores(4, [0.9, 0.05, 0.05], SG, 14, True, held_s=0.0).label == "SG1"
+    # the pose an accepted gesture ended in (its pose_change known, below new_pose_change) is never a command
+    assert not rule.end_pose_only(5)  # no static sample seen yet
+    rule.static_sample(5, 3.0)
+    assert rule.end_pose_only(5) and rule.static_scores(5, [0.9, 0.05, 0.05], SG, 15, True, held_s=9.0) is None
+    rule.static_sample(6, 3.0)
+    assert not rule.end_pose_only(6)  # a rejected block: its end pose counts once held
     at_once = DecisionRule(DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.0))
     at_once.dynamic_scores(1, [0.9, 0.1], DG, 10, 40, final=True)
     assert not at_once.needs_dwell(1)

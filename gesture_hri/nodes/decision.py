@@ -38,7 +38,8 @@ DESCRIPTIONS = {
     "min_early_frames": "frames into the block before an early commit is allowed",
     "early_commit": "allow early commits of dynamic gestures",
     "end_pose_dwell_s": "s the hand must stay still before the static sample after a classified dynamic block "
-                        "(accepted or rejected) is decided (0: at once)",
+                        "(accepted or rejected) is decided (0: at once); an accepted gesture's own end pose is "
+                        "never decided",
     "new_pose_change": "raw glove units: a static sample whose hand changed shape by this much as it came to rest "
                        "(largest sensor, the segmentation's pose_change) after a rejected block is a new pose and "
                        "needs no end-pose dwell (256: never)",
