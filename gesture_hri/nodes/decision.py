@@ -20,7 +20,7 @@ from gesture_hri_msgs.msg import GestureDecision, GestureScores, MotionState, Se
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from gesture_hri.online.decision import DecisionParams
+from gesture_hri.online.decision import RANGES, DecisionParams
 from gesture_hri.online.decision_stage import DecisionStage
 from gesture_hri.ros import qos
 from gesture_hri.ros.bad_input import subscribe_checked
@@ -44,7 +44,6 @@ DESCRIPTIONS = {
                        "(largest sensor, the segmentation's pose_change) after a rejected block is a new pose and "
                        "needs no end-pose dwell (256: never)",
 }
-RANGES = {"end_pose_dwell_s": (0.0, 10.0), "new_pose_change": (0.0, 256.0)}  # as DecisionParams checks them
 
 
 class Decision(Node):
@@ -53,7 +52,7 @@ class Decision(Node):
         defaults = DecisionParams().as_dict()
         values = {}
         for name, default in defaults.items():
-            range_ = (0.0, 1.0) if name.startswith("tau_") else RANGES.get(name)
+            range_ = RANGES[name][:2] if name in RANGES else None
             values[name] = declare(self, name, default, DESCRIPTIONS[name], range_=range_)
         settle_timeout = declare(self, "settle_timeout", 0.3,
                                  "s a static sample waits for the outcome of the block it ends", read_only=True,

@@ -50,6 +50,9 @@ import numpy as np
 from gesture_hri.data.uc2017 import NON_GESTURE
 
 STATIC, DYNAMIC = 0, 1  # values of GestureScores.kind / GestureDecision.kind
+# (low, high, unit) of the float parameters of `DecisionParams`, inclusive: its check and the node's descriptors
+RANGES = {"tau_static": (0.0, 1.0, ""), "tau_dynamic": (0.0, 1.0, ""), "tau_early": (0.0, 1.0, ""),
+          "end_pose_dwell_s": (0.0, 10.0, " s"), "new_pose_change": (0.0, 256.0, " raw glove units (256: never)")}
 
 
 @dataclass(frozen=True)
@@ -66,15 +69,10 @@ class DecisionParams:
     new_pose_change: float = 40.0
 
     def __post_init__(self):
-        for name in ("tau_static", "tau_dynamic", "tau_early"):
+        for name, (low, high, unit) in RANGES.items():
             value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
-        if not 0.0 <= self.end_pose_dwell_s <= 10.0:
-            raise ValueError(f"end_pose_dwell_s must be in [0, 10] s, got {self.end_pose_dwell_s!r}")
-        if not 0.0 <= self.new_pose_change <= 256.0:
-            raise ValueError(f"new_pose_change must be in [0, 256] raw glove units (256: never), "
-                             f"got {self.new_pose_change!r}")
+            if not low <= value <= high:
+                raise ValueError(f"{name} must be in [{low:g}, {high:g}]{unit}, got {value!r}")
         if self.early_frames < 1 or self.min_early_frames < 1:
             raise ValueError("early_frames and min_early_frames must be >= 1")
 

@@ -113,7 +113,7 @@ class DynamicBlockClassifier:
         self._stamps = StampGate()
         self.last_drop: str | None = None  # why the latest frame was dropped (None: it was not)
         self.counters = {"blocks": 0, "steps": 0, "invalid_frames": 0, "start_not_buffered": 0, "aborted": 0,
-                         "below_excursion": 0}
+                         "below_excursion": 0, "classified_ahead": 0, "ahead_used": 0}
 
     @property
     def open(self) -> bool:
@@ -169,7 +169,7 @@ class DynamicBlockClassifier:
                 or self.excursion_cm < self.min_excursion_cm:
             return  # not this block, frames missing, or too small so far: `end` decides
         self._ahead = (length, self._final_scores(length))
-        self.counters["classified_ahead"] = self.counters.get("classified_ahead", 0) + 1
+        self.counters["classified_ahead"] += 1
 
     def end(self, segment_id: int, length: int) -> BlockScores | None:
         """Close the block: full-gesture scores of its first ``length`` frames (None if not open)."""
@@ -183,7 +183,7 @@ class DynamicBlockClassifier:
         n = min(max(int(length), 1), len(self._frames))
         if self._ahead is not None and self._ahead[0] == n:
             proba = self._ahead[1]
-            self.counters["ahead_used"] = self.counters.get("ahead_used", 0) + 1
+            self.counters["ahead_used"] += 1
         else:
             proba = self._final_scores(n)
         scores = BlockScores(int(segment_id), self._frames[n - 1][0], proba, n, True)

@@ -138,10 +138,10 @@ class Segmenter:
         self.detector = MotionDetector(p.thresholds, p.window, p.frame_rate_hz)
         self.delay = self.detector.delay
         self._incoming: deque[tuple[int, np.ndarray]] = deque(maxlen=self.delay + 1)
-        self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=max(p.min_dynamic_frames + p.margin_frames,
-                                                                             p.min_static_frames))
-        # glove channels of the measured frames back to pose_change_frames before the static sample's first frame
-        self._gloves: deque[np.ndarray] = deque(maxlen=p.pose_change_frames + p.min_static_frames)
+        # the measured frames (stamp, frame): a block's opening run, the static sample, and back to
+        # pose_change_frames before the sample's first frame
+        self._recent: deque[tuple[int, np.ndarray]] = deque(
+            maxlen=max(p.min_dynamic_frames + p.margin_frames, p.min_static_frames + p.pose_change_frames))
         self.state = STATIC
         self._moving_run = 0
         self._still_run = 0
@@ -166,7 +166,6 @@ class Segmenter:
             return FrameResult(0, self.state, None, [])
         centre_ns, centre = self._incoming[0]
         self._recent.append((centre_ns, centre))
-        self._gloves.append(centre[channels.GLOVE])
         moving = measure.moving
         self._moving_run = self._moving_run + 1 if moving else 0
         self._still_run = 0 if moving else self._still_run + 1
@@ -204,7 +203,7 @@ class Segmenter:
         still = [f for _, f in list(self._recent)[first:][: self.params.static_sample_frames]]
         sample = np.mean(still, axis=0)
         # the frame pose_change_frames before the sample's first (the oldest kept, after a reset)
-        before = self._gloves[max(len(self._gloves) + first - self.params.pose_change_frames, 0)]
+        before = self._recent[max(len(self._recent) + first - self.params.pose_change_frames, 0)][1][channels.GLOVE]
         self.counters["static_samples"] += 1
         return SegmentEventData(STATIC_SAMPLE, int(stamp_ns), self.segment_id, self._block_start_ns, length,
                                 sample, float(np.float32(np.max(np.abs(sample[channels.GLOVE] - before)))))  # as sent
@@ -219,7 +218,6 @@ class Segmenter:
         self.detector.reset()
         self._incoming.clear()
         self._recent.clear()
-        self._gloves.clear()
         self._moving_run = self._still_run = 0
         self._armed, self._moved_disarmed = False, False
         if self.state != DYNAMIC:
