@@ -390,3 +390,50 @@ def test_the_full_gesture_scores_are_the_mean_over_the_lead_crops_that_keep_enou
     for bad in ((), (-1, 0)):
         with pytest.raises(ValueError, match="lead_crops"):
             DynamicBlockClassifier(models, lead_crops=bad)
+
+
+def _lead_in_then_gesture(lead=60, gesture=100, tail=20, lead_speed_cm=0.15, peak_cm=1.5):
+    """Wrist x positions: a slow lead-in, a fast bell-shaped gesture, a slow run-out (cm per frame)."""
+    bell = peak_cm * np.sin(np.linspace(0.0, np.pi, gesture)) ** 2
+    steps = np.concatenate([np.full(lead, lead_speed_cm), bell, np.full(tail, lead_speed_cm)])
+    frames = np.zeros((len(steps), 28))
+    frames[:, 0] = np.cumsum(steps)
+    return frames
+
+
+def test_the_motion_span_is_the_fast_movement_without_the_slow_lead_in():
+    from gesture_hri.online.motion_span import MARGIN_FRAMES, motion_span
+
+    frames = _lead_in_then_gesture(lead=60, gesture=100, tail=20)
+    span = motion_span(frames)
+    # the bell's own slow flanks (below the lead-in speed) are left to the lead-in, the margin given back
+    assert 60 <= span.start <= 60 + 15 and 160 - 15 <= span.stop <= 160 + MARGIN_FRAMES + 1
+    assert motion_span(frames, margin_frames=0).start == span.start + MARGIN_FRAMES
+    still = np.zeros((50, 28))
+    assert motion_span(still) == slice(0, 50)  # no movement: the whole block
+    assert motion_span(frames, min_frames=len(frames)) == slice(0, len(frames))  # too short a span: the whole block
+    assert motion_span(frames[:2]) == slice(0, 2)
+    with pytest.raises(ValueError, match="floor"):
+        motion_span(frames, rise=0.1, floor=0.2)
+
+
+def test_with_the_motion_crop_the_full_model_is_given_the_block_s_fast_movement():
+    frames = _lead_in_then_gesture(lead=60, gesture=100, tail=20)
+    for crop in (False, True):
+        models = FakeModels()
+        dg = DynamicBlockClassifier(models, buffer_frames=256, min_excursion_cm=0.0, online_weight=0.0,
+                                    motion_crop=crop)
+        dg.start(1, 0)
+        for i, f in enumerate(frames):
+            dg.add_frame(i * MS, f)
+        dg.end(1, len(frames))
+        given = models.full[0]
+        assert len(models.steps) == len(frames)  # the online model still steps through the whole block
+        if crop:
+            from gesture_hri.online.motion_span import motion_span
+
+            span = motion_span(frames)
+            np.testing.assert_array_equal(given, frames[span])
+            assert len(given) < len(frames)
+        else:
+            np.testing.assert_array_equal(given, frames)

@@ -134,7 +134,8 @@ def run_decision(args) -> int:
               "after an accepted one only if it is such a new pose (the gesture's end pose is never a command).\n"
               f"Written by `gesture-hri calibrate --decision` (grid search, early commits >= "
               f"{100 * args.min_early_precision:.0f} % correct) for the models of {args.models} (DG final scores with "
-              f"final_online_weight {online_weight:g}, full_lead_crops {list(block['lead_crops'])}), static model\n"
+              f"final_online_weight {online_weight:g}, full_lead_crops {list(block['lead_crops'])}, full_motion_crop "
+              f"{str(block['motion_crop']).lower()}), static model\n"
               f"refitted without each stream's subjects, on: {'; '.join(names)}.\n"
               f"Event F1 on these streams {fit.f1:.3f} (precision {fit.precision:.3f}, recall {fit.recall:.3f}), "
               f"{early}.\nRe-run after retraining the models: the scores' scale depends on the model.")

@@ -6,8 +6,8 @@ steps from the block's first frame (``start_stamp``), then one incremental step
 per new frame; each step publishes ``/gesture/dynamic_scores`` (GestureScores,
 reliable) stamped with that frame, with the elapsed frame count. On DYNAMIC_END
 the block's frames are classified by the full-gesture (CI) model, its scores the
-mean over the crops that leave out the block's first ``full_lead_crops`` frames,
-fused with the online model's (final=true,
+mean over the crops that leave out the first ``full_lead_crops`` frames of the block
+(with ``full_motion_crop``: of its fast movement, `gesture_hri.online.motion_span`), fused with the online model's (final=true,
 stamped like the event; a block that moved less than ``min_excursion_cm`` gets
 a final with no scores and no model name, so the decision node knows its
 outcome at once); on DYNAMIC_PAUSE (the block's motion stopped) the block as it would end there is
@@ -24,8 +24,8 @@ import numpy as np
 from gesture_hri_msgs.msg import GestureScores, HandFrame, SegmentEvent
 from rclpy.node import Node
 
-from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, ONLINE_WEIGHT,
-                                              BlockScores, DynamicBlockClassifier)
+from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MOTION_CROP,
+                                              ONLINE_WEIGHT, BlockScores, DynamicBlockClassifier)
 from gesture_hri.recognition.deployed import DYNAMIC_ROLES, LEAD_CROP_MIN_FRAMES, load_deployed
 from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
@@ -50,6 +50,10 @@ class DGClassifier(Node):
         lead_crops = declare(self, "full_lead_crops", list(LEAD_CROPS),
                              "frames left out of a block's start, one crop each: the full-gesture scores are the mean "
                              f"over the crops (those that keep >= {LEAD_CROP_MIN_FRAMES} frames)", read_only=True)
+        motion_crop = declare(self, "full_motion_crop", MOTION_CROP,
+                              "the full-gesture model scores the block's fast movement only (from the wrist speed's "
+                              "rise to its fall), without the slow lead-in to the gesture's start; the lead crops "
+                              "apply within it", read_only=True)
         threads = declare(self, "torch_threads", 1,
                           "intra-op threads of the DG networks (torch), for the whole process: on these small "
                           "networks a second thread doubles the CPU for the same time, and the graph needs the cores",
@@ -60,7 +64,8 @@ class DGClassifier(Node):
         self.online_name = type(self.models.dg_online).__name__
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)
-        self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight, lead_crops)
+        self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight, lead_crops,
+                                           motion_crop)
         self.models.warm_up(self.core.lead_crops)  # the first block must not pay the networks' set-up
         self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
         self.wire = wire.Wire(GestureScores)  # one per frame inside a block: sent serialized

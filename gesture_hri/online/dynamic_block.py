@@ -33,6 +33,8 @@ import numpy as np
 
 from gesture_hri import channels
 from gesture_hri.fusion import fused_frame_problem
+from gesture_hri.online.motion_span import motion_span
+from gesture_hri.recognition.deployed import LEAD_CROP_MIN_FRAMES
 from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 
@@ -51,6 +53,7 @@ BUFFER_FRAMES = 64  # recent frames kept to step a block from its first frame (>
 MIN_EXCURSION_CM = 8.0  # cm the hand must move from a block's start before it is scored
 ONLINE_WEIGHT = 0.5  # weight of the online model in a block's final scores (chosen in docs/online.md)
 LEAD_CROPS = (0, 15, 30, 45)  # frames left out of a block's start, per crop the full-gesture model scores
+MOTION_CROP = False  # the full-gesture model scores the block's motion span (`motion_span`) instead of the block
 _PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm
 
 
@@ -63,15 +66,17 @@ def lead_crops_of(value) -> tuple[int, ...]:
 
 
 def shipped_block_settings() -> dict:
-    """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight, lead_crops) of the shipped
-    params/dg_classifier.yaml, the node's defaults where the file sets none: what the offline tools run with."""
+    """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight, lead_crops, motion_crop) of
+    the shipped params/dg_classifier.yaml, the node's defaults where the file sets none: what the offline tools run
+    with."""
     from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 
     values = read_node_parameters(shipped_params_file("dg_classifier.yaml"), "dg_classifier")
     return {"buffer_frames": int(values.get("buffer_frames", BUFFER_FRAMES)),
             "min_excursion_cm": float(values.get("min_excursion_cm", MIN_EXCURSION_CM)),
             "online_weight": float(values.get("final_online_weight", ONLINE_WEIGHT)),
-            "lead_crops": lead_crops_of(values.get("full_lead_crops", LEAD_CROPS))}
+            "lead_crops": lead_crops_of(values.get("full_lead_crops", LEAD_CROPS)),
+            "motion_crop": bool(values.get("full_motion_crop", MOTION_CROP))}
 
 
 def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
@@ -91,7 +96,7 @@ class DynamicBlockClassifier:
     """
 
     def __init__(self, models, buffer_frames: int = BUFFER_FRAMES, min_excursion_cm: float = MIN_EXCURSION_CM,
-                 online_weight: float = ONLINE_WEIGHT, lead_crops=LEAD_CROPS):
+                 online_weight: float = ONLINE_WEIGHT, lead_crops=LEAD_CROPS, motion_crop: bool = MOTION_CROP):
         if buffer_frames < 1:
             raise ValueError(f"buffer_frames must be >= 1, got {buffer_frames}")
         if not min_excursion_cm >= 0:
@@ -99,6 +104,7 @@ class DynamicBlockClassifier:
         if not 0.0 <= online_weight <= 1.0:
             raise ValueError(f"online_weight must be in [0, 1], got {online_weight}")
         self.lead_crops = lead_crops_of(lead_crops)
+        self.motion_crop = bool(motion_crop)
         self.min_excursion_cm = float(min_excursion_cm)
         self.online_weight = float(online_weight)
         self.excursion_cm = 0.0
@@ -192,7 +198,10 @@ class DynamicBlockClassifier:
 
     def _final_scores(self, n: int) -> np.ndarray:
         """The final scores of the block's first ``n`` frames: the full-gesture model's, fused with the online's."""
-        proba = self.models.classify_full(np.stack([f for _, f in self._frames[:n]]), self.lead_crops)
+        block = np.stack([f for _, f in self._frames[:n]])
+        if self.motion_crop:  # the gesture's fast movement, without the slow lead-in or what follows its end
+            block = block[motion_span(block, min_frames=LEAD_CROP_MIN_FRAMES)]
+        proba = self.models.classify_full(block, self.lead_crops)
         if self.online_weight > 0.0:
             proba = fuse_final(proba, self._online[n - 1], self.online_weight)
         return proba

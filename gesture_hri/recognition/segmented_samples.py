@@ -22,7 +22,7 @@ from joblib import Parallel, delayed
 
 from gesture_hri.data.uc2017 import NON_GESTURE, DynamicSet, StaticSet
 from gesture_hri.online.decision import DecisionParams
-from gesture_hri.online.dynamic_block import BUFFER_FRAMES, MIN_EXCURSION_CM, shipped_block_settings
+from gesture_hri.online.dynamic_block import BUFFER_FRAMES, MIN_EXCURSION_CM, MOTION_CROP, shipped_block_settings
 from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 from gesture_hri.online.pipeline import OnlineRecognizer
@@ -45,6 +45,7 @@ class LiveSettings:
     segmentation: SegmentationParams
     buffer_frames: int = BUFFER_FRAMES
     min_excursion_cm: float = MIN_EXCURSION_CM
+    motion_crop: bool = MOTION_CROP  # the full model is given the block's motion span (as the node gives it)
 
     @classmethod
     def shipped(cls) -> "LiveSettings":
@@ -52,7 +53,7 @@ class LiveSettings:
         seg_path = shipped_params_file("segmentation.yaml")
         seg = SegmentationParams.from_dict(read_node_parameters(seg_path, "segmentation"), str(seg_path))
         block = shipped_block_settings()
-        return cls(seg, block["buffer_frames"], block["min_excursion_cm"])
+        return cls(seg, block["buffer_frames"], block["min_excursion_cm"], block["motion_crop"])
 
 
 @dataclass
@@ -188,7 +189,7 @@ def cut_stream(stream, settings: LiveSettings, static_class_names, dynamic_class
     fused = fuse_stream(stream)
     rec = _RecordingModels(static_class_names, dynamic_class_names)
     run = OnlineRecognizer(rec, settings.segmentation, _NO_DECISIONS, settings.buffer_frames,
-                           settings.min_excursion_cm, online_weight=0.0).run(fused.stamps_ns, fused.frames)
+                           settings.min_excursion_cm, online_weight=0.0, motion_crop=settings.motion_crop).run(fused.stamps_ns, fused.frames)
     truth_of = np.clip(np.searchsorted(stream.glove_stamps, fused.stamps_ns), 0, len(stream.glove_stamps) - 1)
     phase, label = stream.truth.phase[truth_of], stream.truth.label[truth_of]
     block_names = iter(stream_blocks(run.events, fused.stamps_ns, stream.glove_stamps, stream.truth))
