@@ -4,7 +4,8 @@
 # p >= tau_dynamic at its end (full-gesture and online scores fused, dg_classifier's
 # final_online_weight); early commit of a dynamic gesture when the same class keeps an online
 # score >= tau_early for early_frames consecutive frames, at least min_early_frames into the
-# block; the non-gesture class NG is never accepted. At most one decision per segment; the
+# block; at a pause of the block's motion, DG_t if the block's final p as it would end there
+# >= tau_pause (pause_commit); the non-gesture class NG is never accepted. At most one decision per segment; the
 # static sample right after a classified dynamic block, accepted or rejected (perhaps only its
 # end pose), only after end_pose_dwell_s still - after a rejected block at once if the hand
 # changed shape by new_pose_change (raw glove units) as it came to rest (a new pose); after an
@@ -29,13 +30,18 @@
 # calibration's tie-break keeps the larger). A full re-run on those models picks tau_dynamic 0.4;
 # on the unseen users of bench/online.py that adds wrong decisions and no right ones, so 0.6
 # stays.
+# tau_pause (added 2026-12-18, the same streams and models, the others as below): event F1 0.865
+# with no decisions at pauses, 0.863 / 0.865 / 0.865 / 0.865 for 0.6 / 0.7 / 0.8 / 0.9; 0.9 (the
+# tie-break keeps the conservative end, as calibrate's grid does).
 decision:
   ros__parameters:
     tau_static: 0.25
     tau_dynamic: 0.6
+    tau_pause: 0.9
     tau_early: 0.995
     early_frames: 40
     min_early_frames: 10
     early_commit: true
+    pause_commit: true
     end_pose_dwell_s: 1.5
     new_pose_change: 20.0

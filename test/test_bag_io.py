@@ -34,8 +34,8 @@ def sample_messages(k: int) -> dict:
             early=bool(k % 2), elapsed_frames=40 + k, decided_at=time_(1_700_000_001, k)),
         "gesture_hri_msgs/msg/GestureScores": M["GestureScores"](
             header=header(nanosec=k), kind=0, class_names=[f"SG{i}" for i in range(1, 25)],
-            scores=rng.dirichlet(np.ones(24)).astype(np.float32), segment_id=k, elapsed_frames=1, final=True,
-            model="mlp"),
+            scores=rng.dirichlet(np.ones(24)).astype(np.float32), segment_id=k, elapsed_frames=1, final=bool(k % 2),
+            pause=not k % 2, model="mlp"),
         "gesture_hri_msgs/msg/GloveFrame": M["GloveFrame"](
             header=header(nanosec=k), sensors=rng.integers(0, 256, 22).astype(np.float64)),
         "gesture_hri_msgs/msg/GroundTruth": M["GroundTruth"](

@@ -28,9 +28,9 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
         msg.header.stamp = from_ns(T0 + t_ms * MS)
         events.publish(msg)
 
-    def scores(pub, kind, names, values, segment, t_ms, final=False):
+    def scores(pub, kind, names, values, segment, t_ms, final=False, pause=False):
         msg = GestureScores(kind=kind, class_names=names, scores=values, segment_id=segment, elapsed_frames=100,
-                            final=final)
+                            final=final, pause=pause)
         msg.header.stamp = from_ns(T0 + t_ms * MS)
         pub.publish(msg)
 
@@ -84,6 +84,25 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
     assert probe.wait_for(lambda: len(decisions) >= 6, timeout=5), [m.label for _, m in decisions]
     assert [(m.label, m.segment_id) for _, m in decisions][5:] == [("SG1", 5)]
     assert decisions[-1][1].header.stamp == from_ns(T0 + 11000 * MS)  # the sample's own stamp: no dwell
+    # A block confident at a pause of its motion is decided there (tau_pause 0.8 by default), before its end;
+    # its final adds nothing.
+    event(SegmentEvent.DYNAMIC_START, 6, 12000)
+    assert events.wait_for_all_acked(Duration(seconds=5))
+    scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2"], [0.95, 0.05], 6, 12500, pause=True)
+    assert probe.wait_for(lambda: len(decisions) >= 7, timeout=5), [m.label for _, m in decisions]
+    assert (decisions[-1][1].label, decisions[-1][1].segment_id) == ("DG1", 6)
+    assert decisions[-1][1].header.stamp == from_ns(T0 + 12500 * MS)
+    event(SegmentEvent.DYNAMIC_END, 6, 13000)
+    sample = SegmentEvent(event=SegmentEvent.STATIC_SAMPLE, segment_id=6, length=100, pose_change=3.0)
+    sample.header.stamp = from_ns(T0 + 13000 * MS)
+    events.publish(sample)  # the pose the gesture ended in (no shape change)
+    assert events.wait_for_all_acked(Duration(seconds=5))
+    scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2"], [0.05, 0.95], 6, 13000, final=True)
+    scores(static, GestureScores.STATIC, ["SG2", "SG1"], [0.9, 0.1], 6, 13000)  # its end pose: no command
+    assert dynamic.wait_for_all_acked(Duration(seconds=5)) and static.wait_for_all_acked(Duration(seconds=5))
+    for t in range(13100, 15000, 100):
+        clock(t)
+    assert not probe.wait_for(lambda: len(decisions) > 7, timeout=1.0), [m.label for _, m in decisions]
     nodes.assert_alive()
 
 

@@ -298,3 +298,81 @@ def test_a_clock_tick_from_the_future_neither_completes_a_dwell_nor_stops_the_cl
     far = 100_000
     assert [s.tick((far + 10 * i) * MS) for i in range(5)] == [[]] * 5
     assert s.clock_ns == (far + 40) * MS and s.dropped["clock_jump"] == 6
+
+
+def test_a_block_confident_at_a_pause_is_decided_there_and_its_later_final_adds_nothing():
+    s, _ = stage(tau_pause=0.8)
+    s.segment_event(DYNAMIC_START, 1)
+    # a pause the block moves on from, classified below tau_pause: nothing; then one at 0.85: decided there
+    assert s.scores(DYNAMIC, 1, [0.7, 0.2, 0.1], DG, 400 * MS, 40, pause=True) == []
+    d = s.scores(DYNAMIC, 1, [0.85, 0.1, 0.05], DG, 700 * MS, 70, pause=True)
+    assert [(x.label, x.early, x.stamp_ns, x.elapsed_frames) for x in d] == [("DG1", False, 700 * MS, 70)]
+    s.segment_event(DYNAMIC_END, 1)
+    assert s.scores(DYNAMIC, 1, [0.05, 0.9, 0.05], DG, 900 * MS, 90, True) == []  # one decision per block
+    # the block was accepted: the pose it ended in is no command, however long it is held
+    assert s.segment_event(STATIC_SAMPLE, 1, pose_change=3.0, stamp_ns=900 * MS) == []
+    assert s.scores(STATIC, 1, SG1, SG, 900 * MS) == [] and hold(s, 900, 4000) == []
+
+
+@pytest.mark.parametrize("scores, params", [
+    ([0.75, 0.2, 0.05], {"tau_pause": 0.8}),  # below tau_pause
+    ([0.85, 0.1, 0.05], {"tau_pause": 0.8, "tau_dynamic": 0.9}),  # below tau_dynamic: the higher one counts
+    ([0.85, 0.1, 0.05], {"tau_pause": 0.8, "pause_commit": False}),  # pause commits off
+    ([0.02, 0.03, 0.95], {"tau_pause": 0.8}),  # NG: never accepted
+])
+def test_a_pause_classification_below_its_thresholds_leaves_the_block_to_its_final(scores, params):
+    s, _ = stage(**params)
+    s.segment_event(DYNAMIC_START, 1)
+    assert s.scores(DYNAMIC, 1, scores, DG, 700 * MS, 70, pause=True) == []
+    assert not s.rule.dynamic_settled(1)  # a static sample of this block still waits for the outcome
+    s.segment_event(DYNAMIC_END, 1)
+    final = s.scores(DYNAMIC, 1, [0.05, 0.93, 0.02], DG, 900 * MS, 90, True)
+    assert labels(final) == ([] if params.get("tau_dynamic", 0.6) > 0.93 else ["DG2"])
+
+
+def test_the_offline_pipeline_decides_a_dg_at_its_pause_and_a_replay_gives_the_same():
+    """A gesture, a short rest (a pause, not long enough to end the block), the hand moves on in the same block:
+    decided at the pause, with the block's frames up to it; without pause commits only at the block's end."""
+    from gesture_hri.online.decision_calibration import ScoreRecord, replay_decisions
+    from gesture_hri.online.pipeline import OnlineRecognizer
+    from gesture_hri.online.segmentation import SegmentationParams
+
+    given = []
+
+    class Models:
+        static_class_names, dynamic_class_names = SG, DG
+
+        def dynamic_start(self):
+            return None
+
+        def dynamic_step(self, state, frame):
+            return np.array([0.3, 0.3, 0.4])
+
+        def classify_full(self, sample, lead_crops=(0,)):
+            given.append(len(sample))
+            return np.array([0.96, 0.02, 0.02])
+
+        def classify_static(self, frame):
+            return np.array(SG1)
+
+    rate, seg = 100, SegmentationParams()
+    rest = seg.min_static_frames + 4  # still frames: a pause (the motion window smooths a shorter rest away), no end
+    x = np.concatenate([np.zeros(rate), np.linspace(0, 40, rate), np.full(rest, 40.0), np.linspace(40, 0, rate),
+                        np.zeros(2 * rate)])
+    frames = np.zeros((len(x), 28))
+    frames[:, 0] = x
+    stamps = np.arange(len(x)) * 10 * MS
+    params = dict(tau_static=0.5, tau_dynamic=0.5, tau_pause=0.9, early_commit=False)
+    run = OnlineRecognizer(Models(), seg, DecisionParams(**params), online_weight=0.0).run(stamps, frames,
+                                                                                           record_trace=True)
+    ends = [e for e in run.events if e.event == DYNAMIC_END]
+    assert len(ends) == 1, run.events  # one block: the rest was too short to end it
+    dg = [d for d in run.decisions if d.kind == DYNAMIC]
+    assert [(d.label, d.segment_id) for d in dg] == [("DG1", ends[0].segment_id)]
+    assert dg[0].elapsed_frames < ends[0].length and dg[0].stamp_ns < ends[0].stamp_ns - 0.5e9  # at the pause
+    assert dg[0].elapsed_frames in given
+    record = ScoreRecord(run.scores, [], stamps, np.zeros(len(x)), run.trace)
+    assert replay_decisions(record, DecisionParams(**params)) == run.decisions
+    at_end = [d for d in replay_decisions(record, DecisionParams(**{**params, "pause_commit": False}))
+              if d.kind == DYNAMIC]
+    assert [d.stamp_ns for d in at_end] == [ends[0].stamp_ns]

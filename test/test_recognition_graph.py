@@ -118,6 +118,9 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     aborted = aborts[0].segment_id
     assert not any(m.segment_id == aborted and m.kind == GestureDecision.DYNAMIC for _, m in live)
     assert not any(m.final and m.segment_id == aborted for _, m in dyn_scores)
+    # Each dynamic gesture's rest is a pause of its block: classified there (pause=true, never final).
+    pauses = [m for _, m in dyn_scores if m.pause]
+    assert pauses and not any(m.final for m in pauses) and all(m.model for m in pauses)
     gap = (gap_start + offset, gap_end + offset)
     assert not any(gap[0] <= to_ns(m.header.stamp) <= gap[1] + 200_000_000 for _, m in live)
     # The same pipeline offline on the same stream gives the same decisions.

@@ -11,7 +11,7 @@ offline pipeline runs): the settle wait for a block's outcome, the end-pose dwel
 after a classified dynamic block, the check of every incoming message (invalid
 ones are dropped, counted by cause and logged throttled by cause). Its
 thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames,
-early_commit, end_pose_dwell_s, new_pose_change) can be changed at run time (`gesture-hri param
+early_commit, pause_commit, tau_pause, end_pose_dwell_s, new_pose_change) can be changed at run time (`gesture-hri param
 set decision tau_static 0.9`); invalid values are refused with the reason.
 """
 import time
@@ -37,6 +37,10 @@ DESCRIPTIONS = {
     "early_frames": "consecutive frames the same class must hold tau_early for an early commit",
     "min_early_frames": "frames into the block before an early commit is allowed",
     "early_commit": "allow early commits of dynamic gestures",
+    "pause_commit": "decide a dynamic block at a pause of its motion when its classification there (the block as it "
+                    "would end at the pause) reaches tau_pause, instead of at its end",
+    "tau_pause": "score a block's classification at a pause of its motion must reach (and tau_dynamic) to be "
+                 "decided there",
     "end_pose_dwell_s": "s the hand must stay still before the static sample after a classified dynamic block "
                         "(accepted or rejected) is decided (0: at once); an accepted gesture's own end pose is "
                         "never decided",
@@ -109,7 +113,7 @@ class Decision(Node):
                                            f"scores topic")
             return
         self.publish(self.stage.scores(kind, msg.segment_id, msg.scores, msg.class_names, to_ns(msg.header.stamp),
-                                       msg.elapsed_frames, msg.final, now=time.monotonic()))
+                                       msg.elapsed_frames, msg.final, now=time.monotonic(), pause=msg.pause))
 
     def on_motion(self, msg: MotionState):
         self.publish(self.stage.tick(to_ns(msg.header.stamp)))

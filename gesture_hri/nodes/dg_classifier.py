@@ -11,8 +11,8 @@ mean over the crops that leave out the first ``full_lead_crops`` frames of the b
 stamped like the event; a block that moved less than ``min_excursion_cm`` gets
 a final with no scores and no model name, so the decision node knows its
 outcome at once); on DYNAMIC_PAUSE (the block's motion stopped) the block as it would end there is
-classified ahead, and its DYNAMIC_END with that length publishes those scores at once (the same
-numbers); on DYNAMIC_ABORT the block is dropped. Logic:
+classified and published (pause=true, stamped like the event: the decision may take them there),
+and its DYNAMIC_END with that length publishes those scores at once (the same numbers); on DYNAMIC_ABORT the block is dropped. Logic:
 :class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`. Bad frames (wrong
 size, NaN glove, stamps out of order or in the future), events of unknown kind and messages that do
 not deserialize are dropped, counted by cause and logged (throttled per cause).
@@ -101,7 +101,9 @@ class DGClassifier(Node):
                 scores = BlockScores(int(msg.segment_id), to_ns(msg.header.stamp), np.zeros(0), int(msg.length), True)
             self.publish(scores, to_ns(msg.header.stamp), self.full_name)
         elif msg.event == SegmentEvent.DYNAMIC_PAUSE:
-            self.core.pause(msg.segment_id, msg.length)  # classify ahead: the end's scores are then ready
+            scores = self.core.pause(msg.segment_id, msg.length)  # the end's scores are then ready too
+            if scores is not None:  # the decision may take them at the pause
+                self.publish(scores, to_ns(msg.header.stamp), self.full_name)
         elif msg.event == SegmentEvent.DYNAMIC_ABORT:
             self.core.abort(msg.segment_id)
             self.get_logger().info(f"block {msg.segment_id} aborted: not classified")
@@ -112,7 +114,7 @@ class DGClassifier(Node):
         self.pub.publish(self.wire.encode(self.wire.new(
             header=wire.header(stamp_ns, "hand"), kind=GestureScores.DYNAMIC, class_names=self.names,
             scores=np.asarray(scores.proba, dtype=np.float32), segment_id=int(scores.segment_id),
-            elapsed_frames=int(scores.elapsed_frames), final=bool(scores.final),
+            elapsed_frames=int(scores.elapsed_frames), final=bool(scores.final), pause=bool(scores.pause),
             model=model if len(scores.proba) else "")))
 
     def counters(self) -> dict:

@@ -52,6 +52,7 @@ from gesture_hri.data.uc2017 import NON_GESTURE
 STATIC, DYNAMIC = 0, 1  # values of GestureScores.kind / GestureDecision.kind
 # (low, high, unit) of the float parameters of `DecisionParams`, inclusive: its check and the node's descriptors
 RANGES = {"tau_static": (0.0, 1.0, ""), "tau_dynamic": (0.0, 1.0, ""), "tau_early": (0.0, 1.0, ""),
+          "tau_pause": (0.0, 1.0, ""),
           "end_pose_dwell_s": (0.0, 10.0, " s"), "new_pose_change": (0.0, 256.0, " raw glove units (256: never)")}
 
 
@@ -65,6 +66,8 @@ class DecisionParams:
     early_frames: int = 5
     min_early_frames: int = 10
     early_commit: bool = True
+    pause_commit: bool = True  # a block classified at a pause of its motion is decided there if p >= tau_pause
+    tau_pause: float = 0.8
     end_pose_dwell_s: float = 1.5
     new_pose_change: float = 40.0
 
@@ -96,6 +99,7 @@ class ScoreInput:
     elapsed_frames: int
     final: bool
     motion_ok: bool  # the latest motion state agrees with the kind (static / dynamic)
+    pause: bool = False  # the block's full classification as it would end at a pause of its motion (dynamic only)
 
 
 @dataclass(frozen=True)
@@ -195,14 +199,25 @@ class DecisionRule:
         return Decision(STATIC, class_names[best], score, int(segment_id), int(stamp_ns))
 
     def dynamic_scores(self, segment_id: int, proba, class_names, stamp_ns: int, elapsed_frames: int,
-                       final: bool, motion_dynamic: bool = True) -> Decision | None:
-        """Per-frame online scores (final=False) or the block's full-gesture scores (final=True)."""
+                       final: bool, motion_dynamic: bool = True, pause: bool = False) -> Decision | None:
+        """Per-frame online scores (final=False), the block's full-gesture scores (final=True), or those of the
+        block as it would end at a pause of its motion (pause=True: decided there if confident, else the block
+        goes on to its final)."""
         key = (DYNAMIC, int(segment_id))
         if key in self._decided:
             return None
         best, score = _top(proba)
         p = self.params
         gesture = class_names[best] != NON_GESTURE  # a non-gesture is never accepted (a rejected block)
+        if pause and not final:
+            if not (p.pause_commit and gesture and score >= max(p.tau_pause, p.tau_dynamic)):
+                return None
+            self._streak.pop(int(segment_id), None)
+            self._decided.add(key)
+            self._classified.add(int(segment_id))
+            self._accepted.add(int(segment_id))
+            return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), False,
+                            int(elapsed_frames))
         if final:
             self._streak.pop(int(segment_id), None)
             self._decided.add(key)
@@ -234,7 +249,7 @@ class DecisionRule:
             return self.static_scores(score.segment_id, score.proba, score.class_names, score.stamp_ns,
                                       score.motion_ok)
         return self.dynamic_scores(score.segment_id, score.proba, score.class_names, score.stamp_ns,
-                                   score.elapsed_frames, score.final, score.motion_ok)
+                                   score.elapsed_frames, score.final, score.motion_ok, score.pause)
 
     def block_unscored(self, segment_id: int) -> None:
         """Block ``segment_id`` ended without a full-gesture classification (too small a motion)."""

@@ -1,5 +1,5 @@
 """Calibration of the decision thresholds (tau_static, new_pose_change, tau_dynamic, tau_early, early_frames,
-min_early_frames).
+min_early_frames, tau_pause).
 
 The decision rule does not feed back into segmentation or classification, so the
 inputs of the decision stage on a stream (`PipelineRun.trace`: segment events,
@@ -35,6 +35,7 @@ DYNAMIC_GRID = {
     "tau_early": (0.8, 0.9, 0.95, 0.98, 0.99, 0.995),
     "early_frames": (3, 5, 10, 20, 40),
     "min_early_frames": (10, 30, 60),
+    "tau_pause": (0.9, 0.8, 0.7, 0.6),  # conservative first (ties keep the first): fewer decisions at pauses
 }
 
 

@@ -107,9 +107,9 @@ class DecisionStage:
         return []
 
     def scores(self, kind: int, segment_id: int, proba, class_names, stamp_ns: int, elapsed_frames: int = 1,
-               final: bool = False, now: float | None = None) -> list:
+               final: bool = False, now: float | None = None, pause: bool = False) -> list:
         """One classifier output; ``now`` (wall-clock s) starts a settle wait's timeout (None: no timeout)."""
-        score = self.check(kind, segment_id, proba, class_names, stamp_ns, elapsed_frames, final)
+        score = self.check(kind, segment_id, proba, class_names, stamp_ns, elapsed_frames, final, pause)
         return [] if score is None else self.apply(score, now)
 
     def apply(self, score: ScoreInput, now: float | None = None) -> list:
@@ -131,7 +131,8 @@ class DecisionStage:
             return []
         return self._decide_static(score)
 
-    def check(self, kind, segment_id, proba, class_names, stamp_ns, elapsed_frames, final) -> ScoreInput | None:
+    def check(self, kind, segment_id, proba, class_names, stamp_ns, elapsed_frames, final,
+              pause: bool = False) -> ScoreInput | None:
         """The input as a `ScoreInput` (motion check from the gate), or None if it is invalid (dropped, counted)."""
         names = tuple(str(n) for n in class_names)
         proba = np.asarray(proba, dtype=np.float64).reshape(-1)
@@ -153,9 +154,11 @@ class DecisionStage:
             unknown = sorted(set(names) - self.labels[kind])
             if unknown:
                 return self.drop("unknown_label", f"{what}: unknown class names {unknown[:3]}")
-        motion_ok = self.gate.static_ok(segment_id) if kind == STATIC else (final or self.gate.dynamic_ok(segment_id))
+        pause = bool(pause) and kind == DYNAMIC and not final
+        motion_ok = self.gate.static_ok(segment_id) if kind == STATIC else \
+            (final or pause or self.gate.dynamic_ok(segment_id))
         return ScoreInput(kind, int(segment_id), proba, names, int(stamp_ns), int(elapsed_frames), bool(final),
-                          motion_ok)
+                          motion_ok, pause)
 
     def drop(self, cause: str, message: str) -> None:
         """Count an invalid input by ``cause`` and report it; returns None."""

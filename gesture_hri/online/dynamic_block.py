@@ -47,6 +47,7 @@ class BlockScores:
     proba: np.ndarray
     elapsed_frames: int
     final: bool
+    pause: bool = False  # the block's final scores as it would end at a pause of its motion
 
 
 BUFFER_FRAMES = 64  # recent frames kept to step a block from its first frame (> the start event's lag)
@@ -167,15 +168,17 @@ class DynamicBlockClassifier:
                 scores = self._step(stamp, frame)
         return scores
 
-    def pause(self, segment_id: int, length: int) -> None:
-        """The open block's motion stopped: classify its first ``length`` frames now, so that `end` with the
-        same length (the hand stayed still) has the scores at once. The same numbers as `end` computes."""
+    def pause(self, segment_id: int, length: int) -> BlockScores | None:
+        """The open block's motion stopped: classify its first ``length`` frames now and return those scores (a
+        decision may take them at once); `end` with the same length (the hand stayed still) gives the same
+        numbers without computing them again. None: not this block, frames missing, or too small so far."""
         length = max(int(length), 1)
         if self.segment_id != int(segment_id) or len(self._frames) < length \
                 or self.excursion_cm < self.min_excursion_cm:
-            return  # not this block, frames missing, or too small so far: `end` decides
+            return None  # `end` decides
         self._ahead = (length, self._final_scores(length))
         self.counters["classified_ahead"] += 1
+        return BlockScores(int(segment_id), self._frames[length - 1][0], self._ahead[1], length, False, pause=True)
 
     def end(self, segment_id: int, length: int) -> BlockScores | None:
         """Close the block: full-gesture scores of its first ``length`` frames (None if not open)."""

@@ -67,8 +67,8 @@ class OnlineRecognizer:
         names_s, names_d = self.models.static_class_names, self.models.dynamic_class_names
         stage, decisions = self.stage, []
 
-        def give(kind, segment_id, proba, names, elapsed_frames, final):
-            score = stage.check(kind, segment_id, proba, names, stamp_ns, elapsed_frames, final)
+        def give(kind, segment_id, proba, names, elapsed_frames, final, pause=False):
+            score = stage.check(kind, segment_id, proba, names, stamp_ns, elapsed_frames, final, pause)
             if score is not None:
                 self._trace(("score", score))
                 if score.proba.size:  # the record of classifier outputs (decision calibration)
@@ -98,6 +98,10 @@ class OnlineRecognizer:
                 give(KIND_STATIC, event.segment_id, self.models.classify_static(event.frame), names_s, 1, False)
         if scores is not None:
             give(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, scores.elapsed_frames, False)
+        if result.pause is not None:  # after the frame's events and scores, as dg_classifier receives them
+            ahead = self.dynamic.pause(result.pause.segment_id, result.pause.length)
+            if ahead is not None:
+                give(KIND_DYNAMIC, ahead.segment_id, ahead.proba, names_d, ahead.elapsed_frames, False, pause=True)
         if result.measure is not None:  # the motion state: the stream's clock, as the decision node's
             self._trace(("tick", result.stamp_ns))
             decisions.extend(stage.tick(result.stamp_ns))

@@ -14,5 +14,8 @@ uint32 segment_id
 uint32 elapsed_frames
 # True for the full-gesture classification at block end.
 bool final
+# True for the full-gesture classification of an open block as it would end at a pause
+# of its motion (final false): the decision may take it there.
+bool pause
 # Name of the model that produced the scores.
 string model
