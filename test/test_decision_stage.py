@@ -13,6 +13,31 @@ MS = 1_000_000
 SG1 = [0.9, 0.05, 0.05]
 
 
+NG_SCORES = [0.01, 0.01, 0.98]
+
+
+class FixedModels:
+    """Stand-in `DeployedModels`: fixed scores; records the length of each block given to the full model."""
+
+    static_class_names, dynamic_class_names = SG, DG
+
+    def __init__(self, full_scores):
+        self.full_scores, self.full_lengths = np.array(full_scores), []
+
+    def dynamic_start(self):
+        return None
+
+    def dynamic_step(self, state, frame):
+        return np.array([0.3, 0.3, 0.4])
+
+    def classify_full(self, sample, lead_crops=(0,)):
+        self.full_lengths.append(len(sample))
+        return self.full_scores
+
+    def classify_static(self, frame):
+        return np.array(SG1)
+
+
 def stage(**params):
     notices = []
     values = dict(tau_static=0.5, tau_dynamic=0.6, tau_early=0.9, early_frames=3, min_early_frames=3,
@@ -231,21 +256,6 @@ def test_offline_pipeline_decides_through_the_stage():
     from gesture_hri.online.pipeline import OnlineRecognizer
     from gesture_hri.online.segmentation import SegmentationParams
 
-    class Models:
-        static_class_names, dynamic_class_names = SG, DG
-
-        def dynamic_start(self):
-            return None
-
-        def dynamic_step(self, state, frame):
-            return np.array([0.3, 0.3, 0.4])
-
-        def classify_full(self, sample, lead_crops=(0,)):
-            return np.array([0.01, 0.01, 0.98])  # NG
-
-        def classify_static(self, frame):
-            return np.array(SG1)
-
     rate = 100
     x = np.concatenate([np.zeros(rate), np.linspace(0, 40, rate), np.full(int(0.5 * rate), 40.0),  # DG, 0.5 s still
                         np.linspace(40, 10, rate // 2), np.full(3 * rate, 10.0)])  # a transition, then SG1 held 3 s
@@ -253,7 +263,8 @@ def test_offline_pipeline_decides_through_the_stage():
     frames[:, 0] = x
     stamps = np.arange(len(x)) * 10 * MS
     params = dict(tau_static=0.5, tau_dynamic=0.5, early_commit=False, end_pose_dwell_s=1.5)
-    rec = OnlineRecognizer(Models(), SegmentationParams(), DecisionParams(**params), min_excursion_cm=8.0)
+    rec = OnlineRecognizer(FixedModels(NG_SCORES), SegmentationParams(), DecisionParams(**params),
+                           min_excursion_cm=8.0)
     run = rec.run(stamps, frames, record_trace=True)
     ends = [e for e in run.events if e.event == DYNAMIC_END]
     assert len(ends) == 2, run.events
@@ -273,8 +284,8 @@ def test_offline_pipeline_decides_through_the_stage():
     # The hand closes (one glove sensor +60) during the transition back: a new pose, decided at its sample.
     closing = len(x) - 3 * rate - rate // 4  # over the transition's last 0.25 s
     frames[closing:, 10] += 60.0 * np.clip(np.arange(len(x) - closing) / (rate // 4), 0, 1)
-    run = OnlineRecognizer(Models(), SegmentationParams(), DecisionParams(**params), min_excursion_cm=8.0).run(
-        stamps, frames, record_trace=True)
+    run = OnlineRecognizer(FixedModels(NG_SCORES), SegmentationParams(), DecisionParams(**params),
+                           min_excursion_cm=8.0).run(stamps, frames, record_trace=True)
     sample = next(e for e in run.events if e.event == 2 and e.segment_id == 2)
     assert sample.pose_change > 40.0 and labels(run.decisions) == ["SG1"]
     assert run.decisions[0].stamp_ns == sample.stamp_ns  # no dwell
@@ -337,24 +348,7 @@ def test_the_offline_pipeline_decides_a_dg_at_its_pause_and_a_replay_gives_the_s
     from gesture_hri.online.pipeline import OnlineRecognizer
     from gesture_hri.online.segmentation import SegmentationParams
 
-    given = []
-
-    class Models:
-        static_class_names, dynamic_class_names = SG, DG
-
-        def dynamic_start(self):
-            return None
-
-        def dynamic_step(self, state, frame):
-            return np.array([0.3, 0.3, 0.4])
-
-        def classify_full(self, sample, lead_crops=(0,)):
-            given.append(len(sample))
-            return np.array([0.96, 0.02, 0.02])
-
-        def classify_static(self, frame):
-            return np.array(SG1)
-
+    models = FixedModels([0.96, 0.02, 0.02])
     rate, seg = 100, SegmentationParams()
     rest = seg.min_static_frames + 4  # still frames: a pause (the motion window smooths a shorter rest away), no end
     x = np.concatenate([np.zeros(rate), np.linspace(0, 40, rate), np.full(rest, 40.0), np.linspace(40, 0, rate),
@@ -363,14 +357,14 @@ def test_the_offline_pipeline_decides_a_dg_at_its_pause_and_a_replay_gives_the_s
     frames[:, 0] = x
     stamps = np.arange(len(x)) * 10 * MS
     params = dict(tau_static=0.5, tau_dynamic=0.5, tau_pause=0.9, early_commit=False)
-    run = OnlineRecognizer(Models(), seg, DecisionParams(**params), online_weight=0.0).run(stamps, frames,
-                                                                                           record_trace=True)
+    run = OnlineRecognizer(models, seg, DecisionParams(**params), online_weight=0.0).run(stamps, frames,
+                                                                                         record_trace=True)
     ends = [e for e in run.events if e.event == DYNAMIC_END]
     assert len(ends) == 1, run.events  # one block: the rest was too short to end it
     dg = [d for d in run.decisions if d.kind == DYNAMIC]
     assert [(d.label, d.segment_id) for d in dg] == [("DG1", ends[0].segment_id)]
     assert dg[0].elapsed_frames < ends[0].length and dg[0].stamp_ns < ends[0].stamp_ns - 0.5e9  # at the pause
-    assert dg[0].elapsed_frames in given
+    assert dg[0].elapsed_frames in models.full_lengths
     record = ScoreRecord(run.scores, [], stamps, np.zeros(len(x)), run.trace)
     assert replay_decisions(record, DecisionParams(**params)) == run.decisions
     at_end = [d for d in replay_decisions(record, DecisionParams(**{**params, "pause_commit": False}))

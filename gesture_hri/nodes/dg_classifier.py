@@ -7,12 +7,13 @@ per new frame; each step publishes ``/gesture/dynamic_scores`` (GestureScores,
 reliable) stamped with that frame, with the elapsed frame count. On DYNAMIC_END
 the block's frames are classified by the full-gesture (CI) model, its scores the
 mean over the crops that leave out the first ``full_lead_crops`` frames of the block
-(with ``full_motion_crop``: of its fast movement, `gesture_hri.online.motion_span`), fused with the online model's (final=true,
-stamped like the event; a block that moved less than ``min_excursion_cm`` gets
-a final with no scores and no model name, so the decision node knows its
-outcome at once); on DYNAMIC_PAUSE (the block's motion stopped) the block as it would end there is
-classified and published (pause=true, stamped like the event: the decision may take them there),
-and its DYNAMIC_END with that length publishes those scores at once (the same numbers); on DYNAMIC_ABORT the block is dropped. Logic:
+(with ``full_motion_crop``: of its fast movement, `gesture_hri.online.motion_span`),
+fused with the online model's (final=true, stamped like the event; a block that moved
+less than ``min_excursion_cm`` gets a final with no scores and no model name, so the
+decision node knows its outcome at once); on DYNAMIC_PAUSE (the block's motion stopped)
+the block as it would end there is classified and published (pause=true, stamped like
+the event: the decision may take them there), and its DYNAMIC_END with that length
+publishes those scores at once (the same numbers); on DYNAMIC_ABORT the block is dropped. Logic:
 :class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`. Bad frames (wrong
 size, NaN glove, stamps out of order or in the future), events of unknown kind and messages that do
 not deserialize are dropped, counted by cause and logged (throttled per cause).
