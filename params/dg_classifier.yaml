@@ -6,5 +6,7 @@ dg_classifier:
     min_excursion_cm: 8.0         # a block is scored only once the hand moved this far from its start
     final_online_weight: 0.5      # weight of the online model in a block's final scores (0: full-gesture model alone)
     full_lead_crops: [0, 15, 30, 45]  # frames left out of a block's start, one crop each: full-gesture scores = mean over crops
-    full_motion_crop: false       # true: the full-gesture model scores the block's fast movement only (docs/online.md, "Motion crop")
+    full_motion_crop: false       # true: the full-gesture model scores the block's fast movement only (docs/online.md,
+    #                               "Motion crop"); with it set full_lead_crops: [0], and retrain (`gesture-hri train`
+    #                               cuts its segmented training blocks the same way)
     torch_threads: 1              # intra-op threads of the DG networks (a second one doubles the CPU for the same time)

@@ -146,25 +146,29 @@ def test_a_block_classified_at_its_pause_ends_with_the_same_scores_without_class
     reference = stepped(FakeModels()).end(1, length=30)
     models = FakeModels()
     dg = stepped(models)
-    dg.pause(1, 25)  # the hand paused, then moved on: another pause, and the end matches the second one
-    dg.pause(1, 30)
+    first = dg.pause(1, 25)  # the hand paused, then moved on: another pause, and the end matches the second one
+    second = dg.pause(1, 30)
     assert len(models.full) == 2
+    assert (first.elapsed_frames, first.stamp_ns, first.pause, first.final) == (25, 24 * MS, True, False)
+    assert (second.elapsed_frames, second.pause, second.final) == (30, True, False)
     final = dg.end(1, length=30)
     assert len(models.full) == 2 and dg.counters["classified_ahead"] == 2 and dg.counters["ahead_used"] == 1
     assert (final.segment_id, final.stamp_ns, final.elapsed_frames, final.final) == \
         (reference.segment_id, reference.stamp_ns, reference.elapsed_frames, reference.final) == (1, 29 * MS, 30, True)
     np.testing.assert_array_equal(final.proba, reference.proba)
+    np.testing.assert_array_equal(second.proba, reference.proba)  # what the decision may take at the pause
+    assert not final.pause
     other = stepped(FakeModels())
     other.pause(1, 25)
     assert other.end(1, length=30).elapsed_frames == 30 and len(other.models.full) == 2  # no match: classified
     late = stepped(FakeModels())
-    late.pause(1, 60)  # more frames than it has (they have not arrived): nothing ahead
+    assert late.pause(1, 60) is None  # more frames than it has (they have not arrived): nothing ahead
     assert late.models.full == [] and late.end(1, length=40).elapsed_frames == 40
     small = DynamicBlockClassifier(FakeModels(), min_excursion_cm=5.0)
     small.start(1, 0)
     for i in range(10):
         small.add_frame(i * MS, frame(i))  # it never moves
-    small.pause(1, 8)
+    assert small.pause(1, 8) is None
     assert small.models.full == [] and small.end(1, 8) is None
 
 
@@ -303,6 +307,39 @@ def test_decision_calibration_maximises_f1_under_the_early_precision_constraint(
     assert not low.params.early_commit and low.params.tau_dynamic == 0.3 and low.f1 == pytest.approx(1.0)
     with pytest.raises(ValueError, match="no calibration streams"):
         fit_decision_params([])
+
+
+def _pause_record(pause_scores, final_ms):
+    """One DG1 (300-500 ms): weak online scores, the block's classification at a pause at 520 ms, its final at
+    ``final_ms`` (after 1.5 s: the block ran on into the next movement, too late to count)."""
+    from gesture_hri.online.decision import ScoreInput
+    from gesture_hri.online.decision_calibration import ScoreRecord
+
+    events = [GestureEvent(0, "DG1", "dynamic", 300 * MS, 500 * MS, 3, 0, 101)]
+    phase = np.full(2500, IDLE)
+    phase[300:501] = PH_DYNAMIC
+    names = ("DG1", "DG2")
+    scores = [ScoreInput(DYNAMIC, 1, np.array([0.5, 0.5]), names, (300 + e) * MS, e, False, True)
+              for e in range(1, 200)]
+    scores.append(ScoreInput(DYNAMIC, 1, np.array(pause_scores), names, 520 * MS, 200, False, True, pause=True))
+    scores.append(ScoreInput(DYNAMIC, 1, np.array([0.9, 0.1]), names, final_ms * MS, 400, True, True))
+    return ScoreRecord(scores, events, np.arange(2500) * MS, phase)
+
+
+def test_decision_calibration_takes_decisions_at_a_pause_where_they_count_and_tau_pause_above_wrong_ones():
+    from gesture_hri.online.decision_calibration import fit_decision_params
+
+    small = {"tau_dynamic": (0.6,), "tau_early": (0.99,), "early_frames": (5,), "min_early_frames": (10,)}
+    late = fit_decision_params([_pause_record([0.95, 0.05], final_ms=2000)], dynamic_grid=small)
+    assert late.params.pause_commit and late.params.tau_pause == 0.9 and late.f1 == pytest.approx(1.0)
+    off = fit_decision_params([_pause_record([0.95, 0.05], final_ms=2000)], dynamic_grid=small,
+                              pause_grid=(("pause_commit", (False,)), ("tau_pause", (0.9,))))
+    assert off.f1 == 0.0  # without it the block's final comes too late
+    # A confidently wrong classification at a pause inside the gesture (0.85) and a right final in time: the
+    # fit keeps pause decisions with a tau_pause above the wrong score.
+    wrong = fit_decision_params([_pause_record([0.15, 0.85], final_ms=600)], dynamic_grid=small,
+                                pause_grid=(("pause_commit", (True, False)), ("tau_pause", (0.8, 0.9))))
+    assert wrong.params.pause_commit and wrong.params.tau_pause == 0.9 and wrong.f1 == pytest.approx(1.0)
 
 
 def test_motion_gate_follows_segment_events_whatever_order_the_scores_arrive_in():

@@ -325,20 +325,25 @@ def test_a_block_confident_at_a_pause_is_decided_there_and_its_later_final_adds_
     assert s.scores(STATIC, 1, SG1, SG, 900 * MS) == [] and hold(s, 900, 4000) == []
 
 
-@pytest.mark.parametrize("scores, params", [
-    ([0.75, 0.2, 0.05], {"tau_pause": 0.8}),  # below tau_pause
-    ([0.85, 0.1, 0.05], {"tau_pause": 0.8, "tau_dynamic": 0.9}),  # below tau_dynamic: the higher one counts
-    ([0.85, 0.1, 0.05], {"tau_pause": 0.8, "pause_commit": False}),  # pause commits off
-    ([0.02, 0.03, 0.95], {"tau_pause": 0.8}),  # NG: never accepted
+@pytest.mark.parametrize("scores, params, started", [
+    ([0.75, 0.2, 0.05], {"tau_pause": 0.8}, 1),  # below tau_pause
+    ([0.85, 0.1, 0.05], {"tau_pause": 0.8, "tau_dynamic": 0.9}, 1),  # below tau_dynamic: the higher one counts
+    ([0.85, 0.1, 0.05], {"tau_pause": 0.8, "pause_commit": False}, 1),  # pause commits off
+    ([0.02, 0.03, 0.95], {"tau_pause": 0.8}, 1),  # NG: never accepted
+    ([0.95, 0.03, 0.02], {"tau_pause": 0.8}, 0),  # a pause of a block that never started
+    ([0.95, 0.03, 0.02], {"tau_pause": 0.8}, 2),  # a late pause of block 1 once block 2 started
 ])
-def test_a_pause_classification_below_its_thresholds_leaves_the_block_to_its_final(scores, params):
+def test_a_pause_classification_below_its_thresholds_leaves_the_block_to_its_final(scores, params, started):
     s, _ = stage(**params)
-    s.segment_event(DYNAMIC_START, 1)
+    for k in range(1, started + 1):
+        s.segment_event(DYNAMIC_START, k)
+        if k < started:
+            s.segment_event(DYNAMIC_END, k)
     assert s.scores(DYNAMIC, 1, scores, DG, 700 * MS, 70, pause=True) == []
     assert not s.rule.dynamic_settled(1)  # a static sample of this block still waits for the outcome
-    s.segment_event(DYNAMIC_END, 1)
-    final = s.scores(DYNAMIC, 1, [0.05, 0.93, 0.02], DG, 900 * MS, 90, True)
-    assert labels(final) == ([] if params.get("tau_dynamic", 0.6) > 0.93 else ["DG2"])
+    if started == 1:
+        s.segment_event(DYNAMIC_END, 1)
+        assert labels(s.scores(DYNAMIC, 1, [0.05, 0.93, 0.02], DG, 900 * MS, 90, True)) == ["DG2"]
 
 
 def test_the_offline_pipeline_decides_a_dg_at_its_pause_and_a_replay_gives_the_same():

@@ -36,7 +36,8 @@ def rclpy_and_wire(msg_type, frame_id):
     elif msg_type is GestureScores:
         names = ["DG1", "DG2", "NG"][: 1 + len(frame_id) % 3]
         scores = rng.uniform(0, 1, len(names)).astype(np.float32)
-        fields = dict(kind=1, segment_id=9, elapsed_frames=33, final=True, model="SequenceNetClassifier")
+        fields = dict(kind=1, segment_id=9, elapsed_frames=33, final=len(frame_id) % 2 == 0,
+                      pause=len(frame_id) % 2 == 1, model="SequenceNetClassifier")
         ours = w.new(header=header, class_names=names, scores=scores, **fields)
         theirs = GestureScores(class_names=names, scores=scores.tolist(), **fields)
     else:

@@ -27,8 +27,8 @@ def register(subparsers):
                    help="parameter file to write (default: params/segmentation.yaml, or params/decision.yaml)")
     d = p.add_argument_group("decision thresholds (--decision)")
     d.add_argument("--decision", action="store_true",
-                   help="fit tau_static, new_pose_change, tau_dynamic, tau_early, early_frames, min_early_frames "
-                        "instead")
+                   help="fit tau_static, new_pose_change, tau_dynamic, tau_early, early_frames, min_early_frames, "
+                        "pause_commit, tau_pause instead")
     d.add_argument("--models", default="models", help="deployed models (gesture-hri train); the static model is "
                                                       "refitted per stream without that stream's subjects")
     d.add_argument("--dg-subjects", nargs="+", type=int, default=[101, 102, 103, 104],
@@ -127,7 +127,8 @@ def run_decision(args) -> int:
               "Rule (docs/online.md): SG_t if p >= tau_static and motion static; DG_t if the full-gesture\n"
               "p >= tau_dynamic at the block's end; early commit of a dynamic gesture when the same class\n"
               "keeps an online score >= tau_early for early_frames consecutive frames, at least\n"
-              "min_early_frames into the block; the non-gesture class NG is never accepted. At most one\n"
+              "min_early_frames into the block; at a pause of the block's motion, DG_t if the block's final p as\n"
+              "it would end there >= tau_pause (pause_commit); the non-gesture class NG is never accepted. At most one\n"
               "decision per segment; the static sample right after a classified dynamic block, accepted or\n"
               "rejected (perhaps only its end pose), only after end_pose_dwell_s still - after a rejected\n"
               "block at once if the hand changed shape by new_pose_change (raw glove units) as it came to rest;\n"

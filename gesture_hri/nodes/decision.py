@@ -32,7 +32,8 @@ LOG_THROTTLE_S = 5.0  # at most one log line per cause in this time
 
 DESCRIPTIONS = {
     "tau_static": "accept a static gesture when its score >= this (motion static)",
-    "tau_dynamic": "accept a dynamic gesture when its full-gesture score >= this (at block end)",
+    "tau_dynamic": "accept a dynamic gesture when its full-gesture score >= this (at block end, or at a pause with "
+                   "tau_pause)",
     "tau_early": "online score a dynamic class must hold to be committed before the block ends",
     "early_frames": "consecutive frames the same class must hold tau_early for an early commit",
     "min_early_frames": "frames into the block before an early commit is allowed",

@@ -10,6 +10,12 @@
   same class keeps a score >= ``tau_early`` for ``early_frames`` consecutive
   frames, at least ``min_early_frames`` frames into the block, while the motion
   is dynamic (the *early commit*).
+- When the hand pauses inside an open block, the block's full-gesture scores as it would
+  end at the pause (``pause``) decide it there if they reach ``tau_pause`` (and
+  ``tau_dynamic``; ``pause_commit``): a block that ends at the pause is decided that much
+  sooner, one that runs on into the next movement (too short a rest) when its gesture
+  ended. Not an early commit (``early`` false): when the block does end there, its final
+  scores are the same numbers.
 - Otherwise the full-gesture (final) scores at the block's end decide with
   ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
 - At most one decision per segment and kind; an aborted block gives none.
@@ -210,7 +216,7 @@ class DecisionRule:
         p = self.params
         gesture = class_names[best] != NON_GESTURE  # a non-gesture is never accepted (a rejected block)
         if pause and not final:
-            if not (p.pause_commit and gesture and score >= max(p.tau_pause, p.tau_dynamic)):
+            if not (p.pause_commit and motion_dynamic and gesture and score >= max(p.tau_pause, p.tau_dynamic)):
                 return None
             self._streak.pop(int(segment_id), None)
             self._decided.add(key)

@@ -35,8 +35,11 @@ DYNAMIC_GRID = {
     "tau_early": (0.8, 0.9, 0.95, 0.98, 0.99, 0.995),
     "early_frames": (3, 5, 10, 20, 40),
     "min_early_frames": (10, 30, 60),
-    "tau_pause": (0.9, 0.8, 0.7, 0.6),  # conservative first (ties keep the first): fewer decisions at pauses
 }
+# searched after the grid above, the other thresholds fixed at their best (a full product would take 8 times as
+# long); in order of preference, ties keep the first: decisions at a pause decide the same gestures sooner (which
+# F1 does not see), the conservative tau_pause first
+PAUSE_GRID = (("pause_commit", (True, False)), ("tau_pause", (0.9, 0.8, 0.7, 0.6)))
 
 
 @dataclass
@@ -71,7 +74,7 @@ def record_scores(models, segmentation, stream, fused, **dynamic) -> ScoreRecord
     """Run the pipeline on a composed ``stream`` (fused frames ``fused``) and keep its classifier outputs.
 
     ``dynamic``: `OnlineRecognizer`'s dynamic-block settings (buffer_frames, min_excursion_cm, online_weight,
-    lead_crops).
+    lead_crops, motion_crop).
     """
     run = OnlineRecognizer(models, segmentation, DecisionParams(), **dynamic).run(
         fused.stamps_ns, fused.frames, record_trace=True)
@@ -114,7 +117,8 @@ def _counts(records, params, kinds) -> tuple[int, int, int, int, int]:
 
 
 def fit_decision_params(records, base: DecisionParams | None = None, min_early_precision: float = 0.95,
-                        static_grid: dict | None = None, dynamic_grid: dict | None = None) -> DecisionFit:
+                        static_grid: dict | None = None, dynamic_grid: dict | None = None,
+                        pause_grid=PAUSE_GRID) -> DecisionFit:
     """Grid search of the decision thresholds on recorded calibration streams (see the module docstring)."""
     if not records:
         raise ValueError("no calibration streams to fit the decision thresholds on")
@@ -146,10 +150,26 @@ def fit_decision_params(records, base: DecisionParams | None = None, min_early_p
         key = (f1, early_ok, -dec)
         if best is None or key > best[0]:
             params = replace(pd, **{name: getattr(ps, name) for name in static_grid})
-            best = (key, params, tp, dec, early, early_ok, events)
-    _, params, tp, dec, early, early_ok, events = best
-    return DecisionFit(params, best[0][0], tp / dec if dec else 1.0, tp / events if events else 1.0, early,
-                       early_ok / early if early else float("nan"), len(static) * len(dynamic))
+            best = (key, params, tp, dec, early, early_ok, events, (tp_s, dec_s))
+    params, (tp_s, dec_s), candidates = best[1], best[7], len(static) * len(dynamic)
+    events = best[6]
+    pause_best = None
+    for values in itertools.product(*(v for _, v in pause_grid)):  # decisions at a pause, the rest fixed
+        pd = replace(params, **dict(zip((n for n, _ in pause_grid), values)))
+        tp_d, dec_d, early, early_ok, _ = _counts(records, pd, (DYNAMIC,))
+        candidates += 1
+        if early and early_ok / early < min_early_precision:
+            continue
+        tp, dec = tp_s + tp_d, dec_s + dec_d
+        f1 = 2 * tp / (events + dec) if events + dec else 0.0
+        key = (f1, early_ok, -dec)
+        if pause_best is None or key > pause_best[0]:
+            pause_best = (key, pd, tp, dec, early, early_ok)
+    if pause_best is not None:
+        best = pause_best
+    key, params, tp, dec, early, early_ok = best[:6]
+    return DecisionFit(params, key[0], tp / dec if dec else 1.0, tp / events if events else 1.0, early,
+                       early_ok / early if early else float("nan"), candidates)
 
 
 def cross_fitted_static(models, static_set, train_subjects, held_out, make_model):

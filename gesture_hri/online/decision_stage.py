@@ -155,8 +155,12 @@ class DecisionStage:
             if unknown:
                 return self.drop("unknown_label", f"{what}: unknown class names {unknown[:3]}")
         pause = bool(pause) and kind == DYNAMIC and not final
-        motion_ok = self.gate.static_ok(segment_id) if kind == STATIC else \
-            (final or pause or self.gate.dynamic_ok(segment_id))
+        if kind == STATIC:
+            motion_ok = self.gate.static_ok(segment_id)
+        elif pause:  # a pause of the latest block started (its END may have come first), not of an unknown one
+            motion_ok = self.gate.last_started == int(segment_id)
+        else:
+            motion_ok = final or self.gate.dynamic_ok(segment_id)
         return ScoreInput(kind, int(segment_id), proba, names, int(stamp_ns), int(elapsed_frames), bool(final),
                           motion_ok, pause)
 

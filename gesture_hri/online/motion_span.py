@@ -6,8 +6,8 @@ changing hand shape: slow, 0.4-0.8 s) and sometimes part of what follows. The ge
 itself is the fast part: its span runs from the first frame whose wrist speed exceeds
 ``rise`` of the block's peak speed, back while the speed keeps falling and stays above
 ``floor`` of the peak (the speed minimum between the lead-in and the gesture), to the
-same point after the last such frame, widened by ``margin_frames`` on each side. Pure
-numpy; the wrist position is the tracker's (`channels.POSITION`, cm).
+same point after the last such frame, widened by ``margin_frames`` on each side. numpy
+and scipy only; the wrist position is the tracker's (`channels.POSITION`, cm).
 """
 from __future__ import annotations
 

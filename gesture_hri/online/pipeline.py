@@ -98,7 +98,7 @@ class OnlineRecognizer:
                 give(KIND_STATIC, event.segment_id, self.models.classify_static(event.frame), names_s, 1, False)
         if scores is not None:
             give(KIND_DYNAMIC, scores.segment_id, scores.proba, names_d, scores.elapsed_frames, False)
-        if result.pause is not None:  # after the frame's events and scores, as dg_classifier receives them
+        if result.pause is not None:  # after the frame's events and online scores (live the topics' order may vary)
             ahead = self.dynamic.pause(result.pause.segment_id, result.pause.length)
             if ahead is not None:
                 give(KIND_DYNAMIC, ahead.segment_id, ahead.proba, names_d, ahead.elapsed_frames, False, pause=True)

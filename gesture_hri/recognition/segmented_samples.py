@@ -189,7 +189,8 @@ def cut_stream(stream, settings: LiveSettings, static_class_names, dynamic_class
     fused = fuse_stream(stream)
     rec = _RecordingModels(static_class_names, dynamic_class_names)
     run = OnlineRecognizer(rec, settings.segmentation, _NO_DECISIONS, settings.buffer_frames,
-                           settings.min_excursion_cm, online_weight=0.0, motion_crop=settings.motion_crop).run(fused.stamps_ns, fused.frames)
+                           settings.min_excursion_cm, online_weight=0.0, motion_crop=settings.motion_crop).run(
+        fused.stamps_ns, fused.frames)
     truth_of = np.clip(np.searchsorted(stream.glove_stamps, fused.stamps_ns), 0, len(stream.glove_stamps) - 1)
     phase, label = stream.truth.phase[truth_of], stream.truth.label[truth_of]
     block_names = iter(stream_blocks(run.events, fused.stamps_ns, stream.glove_stamps, stream.truth))
