@@ -5,7 +5,8 @@
 # final_online_weight); early commit of a dynamic gesture when the same class keeps an online
 # score >= tau_early for early_frames consecutive frames, at least min_early_frames into the
 # block; at a pause of the block's motion, DG_t if the block's final p as it would end there
-# >= tau_pause (pause_commit); the non-gesture class NG is never accepted. At most one decision per segment; the
+# >= tau_pause (pause_commit; if the block then runs on, its final may name a second gesture); the
+# non-gesture class NG is never accepted. At most one decision per segment otherwise; the
 # static sample right after a classified dynamic block, accepted or rejected (perhaps only its
 # end pose), only after end_pose_dwell_s still - after a rejected block at once if the hand
 # changed shape by new_pose_change (raw glove units) as it came to rest (a new pose); after an
@@ -32,7 +33,8 @@
 # stays.
 # tau_pause (added 2026-12-18, the same streams and models, the others as below): event F1 0.865
 # with no decisions at pauses, 0.863 / 0.865 / 0.865 / 0.865 for 0.6 / 0.7 / 0.8 / 0.9; 0.9 (the
-# tie-break keeps the conservative end, as calibrate's grid does).
+# tie-break keeps the conservative end, as calibrate's grid does); with a merged block's second gesture
+# decided at its end too: 0.863 / 0.865 / 0.865 / 0.865 again.
 decision:
   ros__parameters:
     tau_static: 0.25

@@ -474,3 +474,28 @@ def test_with_the_motion_crop_the_full_model_is_given_the_block_s_fast_movement(
             assert len(given) < len(frames)
         else:
             np.testing.assert_array_equal(given, frames)
+
+
+def test_a_block_decided_at_a_pause_that_runs_on_gives_its_second_gesture_at_its_end():
+    from gesture_hri.online.decision import MIN_SECOND_GESTURE_FRAMES
+
+    names = ["DG1", "DG2", "NG"]
+    n = MIN_SECOND_GESTURE_FRAMES
+
+    def paused(rule, segment):
+        return rule.dynamic_scores(segment, [0.95, 0.03, 0.02], names, 10, 100, False, pause=True)
+
+    rule = DecisionRule(DecisionParams(tau_dynamic=0.6, tau_pause=0.9))
+    assert paused(rule, 1).label == "DG1"
+    second = rule.dynamic_scores(1, [0.1, 0.85, 0.05], names, 20, 100 + n, final=True)
+    assert (second.label, second.early, second.elapsed_frames, second.stamp_ns) == ("DG2", False, 100 + n, 20)
+    assert rule.dynamic_scores(1, [0.1, 0.85, 0.05], names, 30, 300, final=True) is None  # one final only
+    for segment, final, length in ((2, [0.1, 0.85, 0.05], 100 + n - 1),  # the hand did not go on long enough
+                                   (3, [0.85, 0.1, 0.05], 300),  # the same class: the first gesture again
+                                   (4, [0.3, 0.5, 0.2], 300),  # below tau_dynamic
+                                   (5, [0.05, 0.1, 0.85], 300)):  # a non-gesture after the pause
+        assert paused(rule, segment).label == "DG1"
+        assert rule.dynamic_scores(segment, final, names, 20, length, final=True) is None, segment
+    # without a decision at the pause the final is the block's one decision, as always
+    assert rule.dynamic_scores(6, [0.1, 0.85, 0.05], names, 20, 300, final=True).label == "DG2"
+    assert rule.dynamic_scores(6, [0.85, 0.1, 0.05], names, 30, 400, final=True) is None

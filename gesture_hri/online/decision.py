@@ -15,10 +15,14 @@
   ``tau_dynamic``; ``pause_commit``): a block that ends at the pause is decided that much
   sooner, one that runs on into the next movement (too short a rest) when its gesture
   ended. Not an early commit (``early`` false): when the block does end there, its final
-  scores are the same numbers.
+  scores are the same numbers. If the hand went on (``MIN_SECOND_GESTURE_FRAMES`` or
+  more) and the block's final names another gesture with p >= ``tau_dynamic`` (two
+  gestures merged into one block by too short a rest), that is decided too: the only
+  case of two dynamic decisions for one block.
 - Otherwise the full-gesture (final) scores at the block's end decide with
   ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
-- At most one decision per segment and kind; an aborted block gives none.
+- At most one decision per segment and kind (but the second gesture above); an aborted
+  block gives none.
 - The non-gesture class (`NON_GESTURE`, "NG": transitions, return motions, small
   adjustments) is never accepted, early or final: such a block counts as rejected.
 - The static sample right after a block that the dynamic classifier classified
@@ -56,6 +60,8 @@ import numpy as np
 from gesture_hri.data.uc2017 import NON_GESTURE
 
 STATIC, DYNAMIC = 0, 1  # values of GestureScores.kind / GestureDecision.kind
+MIN_SECOND_GESTURE_FRAMES = 40  # frames (0.4 s at 100 Hz) a block decided at a pause must go on for before its final
+#                                 may name a second gesture: a shorter movement after the pause is no gesture
 # (low, high, unit) of the float parameters of `DecisionParams`, inclusive: its check and the node's descriptors
 RANGES = {"tau_static": (0.0, 1.0, ""), "tau_dynamic": (0.0, 1.0, ""), "tau_early": (0.0, 1.0, ""),
           "tau_pause": (0.0, 1.0, ""),
@@ -163,6 +169,7 @@ class DecisionRule:
         self._accepted: set[int] = set()  # blocks with an accepted dynamic gesture (early or final)
         self._pose_change: dict[int, float] = {}  # segment -> pose_change of its static sample (`static_sample`)
         self._streak: dict[int, tuple[int, int]] = {}  # segment -> (class index, consecutive frames)
+        self._paused: dict[int, tuple[str, int]] = {}  # segment decided at a pause -> (label, elapsed frames)
 
     def needs_dwell(self, segment_id: int) -> bool:
         """Whether the static sample of ``segment_id`` must wait out the dwell before it is decided: it follows a
@@ -211,6 +218,8 @@ class DecisionRule:
         goes on to its final)."""
         key = (DYNAMIC, int(segment_id))
         if key in self._decided:
+            if final and int(segment_id) in self._paused:
+                return self._second_gesture(int(segment_id), proba, class_names, stamp_ns, elapsed_frames)
             return None
         best, score = _top(proba)
         p = self.params
@@ -222,6 +231,7 @@ class DecisionRule:
             self._decided.add(key)
             self._classified.add(int(segment_id))
             self._accepted.add(int(segment_id))
+            self._paused[int(segment_id)] = (class_names[best], int(elapsed_frames))
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), False,
                             int(elapsed_frames))
         if final:
@@ -257,6 +267,17 @@ class DecisionRule:
         return self.dynamic_scores(score.segment_id, score.proba, score.class_names, score.stamp_ns,
                                    score.elapsed_frames, score.final, score.motion_ok, score.pause)
 
+    def _second_gesture(self, segment_id: int, proba, class_names, stamp_ns: int, elapsed_frames: int):
+        """The final of a block decided at a pause: a second gesture if the hand went on for at least
+        ``MIN_SECOND_GESTURE_FRAMES`` and the final names another class (not NG) with p >= tau_dynamic."""
+        label, paused_at = self._paused.pop(segment_id)
+        best, score = _top(proba)
+        name = class_names[best]
+        if name in (label, NON_GESTURE) or score < self.params.tau_dynamic \
+                or elapsed_frames - paused_at < MIN_SECOND_GESTURE_FRAMES:
+            return None
+        return Decision(DYNAMIC, name, score, segment_id, int(stamp_ns), False, int(elapsed_frames))
+
     def block_unscored(self, segment_id: int) -> None:
         """Block ``segment_id`` ended without a full-gesture classification (too small a motion)."""
         self._decided.add((DYNAMIC, int(segment_id)))
@@ -273,11 +294,13 @@ class DecisionRule:
         self._accepted.clear()
         self._pose_change.clear()
         self._streak.clear()
+        self._paused.clear()
 
     def abort(self, segment_id: int) -> None:
-        """An aborted block (invalid data): nothing will be decided for it."""
+        """An aborted block (invalid data): nothing (more) will be decided for it."""
         self._decided.add((DYNAMIC, int(segment_id)))
         self._streak.pop(int(segment_id), None)
+        self._paused.pop(int(segment_id), None)
 
 
 def _top(proba) -> tuple[int, float]:
