@@ -272,7 +272,8 @@ def merged(parts, source: str) -> UserSamples:
         StaticSet(np.concatenate([d.frames for d in static]), np.concatenate([d.labels for d in static]),
                   np.concatenate([d.subjects for d in static]), None) if static else None,
         DynamicSet([x for d in dynamic for x in d.samples], np.concatenate([d.labels for d in dynamic]),
-                   np.concatenate([d.subjects for d in dynamic]), None) if dynamic else None, source)
+                   np.concatenate([d.subjects for d in dynamic]), None, class_names=dynamic[0].class_names)
+        if dynamic else None, source)
 
 
 def train_base(out: Path, users, segmented: bool = True) -> Path:

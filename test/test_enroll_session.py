@@ -70,14 +70,50 @@ def test_recorded_session_blocks_match_their_prompts_and_the_rest_is_reported(se
         assert event.label == m["label"]
         start = m["block_start_s"] + stream.start_ns / 1e9
         assert event.start_stamp / 1e9 - 1.0 <= start <= event.end_stamp / 1e9
-    # transitions between gestures and the rest after dynamic ones match no prompt: dropped and listed
+    # transitions between gestures and the rest after dynamic ones match no prompt: listed; the dynamic ones that
+    # moved min_excursion_cm are the user's non-gesture samples
     assert report["unmatched_blocks"] and {b["kind"] for b in report["unmatched_blocks"]} == {"static", "dynamic"}
     assert len(report["missed_prompts"]) == 68 - report["matched"]
     record = json.loads((out / ENROLLMENT_FILE).read_text())
     assert record["adapted"] == ["sg", "dg_online", "dg_full"]
+    ng = report["non_gesture_samples"]
+    assert ng == record["user_samples"]["dynamic"].get("NG", 0)
     assert sum(record["user_samples"]["static"].values()) + sum(record["user_samples"]["dynamic"].values()) \
-        == report["matched"]
+        == report["matched"] + ng
     load_deployed(out)
+
+
+def test_a_session_s_unmatched_blocks_that_move_are_its_non_gesture_samples(session):
+    from gesture_hri.data.uc2017 import NON_GESTURE
+    from gesture_hri.online.enrollment_session import excursion_cm, session_samples
+    from gesture_hri.online.offline import fuse_stream
+    from gesture_hri.online.segmentation import SegmentationParams
+    from gesture_hri.recognition.enrollment import UserSamples, without_non_gestures
+
+    _, _, stream = session
+    fused = fuse_stream(stream)
+    scenario = load_scenario("enrollment")
+    args = (fused.stamps_ns, fused.frames, scenario, SegmentationParams(), stream.start_ns)
+    _, every, _ = session_samples(*args, min_excursion_cm=0.0)  # every unmatched dynamic block
+    ng_label = every.class_names.index(NON_GESTURE) + 1
+    moves = sorted(excursion_cm(s) for s, label in zip(every.samples, every.labels) if label == ng_label)
+    assert len(moves) >= 2, moves  # (this small user's transitions move less than the node's 8 cm)
+    threshold = moves[len(moves) // 2]
+    _, dynamic, report = session_samples(*args, min_excursion_cm=threshold)
+    ng = [s for s, label in zip(dynamic.samples, dynamic.labels) if label == ng_label]
+    assert len(ng) == report["non_gesture_samples"] == sum(m >= threshold for m in moves) >= 1
+    assert all(excursion_cm(s) >= threshold for s in ng)
+    _, none, report_none = session_samples(*args, min_excursion_cm=None)
+    assert report_none["non_gesture_samples"] == 0 and NON_GESTURE not in {none.class_names[c - 1]
+                                                                            for c in none.labels}
+    assert len(none) == len(dynamic) - len(ng)
+    wider = session_samples(*args, min_excursion_cm=1000.0)[2]
+    assert wider["non_gesture_samples"] == 0
+    # base DG models without a non-gesture class: the samples are left out, the gestures kept
+    user = UserSamples(None, dynamic, "session")
+    kept = without_non_gestures(user, {"dynamic": tuple(f"DG{k}" for k in range(1, 11))}, log=lambda *_: None)
+    assert len(kept.dynamic) == len(none) and NON_GESTURE not in kept.dynamic.class_names
+    assert without_non_gestures(user, {"dynamic": dynamic.class_names}, log=lambda *_: None) is user
 
 
 def test_prompt_schedule_that_does_not_fit_the_bag_is_an_error_with_the_report(session, tmp_path, capsys):

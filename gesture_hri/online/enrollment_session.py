@@ -6,8 +6,12 @@ from params/dg10_gestures.yaml). The live segmentation (`Segmenter`, offline ove
 fused recording) finds the blocks; in time order each prompt takes the block of its
 kind nearest to where it is expected (`match_prompts`), the expectation following the
 user's drift (the offset of the previous match). A static prompt takes a static
-sample whose stillness lasts at least half the hold. Blocks that match no prompt are dropped
-and listed in the report, as are prompts that got no block.
+sample whose stillness lasts at least half the hold. Blocks that match no prompt are listed
+in the report, as are prompts that got no block; of them, the dynamic blocks whose wrist moved
+``min_excursion_cm`` (those the DG classifier scores live) are the user's own transitions and
+returns between the prompts, and become non-gesture samples (`NON_GESTURE`): the DG models
+adapted to the user's gestures must go on telling them from the user's movements in between.
+The other unmatched blocks are dropped.
 """
 from __future__ import annotations
 
@@ -16,7 +20,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from gesture_hri.data.synthetic import load_gesture_config
-from gesture_hri.data.uc2017 import DG_CLASS_NAMES, SG_CLASS_NAMES, DynamicSet, StaticSet
+from gesture_hri import channels
+from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE, SG_CLASS_NAMES, DynamicSet, StaticSet
+from gesture_hri.online.dynamic_block import MIN_EXCURSION_CM
 from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE, Segmenter
 
 NS = 1_000_000_000
@@ -154,9 +160,18 @@ def match_prompts(prompts: list[Prompt], blocks: list[Block], anchor_ns: int,
     return matches
 
 
+def excursion_cm(frames) -> float:
+    """How far (cm) the wrist got from a block's first position (the DG classifier's ``min_excursion_cm`` test)."""
+    position = np.asarray(frames)[:, channels.POSITION]
+    return float(np.max(np.linalg.norm(position - position[0], axis=1))) if len(position) else 0.0
+
+
 def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None = None,
-                    recording_s: float | None = None) -> tuple[StaticSet | None, DynamicSet | None, dict]:
+                    recording_s: float | None = None, min_excursion_cm: float | None = MIN_EXCURSION_CM,
+                    ) -> tuple[StaticSet | None, DynamicSet | None, dict]:
     """The user's labelled samples cut from a recorded guided session, and the quality report.
+
+    ``min_excursion_cm``: unmatched dynamic blocks that moved this far become non-gesture samples (None: none).
 
     Raises SessionError (with the report) when the schedule does not fit the recording:
     the recording much shorter or longer than the schedule, or too few prompts matched.
@@ -187,23 +202,28 @@ def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None =
                            f"(at least {MIN_MATCHED_FRACTION:.0%} needed)", report)
     static = [(prompts[i].label, blocks[j].frames[0]) for i, j in matches.items() if prompts[i].kind == "static"]
     dynamic = [(prompts[i].label, blocks[j].frames) for i, j in matches.items() if prompts[i].kind == "dynamic"]
+    if min_excursion_cm is not None:  # the user's transitions and returns: their non-gesture blocks
+        dynamic += [(NON_GESTURE, b.frames) for j, b in enumerate(blocks)
+                    if j not in used and b.kind == "dynamic" and excursion_cm(b.frames) >= min_excursion_cm]
+    report["non_gesture_samples"] = sum(label == NON_GESTURE for label, _ in dynamic)
     static_set = dynamic_set = None
     if static:
         static_set = StaticSet(np.array([f for _, f in static]),
                                np.array([SG_CLASS_NAMES.index(lab) + 1 for lab, _ in static], dtype=np.int64),
                                np.zeros(len(static), dtype=np.int64), None)
     if dynamic:
+        names = DG_CLASS_NAMES + (NON_GESTURE,)
         dynamic_set = DynamicSet([f for _, f in dynamic],
-                                 np.array([DG_CLASS_NAMES.index(lab) + 1 for lab, _ in dynamic], dtype=np.int64),
-                                 np.zeros(len(dynamic), dtype=np.int64), None)
+                                 np.array([names.index(lab) + 1 for lab, _ in dynamic], dtype=np.int64),
+                                 np.zeros(len(dynamic), dtype=np.int64), None, class_names=names)
     return static_set, dynamic_set, report
 
 
 def summary_lines(report: dict) -> list[str]:
     """A few printable lines of a quality report."""
     lines = [f"session: {report['matched']} of {report['prompts']} prompts matched "
-             f"({report['blocks']} blocks segmented, {len(report['unmatched_blocks'])} dropped, "
-             f"{report['aborted_blocks']} aborted); recording {report['recording_s']:.1f} s, "
+             f"({report['blocks']} blocks segmented, {len(report['unmatched_blocks'])} unmatched of which "
+             f"{report.get('non_gesture_samples', 0)} non-gesture samples, {report['aborted_blocks']} aborted); recording {report['recording_s']:.1f} s, "
              f"schedule {report['schedule_s']:.1f} s"]
     if report["missed_prompts"]:
         lines.append("  missed prompts: " + ", ".join(f"#{p['index']} {p['label']} at {p['start_s']:.1f} s"

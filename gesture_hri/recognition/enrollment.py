@@ -129,6 +129,22 @@ def load_user_data(path) -> UserSamples:
     return UserSamples(found.get("static"), found.get("dynamic"), str(path))
 
 
+def without_non_gestures(user: UserSamples, class_names: dict, log=print) -> UserSamples:
+    """``user`` without its non-gesture samples (a guided session's transitions) when the base's DG models have no
+    non-gesture class (trained without segmented streams): such a model has nothing to map them to."""
+    data = user.dynamic
+    if data is None or NON_GESTURE in class_names["dynamic"] or NON_GESTURE not in data.class_names:
+        return user
+    keep = np.asarray(data.labels) != data.class_names.index(NON_GESTURE) + 1
+    log(f"{user.source}: {int(np.sum(~keep))} non-gesture samples left out (the base DG models have no "
+        f"{NON_GESTURE} class)")
+    kept = DynamicSet([s for s, k in zip(data.samples, keep) if k], np.asarray(data.labels)[keep],
+                      np.asarray(data.subjects)[keep], data.source,
+                      data.class_names[:-1] if data.class_names[-1] == NON_GESTURE else data.class_names) \
+        if np.any(keep) else None
+    return UserSamples(user.static, kept, user.source)
+
+
 def check_user_samples(user: UserSamples, class_names: dict, params: EnrollmentParams) -> None:
     """Refuse user samples that would give a silently worse model: no samples, unknown or missing classes."""
     if user.static is None and user.dynamic is None:
@@ -289,6 +305,7 @@ def enroll(base_dir, user: UserSamples, out_dir, params: EnrollmentParams = Enro
     check_out_dir(out_dir, base_dir, overwrite)
     class_names = {"static": tuple(metadata["sg"]["class_names"]),
                    "dynamic": tuple(metadata["dg_online"]["class_names"])}
+    user = without_non_gestures(user, class_names, log)
     check_user_samples(user, class_names, params)
     index = json.loads((base_dir / INDEX_FILE).read_text())
     agreement = check_agreement(base_dir, index, user, params)
