@@ -487,13 +487,13 @@ def test_a_block_decided_at_a_pause_that_runs_on_gives_its_second_gesture_at_its
 
     rule = DecisionRule(DecisionParams(tau_dynamic=0.6, tau_pause=0.9))
     assert paused(rule, 1).label == "DG1"
-    second = rule.dynamic_scores(1, [0.1, 0.85, 0.05], names, 20, 100 + n, final=True)
+    second = rule.dynamic_scores(1, [0.05, 0.92, 0.03], names, 20, 100 + n, final=True)
     assert (second.label, second.early, second.elapsed_frames, second.stamp_ns) == ("DG2", False, 100 + n, 20)
-    assert rule.dynamic_scores(1, [0.1, 0.85, 0.05], names, 30, 300, final=True) is None  # one final only
-    for segment, final, length in ((2, [0.1, 0.85, 0.05], 100 + n - 1),  # the hand did not go on long enough
-                                   (3, [0.85, 0.1, 0.05], 300),  # the same class: the first gesture again
-                                   (4, [0.3, 0.5, 0.2], 300),  # below tau_dynamic
-                                   (5, [0.05, 0.1, 0.85], 300)):  # a non-gesture after the pause
+    assert rule.dynamic_scores(1, [0.05, 0.92, 0.03], names, 30, 300, final=True) is None  # one final only
+    for segment, final, length in ((2, [0.05, 0.92, 0.03], 100 + n - 1),  # the hand did not go on long enough
+                                   (3, [0.92, 0.05, 0.03], 300),  # the same class: the first gesture again
+                                   (4, [0.1, 0.85, 0.05], 300),  # above tau_dynamic, below tau_pause
+                                   (5, [0.03, 0.05, 0.92], 300)):  # a non-gesture after the pause
         assert paused(rule, segment).label == "DG1"
         assert rule.dynamic_scores(segment, final, names, 20, length, final=True) is None, segment
     # without a decision at the pause the final is the block's one decision, as always

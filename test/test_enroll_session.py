@@ -116,6 +116,27 @@ def test_a_session_s_unmatched_blocks_that_move_are_its_non_gesture_samples(sess
     assert without_non_gestures(user, {"dynamic": dynamic.class_names}, log=lambda *_: None) is user
 
 
+def test_enrolment_with_a_session_s_non_gesture_samples_adapts_and_records_them(session, tmp_path):
+    from gesture_hri.online.enrollment_session import session_samples
+    from gesture_hri.online.offline import fuse_stream
+    from gesture_hri.online.segmentation import SegmentationParams
+    from gesture_hri.recognition.enrollment import EnrollmentParams, UserSamples, enroll
+
+    base, _, stream = session
+    fused = fuse_stream(stream)
+    static, dynamic, report = session_samples(fused.stamps_ns, fused.frames, load_scenario("enrollment"),
+                                              SegmentationParams(), stream.start_ns, min_excursion_cm=0.0)
+    assert report["non_gesture_samples"] >= 1
+    record = enroll(base, UserSamples(static, dynamic, "session"), tmp_path / "enrolled",
+                    EnrollmentParams(min_per_class=0), report=report, log=lambda *_: None)
+    assert record["user_samples"]["dynamic"]["NG"] == report["non_gesture_samples"]
+    assert 0.5 <= record["base_agreement"]["dynamic"] <= 1.0  # on the prompted gestures only
+    saved = json.loads((tmp_path / "enrolled" / REPORT_FILE).read_text())
+    assert saved["non_gesture_samples"] == report["non_gesture_samples"]
+    assert sum(e["non_gesture"] for e in saved["unmatched_blocks"]) == report["non_gesture_samples"]
+    load_deployed(tmp_path / "enrolled")
+
+
 def test_prompt_schedule_that_does_not_fit_the_bag_is_an_error_with_the_report(session, tmp_path, capsys):
     base, _, _ = session
     other = {"name": "other", "subjects": [USER_STATIC], "dg_subjects": [USER_DYNAMIC], "sequence": [
@@ -218,6 +239,8 @@ def test_live_session_records_the_sensors_and_enrolls(session, tmp_path, domain_
     assert report["prompts"] == 6 and report["matched"] == 6
     assert [m["label"] for m in report["matches"]] == [e.label for e in stream.events]
     record = json.loads((out / ENROLLMENT_FILE).read_text())
-    assert record["user_samples"] == {"static": {"SG1": 1, "SG5": 1, "SG10": 1},
-                                      "dynamic": {"DG1": 1, "DG3": 1, "DG7": 1}}
+    dynamic = {k: v for k, v in record["user_samples"]["dynamic"].items() if k != "NG"}  # (+ transitions, if any)
+    assert record["user_samples"]["static"] == {"SG1": 1, "SG5": 1, "SG10": 1}
+    assert dynamic == {"DG1": 1, "DG3": 1, "DG7": 1}
+    assert record["user_samples"]["dynamic"].get("NG", 0) == report["non_gesture_samples"]
     load_deployed(out)

@@ -16,7 +16,7 @@
   sooner, one that runs on into the next movement (too short a rest) when its gesture
   ended. Not an early commit (``early`` false): when the block does end there, its final
   scores are the same numbers. If the hand went on (``MIN_SECOND_GESTURE_FRAMES`` or
-  more) and the block's final names another gesture with p >= ``tau_dynamic`` (two
+  more) and the block's final names another gesture with p >= ``tau_pause`` (two
   gestures merged into one block by too short a rest), that is decided too: the only
   case of two dynamic decisions for one block.
 - Otherwise the full-gesture (final) scores at the block's end decide with
@@ -269,11 +269,12 @@ class DecisionRule:
 
     def _second_gesture(self, segment_id: int, proba, class_names, stamp_ns: int, elapsed_frames: int):
         """The final of a block decided at a pause: a second gesture if the hand went on for at least
-        ``MIN_SECOND_GESTURE_FRAMES`` and the final names another class (not NG) with p >= tau_dynamic."""
+        ``MIN_SECOND_GESTURE_FRAMES`` and the final names another class (not NG) with p >= tau_pause (and
+        tau_dynamic): the confidence a decision on a block that the segmentation did not end there needs."""
         label, paused_at = self._paused.pop(segment_id)
         best, score = _top(proba)
         name = class_names[best]
-        if name in (label, NON_GESTURE) or score < self.params.tau_dynamic \
+        if name in (label, NON_GESTURE) or score < max(self.params.tau_pause, self.params.tau_dynamic) \
                 or elapsed_frames - paused_at < MIN_SECOND_GESTURE_FRAMES:
             return None
         return Decision(DYNAMIC, name, score, segment_id, int(stamp_ns), False, int(elapsed_frames))
@@ -282,6 +283,7 @@ class DecisionRule:
         """Block ``segment_id`` ended without a full-gesture classification (too small a motion)."""
         self._decided.add((DYNAMIC, int(segment_id)))
         self._streak.pop(int(segment_id), None)
+        self._paused.pop(int(segment_id), None)
 
     def dynamic_settled(self, segment_id: int) -> bool:
         """Whether the dynamic outcome of block ``segment_id`` is known (decided, rejected or aborted)."""

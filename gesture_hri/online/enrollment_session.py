@@ -8,10 +8,11 @@ kind nearest to where it is expected (`match_prompts`), the expectation followin
 user's drift (the offset of the previous match). A static prompt takes a static
 sample whose stillness lasts at least half the hold. Blocks that match no prompt are listed
 in the report, as are prompts that got no block; of them, the dynamic blocks whose wrist moved
-``min_excursion_cm`` (those the DG classifier scores live) are the user's own transitions and
-returns between the prompts, and become non-gesture samples (`NON_GESTURE`): the DG models
-adapted to the user's gestures must go on telling them from the user's movements in between.
-The other unmatched blocks are dropped.
+``min_excursion_cm`` (those the DG classifier scores live) and that lie mostly outside every
+dynamic prompt's window (`prompt_windows`: a missed, late or split gesture is no non-gesture)
+are the user's own transitions and returns between the prompts, and become non-gesture
+samples (`NON_GESTURE`): the DG models adapted to the user's gestures must go on telling them
+from the user's movements in between. The other unmatched blocks are dropped.
 """
 from __future__ import annotations
 
@@ -166,6 +167,27 @@ def excursion_cm(frames) -> float:
     return float(np.max(np.linalg.norm(position - position[0], axis=1))) if len(position) else 0.0
 
 
+def prompt_windows(prompts: list[Prompt], matches: dict[int, int], blocks: list[Block], anchor_ns: int) -> list:
+    """[start_s, end_s] of every dynamic prompt (transition into it included) on the session clock, shifted by the
+    user's drift: the offset of the latest matched prompt before it (as `match_prompts` follows it)."""
+    offset, windows = 0.0, []
+    for p in prompts:
+        if p.index in matches:
+            b = blocks[matches[p.index]]
+            offset = (b.time_s(anchor_ns) - 0.5 * (p.start_s - p.lead_s + p.end_s) if p.kind == "dynamic"
+                      else max((b.start_ns - anchor_ns) / NS, p.start_s + offset) - p.start_s)
+        if p.kind == "dynamic":
+            windows.append((p.start_s - p.lead_s + offset, p.end_s + offset))
+    return windows
+
+
+def _inside(block: Block, windows, anchor_ns: int) -> bool:
+    """Whether at least half of ``block`` lies within one of ``windows``."""
+    start, end = (block.start_ns - anchor_ns) / NS, (block.end_ns - anchor_ns) / NS
+    length = max(end - start, 1e-9)
+    return any(min(end, w1) - max(start, w0) >= 0.5 * length for w0, w1 in windows)
+
+
 def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None = None,
                     recording_s: float | None = None, min_excursion_cm: float | None = MIN_EXCURSION_CM,
                     ) -> tuple[StaticSet | None, DynamicSet | None, dict]:
@@ -202,10 +224,15 @@ def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None =
                            f"(at least {MIN_MATCHED_FRACTION:.0%} needed)", report)
     static = [(prompts[i].label, blocks[j].frames[0]) for i, j in matches.items() if prompts[i].kind == "static"]
     dynamic = [(prompts[i].label, blocks[j].frames) for i, j in matches.items() if prompts[i].kind == "dynamic"]
+    non_gestures = []
     if min_excursion_cm is not None:  # the user's transitions and returns: their non-gesture blocks
-        dynamic += [(NON_GESTURE, b.frames) for j, b in enumerate(blocks)
-                    if j not in used and b.kind == "dynamic" and excursion_cm(b.frames) >= min_excursion_cm]
-    report["non_gesture_samples"] = sum(label == NON_GESTURE for label, _ in dynamic)
+        windows = prompt_windows(prompts, matches, blocks, anchor_ns)
+        non_gestures = [j for j, b in enumerate(blocks) if j not in used and b.kind == "dynamic"
+                        and excursion_cm(b.frames) >= min_excursion_cm and not _inside(b, windows, anchor_ns)]
+        dynamic += [(NON_GESTURE, blocks[j].frames) for j in non_gestures]
+    for entry, j in zip(report["unmatched_blocks"], [j for j in range(len(blocks)) if j not in used]):
+        entry["non_gesture"] = j in non_gestures
+    report["non_gesture_samples"] = len(non_gestures)
     static_set = dynamic_set = None
     if static:
         static_set = StaticSet(np.array([f for _, f in static]),
@@ -222,14 +249,16 @@ def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None =
 def summary_lines(report: dict) -> list[str]:
     """A few printable lines of a quality report."""
     lines = [f"session: {report['matched']} of {report['prompts']} prompts matched "
-             f"({report['blocks']} blocks segmented, {len(report['unmatched_blocks'])} unmatched of which "
-             f"{report.get('non_gesture_samples', 0)} non-gesture samples, {report['aborted_blocks']} aborted); recording {report['recording_s']:.1f} s, "
+             f"({report['blocks']} blocks segmented, {len(report['unmatched_blocks'])} unmatched, of them "
+             f"{report.get('non_gesture_samples', 0)} non-gesture samples; {report['aborted_blocks']} aborted); "
+             f"recording {report['recording_s']:.1f} s, "
              f"schedule {report['schedule_s']:.1f} s"]
     if report["missed_prompts"]:
         lines.append("  missed prompts: " + ", ".join(f"#{p['index']} {p['label']} at {p['start_s']:.1f} s"
                                                        for p in report["missed_prompts"]))
     if report["unmatched_blocks"]:
-        lines.append("  dropped blocks: " + ", ".join(f"{b['kind']} {b['start_s']:.1f}-{b['end_s']:.1f} s"
+        lines.append("  unmatched blocks: " + ", ".join(f"{b['kind']} {b['start_s']:.1f}-{b['end_s']:.1f} s"
+                                                         + (" (non-gesture)" if b.get("non_gesture") else "")
                                                        for b in report["unmatched_blocks"][:20])
                      + (" ..." if len(report["unmatched_blocks"]) > 20 else ""))
     return lines

@@ -136,6 +136,8 @@ def without_non_gestures(user: UserSamples, class_names: dict, log=print) -> Use
     if data is None or NON_GESTURE in class_names["dynamic"] or NON_GESTURE not in data.class_names:
         return user
     keep = np.asarray(data.labels) != data.class_names.index(NON_GESTURE) + 1
+    if np.all(keep):
+        return user
     log(f"{user.source}: {int(np.sum(~keep))} non-gesture samples left out (the base DG models have no "
         f"{NON_GESTURE} class)")
     kept = DynamicSet([s for s, k in zip(data.samples, keep) if k], np.asarray(data.labels)[keep],
@@ -143,6 +145,17 @@ def without_non_gestures(user: UserSamples, class_names: dict, log=print) -> Use
                       data.class_names[:-1] if data.class_names[-1] == NON_GESTURE else data.class_names) \
         if np.any(keep) else None
     return UserSamples(user.static, kept, user.source)
+
+
+def labels_for(base_names, data) -> np.ndarray:
+    """``data``'s labels as the base model's class indices (1-based), matched by class name."""
+    names = list(base_names)
+    return np.array([names.index(data.class_names[int(c) - 1]) + 1 for c in data.labels], dtype=np.int64)
+
+
+def _ng_label(base_names) -> int:
+    """The base model's non-gesture class index (1-based), -1 when it has none."""
+    return list(base_names).index(NON_GESTURE) + 1 if NON_GESTURE in base_names else -1
 
 
 def check_user_samples(user: UserSamples, class_names: dict, params: EnrollmentParams) -> None:
@@ -280,10 +293,15 @@ def check_agreement(base_dir, index: dict, user: UserSamples, params: Enrollment
     for kind, role, data in (("static", "sg", user.static), ("dynamic", "dg_full", user.dynamic)):
         if data is None:
             continue
-        model, _ = load_model(Path(base_dir) / index[role])
-        proba = model.predict_proba(data.frames if kind == "static" else data.samples)
+        model, meta = load_model(Path(base_dir) / index[role])
+        labels = labels_for(meta["class_names"], data)
+        given = labels != _ng_label(meta["class_names"])  # the user's gestures: non-gestures come from the session
+        if not np.any(given):
+            continue
+        X = data.frames[given] if kind == "static" else [s for s, g in zip(data.samples, given) if g]
+        proba = model.predict_proba(X)
         top = model.classes_[np.argsort(-proba, axis=1)[:, :AGREEMENT_TOP]]
-        agree = float(np.mean(np.any(top == np.asarray(data.labels)[:, None], axis=1)))
+        agree = float(np.mean(np.any(top == labels[given][:, None], axis=1)))
         out[kind] = agree
         if agree < params.min_agreement:
             raise EnrollmentError(
@@ -307,6 +325,8 @@ def enroll(base_dir, user: UserSamples, out_dir, params: EnrollmentParams = Enro
                    "dynamic": tuple(metadata["dg_online"]["class_names"])}
     user = without_non_gestures(user, class_names, log)
     check_user_samples(user, class_names, params)
+    if report is not None and "non_gesture_samples" in report:  # what is enrolled, after `without_non_gestures`
+        report = {**report, "non_gesture_samples": user.counts().get("dynamic", {}).get(NON_GESTURE, 0)}
     index = json.loads((base_dir / INDEX_FILE).read_text())
     agreement = check_agreement(base_dir, index, user, params)
     torch.set_num_threads(2)
@@ -325,7 +345,8 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
     rotation, motion_frame_s, motion_frame_cpu_s = None, 0.0, 0.0  # the user's motion frame for the DG models
     if user.dynamic is not None and params.dg_motion_frame:
         t0, c0 = time.perf_counter(), time.process_time()
-        rotation, record["dg_motion_frame"] = user_motion_frame(base, user.dynamic.samples, user.dynamic.labels)
+        rotation, record["dg_motion_frame"] = user_motion_frame(
+            base, user.dynamic.samples, labels_for(metadata["dg_full"]["class_names"], user.dynamic))
         frame = record["dg_motion_frame"]
         log(f"user's motion frame: rotated {frame['rotation_deg']:.1f} deg onto the training population's (paths "
             f"{frame['rms_cm_without']:.1f} -> {frame['rms_cm']:.1f} cm rms from their classes' mean paths)")
@@ -355,7 +376,7 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             if role != "sg":  # the DG models keep the segmented blocks (and their NG class) they were trained on;
                 # the SG model's per-subject calibration needs one subject per sample: its clean samples only
                 train = (*role_training_data(role, train[0], train[1], data.class_names, base.segmented)[:2], None)
-            model = _adapt(role, base_model, meta, train, user_X, user_data.labels, params)
+            model = _adapt(role, base_model, meta, train, user_X, labels_for(meta["class_names"], user_data), params)
             per_role[role] = round(time.perf_counter() - t1, 3)
             compute_s += per_role[role]
             compute_cpu_s += time.process_time() - c1
