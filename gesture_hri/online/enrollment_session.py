@@ -20,8 +20,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from gesture_hri.data.synthetic import load_gesture_config
 from gesture_hri import channels
+from gesture_hri.data.synthetic import load_gesture_config
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE, SG_CLASS_NAMES, DynamicSet, StaticSet
 from gesture_hri.online.dynamic_block import MIN_EXCURSION_CM
 from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE, Segmenter
