@@ -49,6 +49,19 @@ def test_dynamic_augmentation_is_seeded_and_keeps_lengths_in_range(small_dynamic
         augment_dynamic_sample(sample[:1], 0)
 
 
+def test_dynamic_augmentation_tilts_the_motion_rigidly(small_dynamic):
+    sample = small_dynamic.samples[0]
+    only_tilt = AugmentationRanges(glove_gain=0.0, glove_offset=0.0, speed=0.0, warp=0.0, amplitude=0.0, yaw_deg=0.0,
+                                   tilt_deg=0.0, motion_tilt_deg=30.0)
+    out = augment_dynamic_sample(sample, np.random.default_rng(1), only_tilt)
+    before, after = (s[:, ch.POSITION] - s[0, ch.POSITION] for s in (sample, out))
+    np.testing.assert_allclose(np.linalg.norm(after, axis=1), np.linalg.norm(before, axis=1), atol=1e-9)
+    np.testing.assert_allclose(out[:, 3:], sample[:, 3:], atol=1e-9)  # orientation and glove untouched
+    assert np.abs(after[:, 2] - before[:, 2]).max() > 1.0  # the path leaves its plane (cm)
+    flat = AugmentationRanges(**{**only_tilt.__dict__, "motion_tilt_deg": 0.0})
+    np.testing.assert_allclose(augment_dynamic_sample(sample, np.random.default_rng(1), flat), sample, atol=1e-9)
+
+
 @pytest.mark.parametrize("forest", [RandomForestClassifier(n_estimators=20, random_state=0),
                                     ExtraTreesClassifier(n_estimators=20, max_features=0.3, random_state=0)])
 def test_compiled_forest_equals_sklearn_predict_proba(static_set, forest):

@@ -396,8 +396,18 @@ def test_breakfast_scenario_over_ros(nodes, probe):
             for _, msg in new:
                 monitor.observe({name: pose_of(msg)})
 
+    grip_steps = {}  # step index -> the tool's and the box's positions when the gripper step began
+
+    def note_grip_step():
+        """Where the tool and the box were at each gripper action (why a box ends up off its place)."""
+        step = operator.index
+        if not operator.done and operator.script[step].kind == "gripper" and step not in grip_steps:
+            tool, box = robot.position(), monitor.last.get("cereal_box", (np.full(3, np.nan),))[0]
+            grip_steps[step] = {"tool": np.round(tool, 4).tolist(), "box_minus_tool": np.round(box - tool, 4).tolist()}
+
     deadline = time.monotonic() + 45.0
     while not operator.done and time.monotonic() < deadline:
+        note_grip_step()
         for label in operator.decide(time.monotonic(), robot.position(), robot.quaternion()):
             robot.decide(label)
         observe_all()
@@ -410,6 +420,6 @@ def test_breakfast_scenario_over_ros(nodes, probe):
 
     probe.wait_for(passed, 10.0)
     report = monitor.report(robot.grasped[-1][1].data or None)
-    assert report.passed, f"checks {report.checks}, values {report.values}"
+    assert report.passed, f"checks {report.checks}, values {report.values}, at the gripper steps {grip_steps}"
     assert ServoCode.INVALID_COMMAND not in robot.codes_since(0)
     nodes.assert_alive()

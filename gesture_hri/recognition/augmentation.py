@@ -6,7 +6,8 @@ Used on training samples only (never on evaluation data). Every function takes a
 - `augment_static_frames`: glove gain / offset (global and per sensor: how the glove
   sits on the hand) and a hand-pitch offset.
 - `augment_dynamic_sample`: speed change and smooth time warp, amplitude scaling
-  (global and per axis), a rotation of the motion about the vertical axis, small
+  (global and per axis), a rotation of the motion about the vertical axis and a tilt
+  of it about a horizontal one (people move along their own slanted axes), hand
   pitch / roll offsets and the glove changes above.
 - `add_epenthesis`: movement epenthesis around a gesture — a minimum-jerk transition
   in from a nearby resting pose (and sometimes out to another), as the paper's DG
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import interp1d
+from scipy.spatial.transform import Rotation
 
 from gesture_hri import channels as ch
 from gesture_hri.stream.compose import HAND_RATE_HZ, transition_frames
@@ -36,7 +38,8 @@ class AugmentationRanges:
     warp: float = 0.10            # amplitude of the smooth time warp (fraction of the duration)
     amplitude: float = 0.15       # log-std of the motion amplitude (global; half of it per axis)
     yaw_deg: float = 15.0         # rotation of the motion about the vertical axis
-    tilt_deg: float = 5.0         # dynamic: pitch / roll offsets
+    motion_tilt_deg: float = 15.0  # tilt of the motion about a random horizontal axis
+    tilt_deg: float = 12.0        # dynamic: hand pitch / roll offsets
     lead_p: float = 0.7           # probability of a transition into the gesture (movement epenthesis)
     trail_p: float = 0.3          # probability of a transition out of it
     epenthesis_s: tuple = (0.3, 0.9)      # duration of each transition
@@ -69,6 +72,13 @@ def _rot_z(deg: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _tilt(rng, sd_deg: float) -> np.ndarray:
+    """Rotation by a normal(0, ``sd_deg``) angle about a random horizontal axis."""
+    heading = rng.uniform(0.0, 2.0 * np.pi)
+    return Rotation.from_rotvec(np.array([np.cos(heading), np.sin(heading), 0.0])
+                                * np.radians(rng.normal(0.0, sd_deg))).as_matrix()
+
+
 def augment_dynamic_sample(sample, rng, ranges: AugmentationRanges = DEFAULT_RANGES) -> np.ndarray:
     """(n, 28) gesture -> augmented copy (length may change, clipped to 20..224 frames)."""
     rng = np.random.default_rng(rng)
@@ -82,7 +92,8 @@ def augment_dynamic_sample(sample, rng, ranges: AugmentationRanges = DEFAULT_RAN
     out = interp1d(np.linspace(0.0, 1.0, n), sample, axis=0)(u)
     start = out[0, ch.POSITION].copy()
     scale = rng.lognormal(0.0, ranges.amplitude) * rng.lognormal(0.0, ranges.amplitude / 2, 3)
-    out[:, ch.POSITION] = start + ((out[:, ch.POSITION] - start) * scale) @ _rot_z(rng.normal(0.0, ranges.yaw_deg)).T
+    turn = _rot_z(rng.normal(0.0, ranges.yaw_deg)) @ _tilt(rng, ranges.motion_tilt_deg)
+    out[:, ch.POSITION] = start + ((out[:, ch.POSITION] - start) * scale) @ turn.T
     out[:, ch.GLOVE] = _glove(out[:, ch.GLOVE], rng, ranges, 1)
     out[:, ch.PITCH] += rng.normal(0.0, ranges.tilt_deg)
     out[:, ch.ROLL] += rng.normal(0.0, ranges.tilt_deg)

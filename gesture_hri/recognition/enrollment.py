@@ -65,7 +65,7 @@ class EnrollmentParams:
     dg_motion_frame: bool = True  # rotate the user's DG paths into the training population's frame
     dg_copies: int = 5  # each user DG sample enters the DG training set this many times
     lstm_epochs: int = 2  # fine-tuning epochs of the online LSTM
-    lstm_lr: float = 5e-4
+    lstm_lr: float = 1e-4  # small: the user refits the full-gesture model; the LSTM keeps what it learnt (docs)
     min_per_class: int = 1  # user samples needed per class of a kind that is given (0: any)
     min_agreement: float = 0.5  # least fraction of user samples whose label the base models find likely
     seed: int = 0

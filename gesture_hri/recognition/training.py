@@ -25,11 +25,12 @@ from gesture_hri.recognition.static_models import StaticGestureClassifier
 
 ONLINE_CHOICES = ("rocket", "lstm", "cnn")
 HOLDOUT_FRACTION = 0.15
-# Augmented copies per DG training sample (full-gesture model / online LSTM); the
-# deployed configurations were chosen by leave-one-subject-out over the training
-# subjects and the validation split of the paper protocol (docs/recognition.md).
+# Augmented copies per DG training sample (full-gesture model / online LSTM): the full
+# model's chosen by leave-one-subject-out over the training subjects, the LSTM's (with its
+# 10 epochs) on synthetic performers no benchmark uses (docs/recognition.md, "Online LSTM
+# for unseen performers").
 DG_AUGMENT = 3
-LSTM_AUGMENT = 2
+LSTM_AUGMENT = 4
 # The SYNTHETIC DG training set (when no DG10 file exists): performers x samples per class.
 # Performer variety is what carries over to people the models never saw: 12 performers
 # with 11 samples per class decide more of an unseen performer's DG in a stream than
@@ -51,7 +52,7 @@ def make_deployable(role: str, seed: int = 0, online: str = "lstm"):
         if online == "rocket":
             return RocketOnlineClassifier(seed=seed)
         if online == "lstm":
-            return SequenceNetClassifier(arch="lstm", dense=128, hidden=128, epochs=6, lr=3e-3, augment=LSTM_AUGMENT,
+            return SequenceNetClassifier(arch="lstm", dense=128, hidden=128, epochs=10, lr=3e-3, augment=LSTM_AUGMENT,
                                          schedule="onecycle", clip=1.0, seed=seed)
         if online == "cnn":
             return SequenceNetClassifier(arch="cnn", dense=128, hidden=128, epochs=8, seed=seed)
