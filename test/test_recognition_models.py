@@ -1,7 +1,10 @@
 """Augmentation (determinism, bounds), CompiledForest == scikit-learn, user calibration, augmented models."""
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
+from scipy.spatial.transform import Rotation
 from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
 
 from gesture_hri import channels as ch
@@ -54,11 +57,14 @@ def test_dynamic_augmentation_tilts_the_motion_rigidly(small_dynamic):
     only_tilt = AugmentationRanges(glove_gain=0.0, glove_offset=0.0, speed=0.0, warp=0.0, amplitude=0.0, yaw_deg=0.0,
                                    tilt_deg=0.0, motion_tilt_deg=30.0)
     out = augment_dynamic_sample(sample, np.random.default_rng(1), only_tilt)
+    np.testing.assert_allclose(out[0, ch.POSITION], sample[0, ch.POSITION], atol=1e-9)  # about the start point
     before, after = (s[:, ch.POSITION] - s[0, ch.POSITION] for s in (sample, out))
-    np.testing.assert_allclose(np.linalg.norm(after, axis=1), np.linalg.norm(before, axis=1), atol=1e-9)
+    turn, _ = Rotation.align_vectors(after, before)
+    np.testing.assert_allclose(turn.apply(before), after, atol=1e-6)  # rigid
+    assert abs(turn.as_rotvec()[2]) < 1e-6 < np.linalg.norm(turn.as_rotvec())  # about a horizontal axis
     np.testing.assert_allclose(out[:, 3:], sample[:, 3:], atol=1e-9)  # orientation and glove untouched
     assert np.abs(after[:, 2] - before[:, 2]).max() > 1.0  # the path leaves its plane (cm)
-    flat = AugmentationRanges(**{**only_tilt.__dict__, "motion_tilt_deg": 0.0})
+    flat = dataclasses.replace(only_tilt, motion_tilt_deg=0.0)
     np.testing.assert_allclose(augment_dynamic_sample(sample, np.random.default_rng(1), flat), sample, atol=1e-9)
 
 

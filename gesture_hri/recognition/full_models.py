@@ -1,7 +1,8 @@
 """Full-gesture DG classifiers: Psi -> channel scaling -> CI or PV features -> head.
 
 ``augment`` adds that many augmented copies of every training sample (speed, time warp,
-amplitude, rotation about the vertical axis, glove fit; see `augmentation`).
+amplitude, rotation about the vertical axis and tilt about a horizontal one, glove fit; see
+`augmentation`).
 """
 import numpy as np
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
