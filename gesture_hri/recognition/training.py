@@ -30,7 +30,7 @@ HOLDOUT_FRACTION = 0.15
 # 10 epochs) on synthetic performers no benchmark uses (docs/recognition.md, "Online LSTM
 # for unseen performers").
 DG_AUGMENT = 3
-LSTM_AUGMENT = 4
+LSTM_AUGMENT = 2
 # The SYNTHETIC DG training set (when no DG10 file exists): performers x samples per class.
 # Performer variety is what carries over to people the models never saw: 12 performers
 # with 11 samples per class decide more of an unseen performer's DG in a stream than
