@@ -35,10 +35,16 @@
 # with no decisions at pauses, 0.863 / 0.865 / 0.865 / 0.865 for 0.6 / 0.7 / 0.8 / 0.9; 0.9 (the
 # tie-break keeps the conservative end, as calibrate's grid does); with a merged block's second gesture
 # decided at its end too: 0.863 / 0.865 / 0.865 / 0.865 again.
+# tau_dynamic 0.6 -> 0.3 (2026-12-24, models trained on 24 segmented streams instead of 4, 2-core
+# VM): a full re-run of the calibration above on those models picks tau_dynamic 0.3 (event F1
+# 0.885) with early commits off; they stay on as below (a DG is classified while it happens), at
+# the same F1 on the unseen users of bench/online.py's enrolment section (0.946, DG 127 of 135,
+# 1 of 243 transitions accepted; 0.939, DG 121 at 0.6). With the non-gesture class trained on six
+# times as many blocks a transition's top class is NG: a low threshold no longer takes them.
 decision:
   ros__parameters:
     tau_static: 0.25
-    tau_dynamic: 0.6
+    tau_dynamic: 0.3
     tau_pause: 0.9
     tau_early: 0.995
     early_frames: 40

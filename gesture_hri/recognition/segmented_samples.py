@@ -31,7 +31,9 @@ from gesture_hri.online.segmentation import DYNAMIC_END, DYNAMIC_START, STATIC_S
 from gesture_hri.stream.compose import DYNAMIC, IDLE, STATIC, compose
 
 STREAM_SEED_BASE = 7000  # training streams' seeds: far from the benchmark's (31-33) and calibration's (10-14)
-DEFAULT_STREAMS = 4
+# 24 streams: the rotating pairs cover each of the 12 synthetic training performers in 4 streams
+# (4 streams covered 5 of them); measured against 4 / 12 / 48 in docs/recognition.md.
+DEFAULT_STREAMS = 24
 DEFAULT_SCENARIO = "default"
 # Transition moves (cm) of the training streams, in turn: the scenario's own, and wider ones, which
 # give most of the non-gesture blocks that move min_excursion_cm (returns, larger adjustments).
