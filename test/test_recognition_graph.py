@@ -139,9 +139,14 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     assert max(live_change.values()) > 5.0 and len(same) >= 0.8 * len(live_change), (live_change, offline_change)
     for name in ("segmentation", "dg_classifier", "decision"):
         assert nodes.stop(name) == 0
-    # One motion state per frame: segmentation's own count of the fused frames it processed (best-effort
-    # from fusion: a loaded machine may lose a few), and no more states than frames.
+    # One motion state per frame: segmentation's own count of the fused frames it processed against fusion's
+    # count of those it published (best-effort QoS: a loaded machine may lose a few), and no more states than
+    # frames. (Fusion's own count is below the bag's when discovery outlasted the drivers' start delay: the
+    # frames published before fusion matched them never reach it.)
+    assert nodes.stop("fusion") == 0
+    fused = nodes.exit_counters("fusion")["fused"]
+    assert 0.5 * n_frames <= fused <= n_frames, (fused, n_frames)
     counters = nodes.exit_counters("segmentation")
-    assert 0.98 * n_frames <= counters["frames"] <= n_frames, counters
+    assert 0.98 * fused <= counters["frames"] <= fused, (counters, fused)
     assert 0 < len(states) <= counters["frames"]
     assert "aborted" in nodes.log("segmentation")
