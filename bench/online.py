@@ -25,7 +25,7 @@ Models: ``--models DIR``, or (default) deployable models trained here with the
 static subjects 6 and 7 held out (`make_deployable`, as `gesture-hri train`: with the
 samples cut from segmented streams of the training subjects, unless ``--no-segmented``).
 
-Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33] [--no-live] [--no-segmented]
+Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33 34 35 36] [--no-live] [--no-segmented]
        [--domain-id N] [--sections streams enrolment] [--users 5 6 7] [--per-class 1 2] [--enrol-base DIR]
        [--quick] [--json OUT]
 
@@ -134,7 +134,8 @@ def pooled(results) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", default=None, help="models directory (default: train held-out models here)")
-    ap.add_argument("--seeds", nargs="+", type=int, default=[31, 32, 33])
+    # six streams per user (three until 2026-12-24): seeds 31-33 and 34-36 judged one change +0.023 and 0.000 in F1
+    ap.add_argument("--seeds", nargs="+", type=int, default=[31, 32, 33, 34, 35, 36])
     ap.add_argument("--scenario", default="default", help="scenario name or file (default: default)")
     ap.add_argument("--no-live", action="store_true", help="skip the live (real-time) run")
     ap.add_argument("--no-segmented", action="store_true",

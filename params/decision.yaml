@@ -39,8 +39,10 @@
 # VM): a full re-run of the calibration above on those models picks tau_dynamic 0.3 (event F1
 # 0.885) with early commits off; they stay on as below (a DG is classified while it happens), at
 # the same F1 on the unseen users of bench/online.py's enrolment section (0.946, DG 127 of 135,
-# 1 of 243 transitions accepted; 0.939, DG 121 at 0.6). With the non-gesture class trained on six
-# times as many blocks a transition's top class is NG: a low threshold no longer takes them.
+# 1 of 243 transitions accepted; 0.939, DG 121 at 0.6; on six streams per user, seeds 31-36: 0.939,
+# DG 252 of 270, 5 of 484). With the non-gesture class trained on six times as many blocks a
+# transition's top class is NG: a low threshold no longer takes them. 0.3 is the lowest tau_dynamic
+# of calibrate's grid; the re-run left tau_static, new_pose_change and tau_pause as they were.
 decision:
   ros__parameters:
     tau_static: 0.25

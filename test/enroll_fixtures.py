@@ -56,7 +56,7 @@ def make_data_dir(directory):
 def make_base(directory, data_dir):
     """Small base models trained by `train_deployable` on ``data_dir`` without subject EXCLUDED_STATIC."""
     with threadpool_limits(1, user_api="blas"):
-        # 4 segmented streams (the default is 24): enough blocks and non-gesture samples for these small data,
+        # 4 segmented streams (fewer than the default): enough blocks and non-gesture samples for these small data,
         # and each enrolment re-derives them
         train_deployable(data_dir, directory, seed=0, progress=False, log=lambda *_: None, make_model=small_models,
                          exclude_subjects=[EXCLUDED_STATIC], segmented_streams=4)

@@ -2,7 +2,6 @@
 
 Delivery rates and latencies are measured by bench/fusion.py, not asserted here.
 """
-import re
 import time
 
 import numpy as np
@@ -12,6 +11,7 @@ from gesture_hri_msgs.msg import GloveFrame, HandFrame
 
 from gesture_hri.replay import load_recording
 from gesture_hri.ros import qos
+from gesture_hri.ros.graph import first_stamp
 from gesture_hri.ros.time import from_ns, to_ns
 from gesture_hri.stream.compose import compose
 from gesture_hri.stream.stream_bag import write_stream_bag
@@ -42,12 +42,6 @@ def stream_bag(tmp_path):
     scenario.write_text(SCENARIO)
     write_stream_bag(compose(scenario), tmp_path / "graph_test")
     return tmp_path / "graph_test"
-
-
-def first_stamp(log: str, stream: str) -> int | None:
-    """The stamp (ns) of the first ``stream`` frame fusion received (its log line), or None."""
-    found = re.search(rf"first {stream} frame: stamp (\d+) ns", log)
-    return int(found.group(1)) if found else None
 
 
 def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, stream_bag):

@@ -24,7 +24,7 @@ from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.online.segmentation import SegmentationParams
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.ros import qos
-from gesture_hri.ros.graph import REPO
+from gesture_hri.ros.graph import REPO, first_stamp
 from gesture_hri.ros.time import to_ns
 from gesture_hri.stream.compose import compose
 from gesture_hri.stream.stream_bag import write_stream_bag
@@ -139,14 +139,17 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     assert max(live_change.values()) > 5.0 and len(same) >= 0.8 * len(live_change), (live_change, offline_change)
     for name in ("segmentation", "dg_classifier", "decision"):
         assert nodes.stop(name) == 0
-    # One motion state per frame: segmentation's own count of the fused frames it processed against fusion's
-    # count of those it published (best-effort QoS: a loaded machine may lose a few), and no more states than
-    # frames. (Fusion's own count is below the bag's when discovery outlasted the drivers' start delay: the
-    # frames published before fusion matched them never reach it.)
+    # Fusion fuses every glove frame from the first one it received (the frames a driver published before
+    # discovery matched it with fusion never reach it: a loaded machine's discovery may outlast the start delay),
+    # and segmentation processes each fused frame (best-effort QoS: a loaded machine may lose a few), giving no
+    # more motion states than frames.
     assert nodes.stop("fusion") == 0
-    fused = nodes.exit_counters("fusion")["fused"]
-    assert 0.5 * n_frames <= fused <= n_frames, (fused, n_frames)
+    first_glove = first_stamp(nodes.log("fusion"), "glove")
+    assert first_glove is not None, nodes.log("fusion")[-2000:]
+    after_first = int(np.sum(stream.glove_stamps + offset >= first_glove))
+    n_fused = nodes.exit_counters("fusion")["fused"]
+    assert 0.98 * after_first <= n_fused <= after_first, (n_fused, after_first, n_frames)
     counters = nodes.exit_counters("segmentation")
-    assert 0.98 * fused <= counters["frames"] <= fused, (counters, fused)
+    assert 0.98 * n_fused <= counters["frames"] <= n_fused, (counters, n_fused)
     assert 0 < len(states) <= counters["frames"]
     assert "aborted" in nodes.log("segmentation")

@@ -30,7 +30,7 @@ from gesture_hri.online.scoring import stream_blocks
 from gesture_hri.online.segmentation import DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE, SegmentationParams
 from gesture_hri.stream.compose import DYNAMIC, IDLE, STATIC, compose
 
-STREAM_SEED_BASE = 7000  # training streams' seeds: far from the benchmark's (31-33) and calibration's (10-14)
+STREAM_SEED_BASE = 7000  # training streams' seeds: far from the benchmark's (31-36) and calibration's (10-14)
 # 24 streams: the rotating pairs cover each of the 12 synthetic training performers in 4 streams
 # (4 streams covered 5 of them); measured against 4 / 12 / 48 in docs/recognition.md.
 DEFAULT_STREAMS = 24

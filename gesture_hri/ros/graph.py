@@ -7,6 +7,7 @@ publishes on the same domain.
 import ast
 import itertools
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -24,6 +25,12 @@ _counter = itertools.count()
 def fresh_domain_id() -> int:
     """A domain id in 120..219, unique within this process and unlikely to collide across processes."""
     return 120 + (os.getpid() * 13 + next(_counter) * 7) % 100
+
+
+def first_stamp(log: str, stream: str) -> int | None:
+    """The stamp (ns) of the first ``stream`` frame ("glove", "tracker") fusion received (its log line), or None."""
+    found = re.search(rf"first {stream} frame: stamp (\d+) ns", log)
+    return int(found.group(1)) if found else None
 
 
 def wait_until(predicate, timeout: float, interval: float = 0.05) -> bool:
