@@ -47,17 +47,19 @@ def picks(labels, classes, per_class, rng):
     return np.concatenate([order[labels[order] == c][:per_class] for c in classes])
 
 
-def unseen_users(data_dir, seed: int, users):
+def unseen_users(data_dir, seed: int, users, dg_offset: int = 0):
     """(static set of every subject, SYNTHETIC DG set with unseen performers, [(user, DG performer)]).
 
     Each UC2017 user is paired with a synthetic DG performer after the training ones
-    (same generator seed as the training set, so the training performers are the same).
+    (same generator seed as the training set, so the training performers are the same),
+    skipping the first ``dg_offset`` of them (another set of unseen performers, to choose
+    options on without choosing them on the benchmark's own).
     """
     sources, _ = training_sets(data_dir, seed, log=lambda *_: None)
     static_all, dynamic_train = sources["sg"], sources["dg_online"]
     trained = set(np.unique(dynamic_train.subjects))
-    unseen_dg = generate_dynamic(n_subjects=len(trained) + len(users), seed=seed, static_set=static_all)
-    dg_ids = sorted(set(np.unique(unseen_dg.subjects)) - trained)
+    unseen_dg = generate_dynamic(n_subjects=len(trained) + dg_offset + len(users), seed=seed, static_set=static_all)
+    dg_ids = sorted(set(np.unique(unseen_dg.subjects)) - trained)[dg_offset:]
     return static_all, unseen_dg, [(int(u), int(d)) for u, d in zip(users, dg_ids)]
 
 

@@ -26,7 +26,7 @@ static subjects 6 and 7 held out (`make_deployable`, as `gesture-hri train`: wit
 samples cut from segmented streams of the training subjects, unless ``--no-segmented``).
 
 Usage: .venv/bin/python bench/online.py [--models DIR] [--seeds 31 32 33 34 35 36] [--no-live] [--no-segmented]
-       [--domain-id N] [--sections streams enrolment] [--users 5 6 7] [--per-class 1 2] [--enrol-base DIR]
+       [--domain-id N] [--sections streams enrolment] [--users 5 6 7] [--per-class 1 2] [--dg-offset K] [--enrol-base DIR]
        [--quick] [--json OUT]
 
 params/decision.yaml must be calibrated for models of this configuration
@@ -147,6 +147,9 @@ def main() -> int:
                          "without and with enrolment (default: both)")
     ap.add_argument("--users", type=int, nargs="+", default=[5, 6, 7], help="enrolment: UC2017 users left out")
     ap.add_argument("--per-class", type=int, nargs="+", default=[1, 2], help="enrolment: samples per class")
+    ap.add_argument("--dg-offset", type=int, default=0, metavar="K",
+                    help="enrolment: pair the users with the unseen synthetic DG performers after the first K "
+                         "(default 0: 113-115; 8: 121-123), a set to choose options on")
     ap.add_argument("--enrol-base", default=None,
                     help="enrolment: base models trained without the users (default: train them here)")
     ap.add_argument("--quick", action="store_true", help="one stream per user (the first seed), no live run")
@@ -288,7 +291,7 @@ def train_base(out: Path, users, segmented: bool = True) -> Path:
 
 def enrolment_section(args, work: Path) -> dict:
     """Unseen users: their streams scored with the base models and after enrolment from k samples per class."""
-    static_all, unseen_dg, pairs = unseen_users(None, 0, args.users)
+    static_all, unseen_dg, pairs = unseen_users(None, 0, args.users, args.dg_offset)
     base = Path(args.enrol_base) if args.enrol_base else train_base(work / "base", args.users, not args.no_segmented)
     ks = sorted(set(args.per_class))
     seg = REPO / "params/segmentation.yaml"
