@@ -22,7 +22,7 @@ import numpy as np
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from gesture_hri.fusion import NearestFrameFusion  # noqa: E402
+from gesture_hri.fusion import FrameFusion  # noqa: E402
 from gesture_hri.replay import load_recording  # noqa: E402
 from gesture_hri.ros.graph import NodeProcesses, Probe, fresh_domain_id  # noqa: E402
 from gesture_hri.ros.time import to_ns  # noqa: E402
@@ -31,10 +31,10 @@ from gesture_hri.stream.stream_bag import write_stream_bag  # noqa: E402
 
 
 def core_throughput(recording) -> float:
-    """Fused frames per second of NearestFrameFusion alone, fed in stamp order."""
+    """Fused frames per second of FrameFusion alone, fed in stamp order."""
     events = sorted([(int(s), 0, i) for i, s in enumerate(recording.glove_stamps_ns)]
                     + [(int(s), 1, i) for i, s in enumerate(recording.tracker_stamps_ns)])
-    fusion = NearestFrameFusion()
+    fusion = FrameFusion()
     start = time.perf_counter()
     fused = 0
     for stamp, kind, i in events:

@@ -13,7 +13,7 @@ understates the load during the replay itself; the whole graph's CPU is also giv
 per second of replay.
 
     .venv/bin/python bench/pipeline.py [--modes separate composed] [--rates 1 5 10 20]
-        [--executor events|single] [--fusion-policy nearest|latest] [--start-delay S] [--models models] [--out DIR]
+        [--executor events|single] [--fusion-policy nearest|preceding|latest] [--start-delay S] [--models models] [--out DIR]
 """
 import argparse
 import json
@@ -149,7 +149,7 @@ def main(argv=None) -> int:
                         help="replay rates; the first is each mode's reference (default 1 5 10 20)")
     parser.add_argument("--executor", choices=["events", "single"], default=None,
                         help="GESTURE_HRI_EXECUTOR of every node (default: the nodes' default)")
-    parser.add_argument("--fusion-policy", choices=["nearest", "latest"], default=None,
+    parser.add_argument("--fusion-policy", choices=["nearest", "preceding", "latest"], default=None,
                         help="fusion's policy parameter (default: the node's default)")
     parser.add_argument("--start-delay", type=float, default=5.0,
                         help="run_pipeline.sh --start-delay: s from the graph up to the first frame (raise it on a "

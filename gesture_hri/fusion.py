@@ -1,8 +1,8 @@
-"""Fusion of the glove (100 Hz) and tracker (120 Hz) streams: nearest in time, or latest.
+"""Fusion of the glove (100 Hz) and tracker (120 Hz) streams: nearest in time, preceding, or latest.
 
-Pure Python: the fusion node is a thin adapter around :class:`NearestFrameFusion`.
+Pure Python: the fusion node is a thin adapter around :class:`FrameFusion`.
 
-Two policies (``policy``). ``nearest`` (the paper's): each glove frame is paired
+Three policies (``policy``). ``nearest`` (the paper's): each glove frame is paired
 with the tracker frame nearest to it in sensor time.
 Because the nearer tracker frame may arrive *after* the glove frame, a glove frame
 waits until its nearest tracker frame is known — a tracker frame stamped at or after
@@ -16,9 +16,16 @@ tracker stream lagging behind the glove stream — as when replaying many times
 faster than real time on a loaded machine — is still paired correctly. If no
 tracker frame lies within ``stale_timeout_s`` of the glove frame, the fused frame
 is marked stale and its tracker channels are NaN: fusion never invents tracker
-data. ``latest``: each glove frame is fused at once with the newest tracker frame
-received, if it lies within ``stale_timeout_s`` (else stale): no wait, and a
-tracker frame up to one tracker period (8.3 ms) older than the nearest one.
+data. ``preceding``: each glove frame is paired with the newest tracker frame stamped
+at or before it (the sample a sample-and-hold gives), with the same waiting rule:
+a glove frame waits only while a tracker frame stamped at or before it may still
+arrive, i.e. when the newest one is at least the shortest spacing older (about 1 glove
+frame in 4, for at most a quarter of a tracker period, 2.1 ms, where ``nearest`` waits for
+6 in 10, up to 5.2 ms); the pairing depends on the stamps only, like ``nearest``'s, and
+the tracker sample is up to one tracker period (8.3 ms) old instead of half one away.
+``latest``: each glove frame is fused at once with the newest tracker frame
+received, if it lies within ``stale_timeout_s`` (else stale): no wait, but the pairing
+depends on the arrival order (a replay need not fuse the same frames at every rate).
 
 Bad frames are dropped and counted by cause: wrong size, NaN, glove readings
 outside 0..255, and stamps out of order or too far in the future. Frames that never
@@ -66,12 +73,12 @@ def fused_frame_problem(frame) -> str | None:
     return None
 
 
-POLICIES = ("nearest", "latest")
-DEFAULT_POLICY = "nearest"
+POLICIES = ("nearest", "preceding", "latest")
+DEFAULT_POLICY = "preceding"
 
 
-class NearestFrameFusion:
-    """Pairs glove frames with the nearest tracker frame; see the module docstring."""
+class FrameFusion:
+    """Pairs glove frames with a tracker frame by ``policy`` (nearest in time by default); see the module docstring."""
 
     GAP_PERIODS = 1.5  # a stamp gap of more than this many nominal periods has frames missing
     MIN_SPACING_FRACTION = 0.75  # tracker frames are taken to come at least this many nominal periods apart
@@ -189,13 +196,16 @@ class NearestFrameFusion:
 
     # -- output ----------------------------------------------------------------
     def release(self, now_ns: int) -> list[FusedFrame]:
-        """Fuse every queued glove frame whose nearest tracker frame is now known or that waited long enough
-        (policy ``latest``: every queued glove frame)."""
+        """Fuse every queued glove frame whose tracker frame (nearest or preceding) is now known or that waited long
+        enough (policy ``latest``: every queued glove frame)."""
         out = []
         newest = self._tracker_stamps[-1] if self._tracker_stamps else None
-        # a glove frame stamped up to `known` has its nearest tracker frame: the next one cannot be nearer
-        known = -1 if newest is None else newest + int(self._tracker_spacing_ns) // 2
-        wait = self.policy == "nearest"
+        # a glove frame stamped up to `known` has its tracker frame: the next one (at least the spacing after the
+        # newest) cannot be nearer (`nearest`) or stamped at or before it (`preceding`)
+        spacing = int(self._tracker_spacing_ns)
+        reach = spacing // 2 if self.policy == "nearest" else spacing - 1
+        known = -1 if newest is None else newest + reach
+        wait = self.policy != "latest"
         while self._pending:
             stamp, values, arrival = self._pending[0]
             if wait and not (stamp <= known or now_ns - arrival >= self.max_wait_ns):
@@ -220,6 +230,9 @@ class NearestFrameFusion:
             return None
         if self.policy == "latest":
             return stamps[-1], self._tracker_values[-1]
+        if self.policy == "preceding":  # the newest at or before it; the first one before the stream's first
+            j = max(bisect.bisect_right(stamps, stamp_ns) - 1, 0)
+            return stamps[j], self._tracker_values[j]
         i = bisect.bisect_left(stamps, stamp_ns)
         candidates = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
         j = min(candidates, key=lambda k: abs(stamps[k] - stamp_ns))

@@ -1,9 +1,10 @@
-"""Fusion's two policies (no ROS): ``nearest`` waits for the nearest tracker frame, ``latest`` does not."""
+"""Fusion's policies (no ROS): ``nearest`` waits for the nearest tracker frame, ``preceding`` for the newest one
+stamped at or before the glove frame (less often, less long), ``latest`` does not wait."""
 import numpy as np
 import pytest
 
 from gesture_hri.channels import GLOVE, TRACKER
-from gesture_hri.fusion import DEFAULT_POLICY, NearestFrameFusion
+from gesture_hri.fusion import DEFAULT_POLICY, POLICIES, FrameFusion
 
 MS = 1_000_000
 
@@ -14,7 +15,7 @@ def tracker_values(t_ns):
 
 def test_latest_fuses_at_once_with_the_newest_tracker_frame_where_nearest_waits():
     for policy, released in (("nearest", 0), ("latest", 1)):
-        fusion = NearestFrameFusion(max_wait_s=0.05, policy=policy)
+        fusion = FrameFusion(max_wait_s=0.05, policy=policy)
         fusion.add_tracker(0, tracker_values(0))
         fusion.add_tracker(4 * MS, tracker_values(4 * MS))
         fusion.add_glove(7 * MS, np.zeros(22), arrival_ns=7 * MS)
@@ -26,7 +27,7 @@ def test_latest_fuses_at_once_with_the_newest_tracker_frame_where_nearest_waits(
 
 
 def test_latest_uses_the_newest_frame_even_when_an_older_one_is_nearer_and_marks_old_ones_stale():
-    fusion = NearestFrameFusion(stale_timeout_s=0.02, policy="latest")
+    fusion = FrameFusion(stale_timeout_s=0.02, policy="latest")
     fusion.add_tracker(10 * MS, tracker_values(10 * MS))
     fusion.add_tracker(30 * MS, tracker_values(30 * MS))  # a tracker stream running ahead
     fusion.add_glove(12 * MS, np.zeros(22), arrival_ns=12 * MS)
@@ -39,9 +40,9 @@ def test_latest_uses_the_newest_frame_even_when_an_older_one_is_nearer_and_marks
 
 
 def test_policy_is_checked():
-    assert DEFAULT_POLICY in ("nearest", "latest")
-    with pytest.raises(ValueError, match="fusion policy 'newest': expected one of nearest, latest"):
-        NearestFrameFusion(policy="newest")
+    assert POLICIES == ("nearest", "preceding", "latest") and DEFAULT_POLICY in POLICIES
+    with pytest.raises(ValueError, match="fusion policy 'newest': expected one of nearest, preceding, latest"):
+        FrameFusion(policy="newest")
 
 
 def test_offline_fusion_of_a_stream_with_each_policy():
@@ -66,3 +67,52 @@ def test_offline_fusion_of_a_stream_with_each_policy():
     np.testing.assert_array_equal(latest.stale, ~ok)  # stale only before the first tracker frame
     np.testing.assert_array_equal(latest.frames[ok, TRACKER], np.asarray(stream.tracker)[last[ok]])
     assert not np.array_equal(latest.frames[ok, TRACKER], nearest.frames[ok, TRACKER])
+    # preceding: the newest tracker frame stamped at or before each glove frame, the first one before the first
+    preceding = fuse_stream(stream, policy="preceding")
+    assert np.array_equal(preceding.stamps_ns, nearest.stamps_ns) and not preceding.stale.any()
+    before = np.maximum(np.searchsorted(tracker, preceding.stamps_ns, side="right") - 1, 0)
+    np.testing.assert_array_equal(preceding.frames[:, TRACKER], np.asarray(stream.tracker)[before])
+
+
+def test_preceding_pairs_the_newest_tracker_frame_at_or_before_and_waits_only_while_one_may_come():
+    fusion = FrameFusion(max_wait_s=0.05, policy="preceding")
+    fusion.add_tracker(0, tracker_values(0))
+    fusion.add_tracker(8 * MS, tracker_values(8 * MS))
+    fusion.add_glove(13 * MS, np.zeros(22), arrival_ns=13 * MS)  # the next comes >= 6.25 ms after 8: after 13
+    (frame,) = fusion.release(now_ns=13 * MS)  # nearest would wait (a frame at 16 ms could be nearer)
+    assert frame.tracker_stamp_ns == 8 * MS
+    fusion.add_glove(15 * MS, np.zeros(22), arrival_ns=15 * MS)  # a frame stamped 14.25-15 ms may be in flight
+    assert fusion.release(now_ns=15 * MS) == []
+    fusion.add_tracker(14_500_000, tracker_values(14_500_000))
+    (frame,) = fusion.release(now_ns=15 * MS + 100_000)
+    assert frame.tracker_stamp_ns == 14_500_000
+    fusion.add_glove(16 * MS, np.zeros(22), arrival_ns=16 * MS)  # fused at once: the next one is after 20.75 ms
+    assert [f.tracker_stamp_ns for f in fusion.release(now_ns=16 * MS)] == [14_500_000]
+
+
+def test_preceding_pairing_with_jittered_streams_and_transport_delays_is_exact():
+    """Tracker spacing jittered down to the assumed minimum, each frame delayed 0-3 ms: every glove frame gets the
+    newest tracker frame stamped at or before it, and most of them without waiting for the next tracker frame."""
+    rng = np.random.default_rng(11)
+    period = 1e9 / 120
+    spacing = rng.uniform(FrameFusion.MIN_SPACING_FRACTION * period, 1.25 * period, 400)
+    tracker = np.cumsum(spacing).astype(np.int64)
+    glove = (np.arange(1, int(tracker[-1] / 1e7)) * 1e7 + rng.uniform(-1e6, 1e6)).astype(np.int64)
+    arrivals = sorted([(int(t + rng.uniform(0, 3e6)), "t", int(t)) for t in tracker]
+                      + [(int(g + rng.uniform(0, 3e6)), "g", int(g)) for g in glove])
+    fusion = FrameFusion(max_wait_s=0.1, policy="preceding")
+    out, at_once = [], 0
+    for now, kind, stamp in arrivals:
+        if kind == "t":
+            fusion.add_tracker(stamp, tracker_values(stamp), arrival_ns=now)
+            out += fusion.release(now_ns=now)
+        else:
+            fusion.add_glove(stamp, np.full(22, 100.0), arrival_ns=now)
+            released = fusion.release(now_ns=now)
+            at_once += any(f.stamp_ns == stamp for f in released)
+            out += released
+    out += fusion.flush()
+    assert [f.stamp_ns for f in out] == glove.tolist()
+    preceding = tracker[np.searchsorted(tracker, glove, side="right") - 1]
+    assert [f.tracker_stamp_ns for f in out] == preceding.tolist()
+    assert at_once > 0.5 * len(glove)

@@ -1,4 +1,4 @@
-"""Fusion node: one 28-channel hand frame per glove frame, with the nearest (or latest) tracker frame.
+"""Fusion node: one 28-channel hand frame per glove frame, with the preceding (or nearest, or latest) tracker frame.
 
 Subscribes ``/glove/raw`` (GloveFrame) and ``/tracker/pose`` (PoseStamped), publishes
 ``/hand/frame`` (gesture_hri_msgs/HandFrame), all with sensor-data QoS. The logic
@@ -16,7 +16,7 @@ from gesture_hri_msgs.msg import GloveFrame, HandFrame
 from rclpy.node import Node
 
 from gesture_hri import channels
-from gesture_hri.fusion import DEFAULT_POLICY, POLICIES, NearestFrameFusion
+from gesture_hri.fusion import DEFAULT_POLICY, FrameFusion
 from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
@@ -41,15 +41,16 @@ class Fusion(Node):
             resync_frames=declare(self, "resync_frames", defaults.resync_frames,
                                   "consecutive frames with rejected stamps after which a stream is "
                                   "resynchronised to the next frame's stamp", read_only=True))
-        policy = declare(self, "policy", DEFAULT_POLICY, f"which tracker frame a glove frame gets: {POLICIES[0]} (in "
-                         f"time, waiting for it) or {POLICIES[1]} (the newest received, no wait)", read_only=True)
+        policy = declare(self, "policy", DEFAULT_POLICY, "which tracker frame a glove frame gets: nearest (in time, "
+                         "waiting for it), preceding (the newest stamped at or before it, waiting only while one "
+                         "may be in flight) or latest (the newest received, no wait)", read_only=True)
         glove_rate = declare(self, "glove_rate", channels.GLOVE_RATE_HZ, "Hz; the glove's nominal frame rate (a "
                              "stamp gap of more than 1.5 periods counts the frames it leaves out as missing)",
                              read_only=True, range_=(1.0, 10000.0))
         tracker_rate = declare(self, "tracker_rate", channels.TRACKER_RATE_HZ, "Hz; the tracker's nominal frame "
                                "rate (for the missing-frame count)", read_only=True, range_=(1.0, 10000.0))
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
-        self.core = NearestFrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps, policy=policy,
+        self.core = FrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps, policy=policy,
                                        glove_rate_hz=glove_rate, tracker_rate_hz=tracker_rate)
         self.drops = DropLog(self.get_logger())
         self.pub = self.create_publisher(HandFrame, "hand/frame", qos.SENSOR)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from gesture_hri.fusion import DEFAULT_POLICY, NearestFrameFusion
+from gesture_hri.fusion import DEFAULT_POLICY, FrameFusion
 from gesture_hri.stream.scenario import scenario_path
 
 
@@ -30,7 +30,7 @@ def fuse_stream(stream, stale_timeout_s: float = 0.05, max_wait_s: float = 0.012
     """
     glove_stamps = np.asarray(stream.glove_stamps, dtype=np.int64)
     tracker_stamps = np.asarray(stream.tracker_stamps, dtype=np.int64)
-    fusion = NearestFrameFusion(stale_timeout_s=stale_timeout_s, max_wait_s=max_wait_s, policy=policy)
+    fusion = FrameFusion(stale_timeout_s=stale_timeout_s, max_wait_s=max_wait_s, policy=policy)
     order = np.argsort(np.r_[glove_stamps, tracker_stamps], kind="stable")
     n_glove = len(glove_stamps)
     fused = []
