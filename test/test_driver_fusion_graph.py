@@ -99,16 +99,15 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
     assert np.all(np.isin(tracker_stamps, published_tracker)) and len(set(tracker_stamps)) == len(tracker_stamps)
     assert np.all(np.isin(fused_stamps, published_glove)) and len(set(fused_stamps)) == len(fused_stamps)
 
-    # Pairing: each fused frame uses the tracker frame nearest to it in time.
-    half_period_ns = 1e9 / 120 / 2
-    nearest_ok = 0
+    # Pairing (the default policy, preceding): each fused frame uses the newest tracker frame stamped at or before it.
+    # (a tracker frame lost in transit, best effort, leaves the one before it: 1 % of misses allowed)
+    paired_ok = 0
     for _, msg in fused:
         stamp = to_ns(msg.header.stamp)
-        assert not msg.tracker_stale
-        nearest = published_tracker[np.argmin(np.abs(published_tracker - stamp))]
-        nearest_ok += to_ns(msg.tracker_stamp) == nearest
-        assert abs(to_ns(msg.tracker_stamp) - stamp) <= half_period_ns + 1e6  # + the 1 ms clock jitter
-    assert nearest_ok >= 0.99 * len(fused)
+        assert not msg.tracker_stale and to_ns(msg.tracker_stamp) in published_tracker
+        before = published_tracker[published_tracker <= stamp]
+        paired_ok += len(before) > 0 and to_ns(msg.tracker_stamp) == before.max()
+    assert paired_ok >= 0.99 * len(fused)
 
 
 def test_fusion_survives_bad_frames_and_marks_tracker_dropout(nodes, probe):

@@ -106,22 +106,22 @@ def test_fusion_fuses_answers_parameter_requests_and_stops_cleanly_under_each_ex
             if probe.wait_for(lambda: len(frames) > 0, timeout=0.2):
                 break
         assert frames, (tmp_path / "fusion.log").read_text()
-        send(t0 - 1 * ms, t0)  # paired at once: a tracker frame stamped after it
-        send(t0 + 3 * ms)      # no tracker frame after it: released by the flush timer (max_wait)
+        send(t0, t0 - 1 * ms)  # paired at once (the default policy, preceding): the next tracker frame comes later
+        send(t0 + 8 * ms)      # one stamped before it may still come: released by the flush timer (max_wait)
 
         def tested():
-            return [m for _, m in list(frames) if to_ns(m.header.stamp) >= t0 - 1 * ms]
+            return [m for _, m in list(frames) if to_ns(m.header.stamp) >= t0]
 
         assert probe.wait_for(lambda: len(tested()) >= 2, timeout=10), (tmp_path / "fusion.log").read_text()
         first, second = tested()
         assert second.seq == first.seq + 1 and not first.tracker_stale and first.tracker_offset == pytest.approx(0.001)
-        assert to_ns(second.header.stamp) == t0 + 3 * ms and second.tracker_offset == pytest.approx(0.003)
+        assert to_ns(second.header.stamp) == t0 + 8 * ms and second.tracker_offset == pytest.approx(0.009)
         client = probe.node.create_client(GetParameters, "/fusion/get_parameters")
         assert client.wait_for_service(timeout_sec=20)
         future = client.call_async(GetParameters.Request(names=["policy", "max_wait"]))
         assert probe.wait_for(future.done, timeout=10)
         values = future.result().values
-        assert (values[0].string_value, values[1].double_value) == ("nearest", 0.02)
+        assert (values[0].string_value, values[1].double_value) == ("preceding", 0.02)
     finally:
         probe.close()
         if proc.poll() is None:
