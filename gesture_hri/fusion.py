@@ -22,7 +22,8 @@ a glove frame waits only while a tracker frame stamped at or before it may still
 arrive, i.e. when the newest one is at least the shortest spacing older (about 1 glove
 frame in 4, for at most a quarter of a tracker period, 2.1 ms, where ``nearest`` waits for
 6 in 10, up to 5.2 ms); the pairing depends on the stamps only, like ``nearest``'s, and
-the tracker sample is up to one tracker period (8.3 ms) old instead of half one away.
+the tracker sample is up to one tracker period (8.3 ms) old instead of half one away; a
+glove frame stamped before the first tracker frame (or the first after a resync) is stale.
 ``latest``: each glove frame is fused at once with the newest tracker frame
 received, if it lies within ``stale_timeout_s`` (else stale): no wait, but the pairing
 depends on the arrival order (a replay need not fuse the same frames at every rate).
@@ -78,7 +79,7 @@ DEFAULT_POLICY = "preceding"
 
 
 class FrameFusion:
-    """Pairs glove frames with a tracker frame by ``policy`` (nearest in time by default); see the module docstring."""
+    """Pairs glove frames with a tracker frame by ``policy`` (preceding by default); see the module docstring."""
 
     GAP_PERIODS = 1.5  # a stamp gap of more than this many nominal periods has frames missing
     MIN_SPACING_FRACTION = 0.75  # tracker frames are taken to come at least this many nominal periods apart
@@ -230,9 +231,9 @@ class FrameFusion:
             return None
         if self.policy == "latest":
             return stamps[-1], self._tracker_values[-1]
-        if self.policy == "preceding":  # the newest at or before it; the first one before the stream's first
-            j = max(bisect.bisect_right(stamps, stamp_ns) - 1, 0)
-            return stamps[j], self._tracker_values[j]
+        if self.policy == "preceding":  # the newest at or before it; none (stale) before the first one
+            j = bisect.bisect_right(stamps, stamp_ns) - 1
+            return (stamps[j], self._tracker_values[j]) if j >= 0 else None
         i = bisect.bisect_left(stamps, stamp_ns)
         candidates = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
         j = min(candidates, key=lambda k: abs(stamps[k] - stamp_ns))

@@ -40,7 +40,7 @@ def test_latest_uses_the_newest_frame_even_when_an_older_one_is_nearer_and_marks
 
 
 def test_policy_is_checked():
-    assert POLICIES == ("nearest", "preceding", "latest") and DEFAULT_POLICY in POLICIES
+    assert POLICIES == ("nearest", "preceding", "latest") and DEFAULT_POLICY == "preceding"
     with pytest.raises(ValueError, match="fusion policy 'newest': expected one of nearest, preceding, latest"):
         FrameFusion(policy="newest")
 
@@ -67,11 +67,14 @@ def test_offline_fusion_of_a_stream_with_each_policy():
     np.testing.assert_array_equal(latest.stale, ~ok)  # stale only before the first tracker frame
     np.testing.assert_array_equal(latest.frames[ok, TRACKER], np.asarray(stream.tracker)[last[ok]])
     assert not np.array_equal(latest.frames[ok, TRACKER], nearest.frames[ok, TRACKER])
-    # preceding: the newest tracker frame stamped at or before each glove frame, the first one before the first
+    # preceding: the newest tracker frame stamped at or before each glove frame; stale before the first one
     preceding = fuse_stream(stream, policy="preceding")
-    assert np.array_equal(preceding.stamps_ns, nearest.stamps_ns) and not preceding.stale.any()
-    before = np.maximum(np.searchsorted(tracker, preceding.stamps_ns, side="right") - 1, 0)
-    np.testing.assert_array_equal(preceding.frames[:, TRACKER], np.asarray(stream.tracker)[before])
+    assert np.array_equal(preceding.stamps_ns, nearest.stamps_ns)
+    before = np.searchsorted(tracker, preceding.stamps_ns, side="right") - 1
+    has = before >= 0
+    assert has[1:].all() and not has[0]  # the first glove frame (about 0 ms) comes before the first tracker frame
+    np.testing.assert_array_equal(preceding.stale, ~has)
+    np.testing.assert_array_equal(preceding.frames[has, TRACKER], np.asarray(stream.tracker)[before[has]])
 
 
 def test_preceding_pairs_the_newest_tracker_frame_at_or_before_and_waits_only_while_one_may_come():
@@ -88,6 +91,32 @@ def test_preceding_pairs_the_newest_tracker_frame_at_or_before_and_waits_only_wh
     assert frame.tracker_stamp_ns == 14_500_000
     fusion.add_glove(16 * MS, np.zeros(22), arrival_ns=16 * MS)  # fused at once: the next one is after 20.75 ms
     assert [f.tracker_stamp_ns for f in fusion.release(now_ns=16 * MS)] == [14_500_000]
+
+
+def test_preceding_at_the_boundary_waits_and_takes_a_tracker_frame_stamped_with_the_glove_frame():
+    fusion = FrameFusion(max_wait_s=0.05, policy="preceding")
+    spacing = int(FrameFusion.MIN_SPACING_FRACTION * 1e9 / 120)  # what the fusion assumes before it sees less
+    fusion.add_tracker(0, tracker_values(0))
+    fusion.add_glove(spacing - 1, np.zeros(22), arrival_ns=spacing - 1)  # the next tracker frame comes after it
+    assert [f.tracker_stamp_ns for f in fusion.release(now_ns=spacing)] == [0]
+    fusion.add_glove(spacing, np.zeros(22), arrival_ns=spacing)  # a tracker frame stamped with it may come
+    assert fusion.release(now_ns=spacing) == []
+    fusion.add_tracker(spacing, tracker_values(spacing))
+    (frame,) = fusion.release(now_ns=spacing + 1)
+    assert frame.tracker_stamp_ns == spacing and frame.tracker_offset_s == 0.0
+
+
+def test_preceding_marks_glove_frames_before_the_first_tracker_frame_stale_and_times_out_with_the_best_seen():
+    fusion = FrameFusion(max_wait_s=0.01, policy="preceding")
+    fusion.add_glove(0, np.zeros(22), arrival_ns=0)
+    assert fusion.release(now_ns=1 * MS) == []  # no tracker frame yet: it waits
+    fusion.add_tracker(3 * MS, tracker_values(3 * MS))
+    (frame,) = fusion.release(now_ns=3 * MS)
+    assert frame.tracker_stale and frame.tracker_stamp_ns == 0 and np.isnan(frame.channels[TRACKER]).all()
+    fusion.add_glove(10 * MS, np.zeros(22), arrival_ns=10 * MS)  # 7 ms after the newest: one may still come
+    assert fusion.release(now_ns=15 * MS) == []
+    (frame,) = fusion.release(now_ns=20 * MS)  # max_wait passed: the preceding one received
+    assert frame.tracker_stamp_ns == 3 * MS and not frame.tracker_stale
 
 
 def test_preceding_pairing_with_jittered_streams_and_transport_delays_is_exact():
@@ -113,6 +142,7 @@ def test_preceding_pairing_with_jittered_streams_and_transport_delays_is_exact()
             out += released
     out += fusion.flush()
     assert [f.stamp_ns for f in out] == glove.tolist()
-    preceding = tracker[np.searchsorted(tracker, glove, side="right") - 1]
-    assert [f.tracker_stamp_ns for f in out] == preceding.tolist()
+    before = np.searchsorted(tracker, glove, side="right") - 1
+    assert before.min() >= 0  # (this seed: the first tracker frame comes before the first glove frame)
+    assert [f.tracker_stamp_ns for f in out] == tracker[before].tolist()
     assert at_once > 0.5 * len(glove)

@@ -31,8 +31,8 @@ class Fusion(Node):
         super().__init__("fusion")
         stale = declare(self, "stale_timeout", 0.05, "s; a tracker frame farther than this from a glove frame is "
                         "stale", read_only=True, range_=(0.001, 10.0))
-        max_wait = declare(self, "max_wait", 0.1, "s (wall time); longest a glove frame waits for a tracker frame "
-                           "stamped after it", read_only=True, range_=(0.0, 10.0))
+        max_wait = declare(self, "max_wait", 0.1, "s (wall time); longest a glove frame waits for the tracker frame "
+                           "its policy pairs it with (then: the best one received)", read_only=True, range_=(0.0, 10.0))
         defaults = StampLimits()
         stamps = StampLimits(
             max_future_s=declare(self, "max_future", defaults.max_future_s,
