@@ -251,32 +251,3 @@ def test_a_glove_frame_whose_nearest_tracker_frame_is_known_is_fused_at_once():
     assert frame.tracker_stamp_ns == 8 * MS
     fusion.add_glove(12 * MS, np.zeros(22), arrival_ns=12 * MS)  # a frame at 14 ms could be nearer: it waits
     assert fusion.release(now_ns=12 * MS) == []
-
-
-def test_nearest_pairing_with_jittered_streams_and_transport_delays_is_exact():
-    """Tracker spacing jittered down to the assumed minimum, each frame delayed 0-3 ms: every glove frame gets
-    the tracker frame nearest in time, and a good share of them without waiting for the next tracker frame."""
-    rng = np.random.default_rng(7)
-    period = 1e9 / 120
-    spacing = rng.uniform(FrameFusion.MIN_SPACING_FRACTION * period, 1.25 * period, 400)
-    tracker = np.cumsum(spacing).astype(np.int64)
-    glove = (np.arange(1, int(tracker[-1] / 1e7)) * 1e7 + rng.uniform(-1e6, 1e6)).astype(np.int64)
-    arrivals = sorted([(int(t + rng.uniform(0, 3e6)), "t", int(t)) for t in tracker]
-                      + [(int(g + rng.uniform(0, 3e6)), "g", int(g)) for g in glove])
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.1)
-    out, at_once = [], 0
-    for now, kind, stamp in arrivals:
-        if kind == "t":
-            fusion.add_tracker(stamp, tracker_values(stamp), arrival_ns=now)
-            out += fusion.release(now_ns=now)
-        else:
-            fusion.add_glove(stamp, np.full(22, 100.0), arrival_ns=now)
-            released = fusion.release(now_ns=now)
-            at_once += any(f.stamp_ns == stamp for f in released)
-            out += released
-    out += fusion.flush()
-    assert [f.stamp_ns for f in out] == glove.tolist()
-    for frame in out:
-        offsets = np.abs(tracker - frame.stamp_ns)
-        assert abs(frame.tracker_stamp_ns - frame.stamp_ns) == offsets.min()
-    assert at_once > 0.25 * len(glove)

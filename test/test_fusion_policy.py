@@ -119,17 +119,17 @@ def test_preceding_marks_glove_frames_before_the_first_tracker_frame_stale_and_t
     assert frame.tracker_stamp_ns == 3 * MS and not frame.tracker_stale
 
 
-def test_preceding_pairing_with_jittered_streams_and_transport_delays_is_exact():
-    """Tracker spacing jittered down to the assumed minimum, each frame delayed 0-3 ms: every glove frame gets the
-    newest tracker frame stamped at or before it, and most of them without waiting for the next tracker frame."""
-    rng = np.random.default_rng(11)
+def jittered_run(policy: str, seed: int):
+    """Tracker spacing jittered down to the assumed minimum, each frame delayed 0-3 ms, fed in arrival order:
+    (glove stamps, tracker stamps, fused frames, glove frames fused as they arrived)."""
+    rng = np.random.default_rng(seed)
     period = 1e9 / 120
     spacing = rng.uniform(FrameFusion.MIN_SPACING_FRACTION * period, 1.25 * period, 400)
     tracker = np.cumsum(spacing).astype(np.int64)
     glove = (np.arange(1, int(tracker[-1] / 1e7)) * 1e7 + rng.uniform(-1e6, 1e6)).astype(np.int64)
     arrivals = sorted([(int(t + rng.uniform(0, 3e6)), "t", int(t)) for t in tracker]
                       + [(int(g + rng.uniform(0, 3e6)), "g", int(g)) for g in glove])
-    fusion = FrameFusion(max_wait_s=0.1, policy="preceding")
+    fusion = FrameFusion(max_wait_s=0.1, policy=policy)
     out, at_once = [], 0
     for now, kind, stamp in arrivals:
         if kind == "t":
@@ -141,6 +141,21 @@ def test_preceding_pairing_with_jittered_streams_and_transport_delays_is_exact()
             at_once += any(f.stamp_ns == stamp for f in released)
             out += released
     out += fusion.flush()
+    return glove, tracker, out, at_once
+
+
+def test_nearest_pairing_with_jittered_streams_and_transport_delays_is_exact():
+    """Every glove frame gets the tracker frame nearest in time, a good share without waiting for the next one."""
+    glove, tracker, out, at_once = jittered_run("nearest", seed=7)
+    assert [f.stamp_ns for f in out] == glove.tolist()
+    for frame in out:
+        assert abs(frame.tracker_stamp_ns - frame.stamp_ns) == np.abs(tracker - frame.stamp_ns).min()
+    assert at_once > 0.25 * len(glove)
+
+
+def test_preceding_pairing_with_jittered_streams_and_transport_delays_is_exact():
+    """Every glove frame gets the newest tracker frame stamped at or before it, most without waiting."""
+    glove, tracker, out, at_once = jittered_run("preceding", seed=11)
     assert [f.stamp_ns for f in out] == glove.tolist()
     before = np.searchsorted(tracker, glove, side="right") - 1
     assert before.min() >= 0  # (this seed: the first tracker frame comes before the first glove frame)
