@@ -43,10 +43,18 @@
 # DG 252 of 270, 5 of 484). With the non-gesture class trained on six times as many blocks a
 # transition's top class is NG: a low threshold no longer takes them. 0.3 is the lowest tau_dynamic
 # of calibrate's grid; the re-run left tau_static, new_pose_change and tau_pause as they were.
+# tau_dynamic 0.3 -> 0.5 (2026-12-24, the models retrained with fusion's `preceding` policy, the
+# new default): the same full re-run picks 0.5 (event F1 0.875 on its streams; early commits off
+# there, kept on as above). On bench/online.py's enrolment section (none / 1 / 2 per class, six
+# streams per user) 0.3 -> 0.5: users 5-7 F1 0.937 / 0.945 / 0.954 -> 0.939 / 0.945 / 0.956, DG
+# 250 / 255 / 254 -> 249 / 252 / 252 of 270, transitions 7 / 6 / 6 -> 6 / 6 / 4 of 484; with
+# performers 121-123 (--dg-offset 8) F1 0.933 / 0.945 / 0.949 -> 0.934 / 0.945 / 0.948, DG 246 /
+# 245 / 250 -> 243 / 240 / 246, transitions 5 / 8 / 6 -> 3 / 6 / 5 of 488: the same F1, fewer
+# transitions taken, a few DGs fewer.
 decision:
   ros__parameters:
     tau_static: 0.25
-    tau_dynamic: 0.3
+    tau_dynamic: 0.5
     tau_pause: 0.9
     tau_early: 0.995
     early_frames: 40
