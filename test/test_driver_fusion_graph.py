@@ -84,11 +84,14 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
     assert [d.returncode for d in drivers] == [0, 0]
     assert f"replay done: {n_glove} frames published" in nodes.log("glove_driver")
     assert f"replay done: {n_tracker} frames published" in nodes.log("tracker_driver")
-    # Fusion's own counts: every glove frame fused exactly once, none dropped or stale.
+    # Fusion's own counts: every glove frame fused exactly once, none dropped, stale only before the first tracker
+    # frame (no tracker frame precedes them: the default policy, preceding)
+    early = int(np.sum(published["glove"] < published["tracker"][0]))
     counters = {key: count for key, count in nodes.exit_counters("fusion").items() if count}
     counters.pop("tracker_missing", None)  # a tracker frame lost in transit (best effort) is not fusion's doing
-    assert counters == {"fused": n_glove}, \
-        f"fusion must emit one frame per glove frame, none stale: {counters}\n{nodes.log('fusion')[-2000:]}"
+    assert counters == {"fused": n_glove, **({"stale": early} if early else {})}, \
+        f"fusion must emit one frame per glove frame, stale only before the first tracker frame ({early}): " \
+        f"{counters}\n{nodes.log('fusion')[-2000:]}"
 
     # The frames the probe received (best-effort: it may miss some) carry the published stamps:
     # the recorded spacing shifted to the replay start (the tracker's clock offset kept).
@@ -104,9 +107,12 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
     paired_ok = 0
     for _, msg in fused:
         stamp = to_ns(msg.header.stamp)
-        assert not msg.tracker_stale and to_ns(msg.tracker_stamp) in published_tracker
         before = published_tracker[published_tracker <= stamp]
-        paired_ok += len(before) > 0 and to_ns(msg.tracker_stamp) == before.max()
+        if not len(before):
+            assert msg.tracker_stale
+            continue
+        assert not msg.tracker_stale and to_ns(msg.tracker_stamp) in published_tracker
+        paired_ok += to_ns(msg.tracker_stamp) == before.max()
     assert paired_ok >= 0.99 * len(fused)
 
 

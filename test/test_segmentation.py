@@ -185,8 +185,10 @@ def test_calibration_improves_frame_accuracy(tmp_path):
     before = score_segmentation(segment_frames(fused.frames, bad), stream.truth.phase).accuracy
     fitted, score = calibrate_segmentation([(fused.frames, stream.truth.phase)], bad, maxiter=8, popsize=6)
     assert score.accuracy > max(before + 0.1, 0.95)
+    valid = np.all(np.isfinite(fused.frames), axis=1)  # the calibration scores the frames with tracker data
+    assert not valid[0] and valid[1:].all()  # the first glove frame comes before the first tracker frame: stale
     assert score.accuracy == pytest.approx(
-        score_segmentation(segment_frames(fused.frames, fitted), stream.truth.phase).accuracy)
+        score_segmentation(segment_frames(fused.frames, fitted)[valid], stream.truth.phase[valid]).accuracy)
 
 
 @pytest.mark.parametrize("rest_s, floor", [(0.0, 0.98), ((0.3, 0.6), 0.965)])
