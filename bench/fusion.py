@@ -5,6 +5,8 @@ Runs the glove driver, tracker driver and fusion as separate processes over DDS
 
 - fusion throughput (fused frames/s, frames lost) at replay rates up to the fastest
   one tried, and the in-process throughput of the fusion core alone;
+- per fusion policy, in stream time (the core fed in stamp order): the share of glove
+  frames fused as they arrive and how long the others wait for their tracker frame;
 - driver -> fusion latency at real time (p50 / p99), measured as the time a fused
   frame arrives at a subscriber minus its glove stamp (the stamp is the time the
   glove driver published the frame at rate 1).
@@ -22,7 +24,7 @@ import numpy as np
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from gesture_hri.fusion import FrameFusion  # noqa: E402
+from gesture_hri.fusion import POLICIES, FrameFusion  # noqa: E402
 from gesture_hri.replay import load_recording  # noqa: E402
 from gesture_hri.ros.graph import NodeProcesses, Probe, fresh_domain_id  # noqa: E402
 from gesture_hri.ros.time import to_ns  # noqa: E402
@@ -30,21 +32,35 @@ from gesture_hri.stream.compose import compose  # noqa: E402
 from gesture_hri.stream.stream_bag import write_stream_bag  # noqa: E402
 
 
-def core_throughput(recording) -> float:
-    """Fused frames per second of FrameFusion alone, fed in stamp order."""
+def feed_in_stamp_order(recording, fusion):
+    """Feed a recording to a fusion core in stamp order (arrival = stamp); yields (stamp of the message whose arrival
+    released them, fused frames), the end-of-stream flush last (stamp None)."""
     events = sorted([(int(s), 0, i) for i, s in enumerate(recording.glove_stamps_ns)]
                     + [(int(s), 1, i) for i, s in enumerate(recording.tracker_stamps_ns)])
-    fusion = FrameFusion()
-    start = time.perf_counter()
-    fused = 0
     for stamp, kind, i in events:
         if kind == 0:
             fusion.add_glove(stamp, recording.glove[i], arrival_ns=stamp)
         else:
             fusion.add_tracker(stamp, recording.tracker[i])
-        fused += len(fusion.release(stamp))
-    fused += len(fusion.flush())
+        yield stamp, fusion.release(stamp)
+    yield None, fusion.flush()
+
+
+def core_throughput(recording) -> float:
+    """Fused frames per second of FrameFusion alone, fed in stamp order."""
+    start = time.perf_counter()
+    fused = sum(len(frames) for _, frames in feed_in_stamp_order(recording, FrameFusion()))
     return fused / (time.perf_counter() - start)
+
+
+def core_waits(recording, policy: str) -> dict:
+    """Per policy, in stream time (no transport delay): the share of glove frames fused as they arrive, and the
+    wait (ms) of a glove frame for its tracker frame, mean / p99 / max."""
+    waits = [(at - f.stamp_ns) * 1e-6 for at, frames in feed_in_stamp_order(recording, FrameFusion(policy=policy))
+             if at is not None for f in frames]
+    waits = np.asarray(waits)
+    return {"at_once": float(np.mean(waits == 0)), "mean_ms": float(waits.mean()),
+            "p99_ms": float(np.percentile(waits, 99)), "max_ms": float(waits.max())}
 
 
 def run_graph(bag: str, rate: float, log_dir: Path) -> dict:
@@ -90,6 +106,10 @@ def main():
     print(f"scenario {args.scenario}: {len(recording.glove_stamps_ns)} glove + "
           f"{len(recording.tracker_stamps_ns)} tracker frames, {recording.duration_s:.1f} s")
     print(f"fusion core alone: {core_throughput(recording):,.0f} fused frames/s (in-process)")
+    for policy in POLICIES:
+        w = core_waits(recording, policy)
+        print(f"  policy {policy:9s}: {w['at_once']:.0%} of glove frames fused as they arrive; wait for the tracker "
+              f"frame mean {w['mean_ms']:.2f} ms, p99 {w['p99_ms']:.2f} ms, max {w['max_ms']:.2f} ms (stream time)")
     print()
     print(f"{'rate':>6} {'glove frames':>12} {'fused':>7} {'lost':>5} {'fused frames/s':>15} "
           f"{'latency p50 ms':>15} {'p99 ms':>8}")

@@ -19,9 +19,9 @@ is marked stale and its tracker channels are NaN: fusion never invents tracker
 data. ``preceding``: each glove frame is paired with the newest tracker frame stamped
 at or before it (the sample a sample-and-hold gives), with the same waiting rule:
 a glove frame waits only while a tracker frame stamped at or before it may still
-arrive, i.e. when the newest one is at least the shortest spacing older (about 1 glove
-frame in 4, for at most a quarter of a tracker period, 2.1 ms, where ``nearest`` waits for
-6 in 10, up to 5.2 ms); the pairing depends on the stamps only, like ``nearest``'s, and
+arrive, i.e. when the newest one is at least the shortest spacing older (bench/fusion.py
+prints how often and how long: about 1 glove frame in 4, where ``nearest`` waits for 6 in
+10); the pairing depends on the stamps only, like ``nearest``'s, and
 the tracker sample is up to one tracker period (8.3 ms) old instead of half one away; a
 glove frame stamped before the first tracker frame (or the first after a resync) is stale.
 ``latest``: each glove frame is fused at once with the newest tracker frame

@@ -9,13 +9,18 @@ from gesture_hri.stamp_gate import StampLimits
 MS = 1_000_000
 
 
+def nearest_fusion(**kwargs) -> FrameFusion:
+    """The fusion core with the policy these tests are about."""
+    return FrameFusion(policy="nearest", **kwargs)
+
+
 def tracker_values(t_ns):
     return [t_ns / 1e9, 0.0, 0.0, 10.0, 20.0, 30.0]
 
 
 def run_streams(glove_period_ms=10.0, tracker_period_ms=1000 / 120, seconds=2.0, offset_ms=3.0):
     """Feed interleaved streams in arrival order (each frame arrives at its stamp)."""
-    fusion = FrameFusion(policy="nearest")
+    fusion = nearest_fusion()
     glove = [(int(i * glove_period_ms * MS), "g") for i in range(int(seconds * 1000 / glove_period_ms))]
     tracker = [(int((offset_ms + i * tracker_period_ms) * MS), "t")
                for i in range(int(seconds * 1000 / tracker_period_ms))]
@@ -43,7 +48,7 @@ def test_pairs_each_glove_frame_with_nearest_tracker_frame():
 
 
 def test_glove_frame_waits_for_a_later_nearer_tracker_frame():
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.05)
+    fusion = nearest_fusion(max_wait_s=0.05)
     fusion.add_tracker(0, tracker_values(0))
     fusion.add_glove(7 * MS, np.zeros(22), arrival_ns=7 * MS)
     assert fusion.release(now_ns=8 * MS) == []  # the tracker frame at 8.3 ms may be nearer
@@ -53,7 +58,7 @@ def test_glove_frame_waits_for_a_later_nearer_tracker_frame():
 
 
 def test_max_wait_releases_with_best_available_frame():
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.012)
+    fusion = nearest_fusion(max_wait_s=0.012)
     fusion.add_tracker(0, tracker_values(0))
     fusion.add_glove(5 * MS, np.zeros(22), arrival_ns=5 * MS)
     assert fusion.release(now_ns=10 * MS) == []
@@ -62,7 +67,7 @@ def test_max_wait_releases_with_best_available_frame():
 
 
 def test_stale_tracker_gives_nan_tracker_channels_not_invented_data():
-    fusion = FrameFusion(policy="nearest", stale_timeout_s=0.05, max_wait_s=0.0)
+    fusion = nearest_fusion(stale_timeout_s=0.05, max_wait_s=0.0)
     fusion.add_tracker(0, tracker_values(0))
     fusion.add_glove(200 * MS, np.full(22, 7.0), arrival_ns=200 * MS)
     (frame,) = fusion.release(now_ns=200 * MS)
@@ -73,7 +78,7 @@ def test_stale_tracker_gives_nan_tracker_channels_not_invented_data():
 
 
 def test_no_tracker_at_all_is_stale():
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.0)
+    fusion = nearest_fusion(max_wait_s=0.0)
     fusion.add_glove(1, np.zeros(22), arrival_ns=1)
     (frame,) = fusion.release(now_ns=1)
     assert frame.tracker_stale and frame.tracker_stamp_ns == 0 and np.isnan(frame.tracker_offset_s)
@@ -89,14 +94,14 @@ def test_no_tracker_at_all_is_stale():
     ],
 )
 def test_bad_frames_are_dropped_and_counted(feed, reason):
-    fusion = FrameFusion(policy="nearest")
+    fusion = nearest_fusion()
     assert feed(fusion) is False
     assert fusion.counters()[reason] == 1
     assert fusion.pending == 0
 
 
 def test_out_of_order_frames_are_dropped_and_counted():
-    fusion = FrameFusion(policy="nearest")
+    fusion = nearest_fusion()
     assert fusion.add_glove(10, np.zeros(22), 10)
     assert not fusion.add_glove(10, np.zeros(22), 11)
     assert not fusion.add_glove(5, np.zeros(22), 12)
@@ -138,7 +143,7 @@ YEAR_NS = 365 * 24 * 3600 * 10**9
 def test_one_future_stamped_frame_never_locks_the_stream_out(kind, ahead_ns):
     frames = live_streams()
     k = len(frames) // 4
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.012)
+    fusion = nearest_fusion(max_wait_s=0.012)
     out = feed(fusion, frames, bad=(k, kind, frames[k][0] + ahead_ns))
     n_glove = sum(1 for _, kd in frames if kd == "g")
     assert len(out) == n_glove  # every valid glove frame, the ones after the bad frame too
@@ -150,7 +155,7 @@ def test_one_future_stamped_frame_never_locks_the_stream_out(kind, ahead_ns):
 
 def test_backward_jump_resynchronises_after_resync_frames():
     stamps = StampLimits(resync_frames=5)
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.0, stamps=stamps)
+    fusion = nearest_fusion(max_wait_s=0.0, stamps=stamps)
     t0 = 100 * 10**9
     for i in range(10):  # the stream runs at t0 ...
         assert fusion.add_glove(t0 + i * 10 * MS, np.zeros(22), arrival_ns=t0 + i * 10 * MS)
@@ -165,7 +170,7 @@ def test_backward_jump_resynchronises_after_resync_frames():
 
 
 def test_tracker_resync_forgets_the_old_time_line():
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.0, stamps=StampLimits(resync_frames=1))
+    fusion = nearest_fusion(max_wait_s=0.0, stamps=StampLimits(resync_frames=1))
     fusion.add_tracker(50 * 10**9, tracker_values(0), arrival_ns=10 * 10**9)  # far ahead: rejected
     assert fusion.add_tracker(50 * 10**9 + 8 * MS, tracker_values(0), arrival_ns=10 * 10**9)  # resync to it
     assert fusion.add_tracker(10 * 10**9, tracker_values(0), arrival_ns=10 * 10**9) is False
@@ -182,7 +187,7 @@ def test_tracker_resync_forgets_the_old_time_line():
     (np.r_[np.full(21, 100.0), -1.0], "glove_out_of_range"),
 ])
 def test_short_or_out_of_range_glove_frame_is_dropped_and_counted(values, reason):
-    fusion = FrameFusion(policy="nearest")
+    fusion = nearest_fusion()
     assert fusion.add_glove(1, values, arrival_ns=1) is False
     assert fusion.counters()[reason] == 1 and fusion.last_drop == reason and fusion.pending == 0
 
@@ -194,7 +199,7 @@ def test_replay_at_20x_with_gaps_and_stalls_is_fused_completely():
     gap = (20 * 10**9, 20_800 * MS)  # a 0.8 s tracker dropout in the recording (< max_future x 20 / 19)
     recorded = [(s, kd) for s, kd in recorded if not (kd == "t" and gap[0] <= s < gap[1])]
     clock = ReplayClock(t0_ns=0, start_wall_ns=1_700_000_000 * 10**9, rate=20.0)
-    fusion = FrameFusion(policy="nearest")
+    fusion = nearest_fusion()
     out, stall_until = [], 0
     for stamp, kind in recorded:
         due = clock.due_ns(stamp)
@@ -218,7 +223,7 @@ def test_frames_lost_in_transit_are_counted_from_the_stamp_gaps_of_each_stream()
     """A jittered 100 Hz glove / 120 Hz tracker stream with frames taken out: each missing frame is counted once,
     jitter is not a gap, and a resync (a new time line) is not one either."""
     rng = np.random.default_rng(5)
-    fusion = FrameFusion(policy="nearest", stamps=StampLimits(resync_frames=1))
+    fusion = nearest_fusion(stamps=StampLimits(resync_frames=1))
     lost = {"glove": {30, 31, 32, 77, 140}, "tracker": set(range(50, 62))}
     for stream, period_ms, add in (("glove", 10.0, fusion.add_glove), ("tracker", 1000 / 120, fusion.add_tracker)):
         values = np.full(22, 100.0) if stream == "glove" else tracker_values(0)
@@ -239,11 +244,11 @@ def test_frames_lost_in_transit_are_counted_from_the_stamp_gaps_of_each_stream()
     fusion.add_glove(10**9 + 10 * MS, np.full(22, 100.0), arrival_ns=10**9)
     assert fusion.counters()["glove_resync"] == 1 and fusion.counters()["glove_missing"] == 6
     with pytest.raises(ValueError):
-        FrameFusion(policy="nearest", glove_rate_hz=0.0)
+        nearest_fusion(glove_rate_hz=0.0)
 
 
 def test_a_glove_frame_whose_nearest_tracker_frame_is_known_is_fused_at_once():
-    fusion = FrameFusion(policy="nearest", max_wait_s=0.05)
+    fusion = nearest_fusion(max_wait_s=0.05)
     fusion.add_tracker(0, tracker_values(0))
     fusion.add_tracker(8 * MS, tracker_values(8 * MS))
     fusion.add_glove(10 * MS, np.zeros(22), arrival_ns=10 * MS)  # the next tracker frame comes after 14 ms

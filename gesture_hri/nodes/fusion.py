@@ -51,7 +51,7 @@ class Fusion(Node):
                                "rate (for the missing-frame count)", read_only=True, range_=(1.0, 10000.0))
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
         self.core = FrameFusion(stale_timeout_s=stale, max_wait_s=max_wait, stamps=stamps, policy=policy,
-                                       glove_rate_hz=glove_rate, tracker_rate_hz=tracker_rate)
+                                glove_rate_hz=glove_rate, tracker_rate_hz=tracker_rate)
         self.drops = DropLog(self.get_logger())
         self.pub = self.create_publisher(HandFrame, "hand/frame", qos.SENSOR)
         self.wire = wire.Wire(HandFrame)  # sent serialized: rclpy's message conversion costs more than fusion
