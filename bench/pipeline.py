@@ -1,7 +1,8 @@
 """Benchmark of the whole loop: scripts/run_pipeline.sh, separate processes and composed, at several rates.
 
 For each mode (``separate``: one process per node; ``composed``: the groups of
-params/pipeline.yaml, ``--composed``) and rate: end-to-end latency from a gesture's
+params/pipeline.yaml, ``--composed``; ``composed-dds``: the same groups with no
+in-process delivery, their messages over DDS) and rate: end-to-end latency from a gesture's
 triggering frame (the frame whose arrival made the decision) to the robot's first
 motion and to the decision (p50 / p99), dropped frames, whether the decisions equal
 the first rate's run of the same mode (and, for composed, the separate run at that
@@ -12,7 +13,7 @@ the end of the run (start delay, replay and settle time), so at high rates it
 understates the load during the replay itself; the whole graph's CPU is also given
 per second of replay.
 
-    .venv/bin/python bench/pipeline.py [--modes separate composed] [--rates 1 5 10 20]
+    .venv/bin/python bench/pipeline.py [--modes separate composed [composed-dds]] [--rates 1 5 10 20]
         [--executor events|single] [--fusion-policy nearest|preceding|latest] [--start-delay S] [--models models] [--out DIR]
 """
 import argparse
@@ -45,6 +46,22 @@ sequence:
 # issue 11's targets (2 cores)
 TARGETS = {"motion_p99_ms": 30.0, "decision_p99_ms": {"separate": 10.0, "composed": 5.0},
            "rate_held": {"separate": 5.0, "composed": 10.0}, "cpu_1x": {"separate": 60.0, "composed": 40.0}}
+MODES = ("separate", "composed", "composed-dds")
+
+
+def target(name: str, mode: str) -> float:
+    return TARGETS[name]["composed" if mode.startswith("composed") else mode]
+
+
+def dds_only_pipeline(path: Path) -> Path:
+    """params/pipeline.yaml with every group's in-process delivery off, written to ``path``."""
+    import yaml
+
+    data = yaml.safe_load((REPO / "params" / "pipeline.yaml").read_text())
+    data["groups"] = {name: {"nodes": members["nodes"] if isinstance(members, dict) else members,
+                             "intra_process": False} for name, members in (data.get("groups") or {}).items()}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
 
 
 def process_name(cmdline) -> str | None:
@@ -68,7 +85,8 @@ def run_once(mode: str, rate: float, scenario: Path, args, run_dir: Path) -> dic
         env["GESTURE_HRI_EXECUTOR"] = args.executor
     cmd = [str(REPO / "scripts" / "run_pipeline.sh"), "--scenario", str(scenario), "--rate", str(rate),
            "--models", args.models, "--run-dir", str(run_dir), "--no-image", "--start-delay", str(args.start_delay)]
-    cmd += ["--composed"] if mode == "composed" else []
+    cmd += ["--composed"] if mode.startswith("composed") else []
+    cmd += ["--pipeline", str(dds_only_pipeline(run_dir.parent / "pipeline_dds.yaml"))] if mode == "composed-dds" else []
     cmd += ["--set", f"fusion:policy:={args.fusion_policy}"] if args.fusion_policy else []
     load_before = os.getloadavg()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -144,7 +162,7 @@ def main(argv=None) -> int:
     from gesture_hri.atomic_io import write_text_atomic
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--modes", nargs="+", choices=["separate", "composed"], default=["separate", "composed"])
+    parser.add_argument("--modes", nargs="+", choices=MODES, default=["separate", "composed"])
     parser.add_argument("--rates", type=float, nargs="+", default=[1.0, 5.0, 10.0, 20.0],
                         help="replay rates; the first is each mode's reference (default 1 5 10 20)")
     parser.add_argument("--executor", choices=["events", "single"], default=None,
@@ -154,6 +172,9 @@ def main(argv=None) -> int:
     parser.add_argument("--start-delay", type=float, default=5.0,
                         help="run_pipeline.sh --start-delay: s from the graph up to the first frame (raise it on a "
                              "loaded machine, where the drivers start slowly and miss the first frames)")
+    parser.add_argument("--repeat", type=int, default=2,
+                        help="times the scenario's block of five gestures repeats (default 2: 11 decisions, whose "
+                             "p99 is their slowest; 20: 101 decisions, 4 min per run at 1x)")
     parser.add_argument("--models", default=str(REPO / "models"))
     parser.add_argument("--domain", type=int, default=64)
     parser.add_argument("--out", default=None, help="keep the run directories here")
@@ -161,7 +182,7 @@ def main(argv=None) -> int:
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench_pipeline_"))
     out.mkdir(parents=True, exist_ok=True)
     scenario = out / "bench_pipeline.yaml"
-    scenario.write_text(SCENARIO)
+    scenario.write_text(SCENARIO.replace("repeat: 2", f"repeat: {args.repeat}"))
     freq = psutil.cpu_freq()
     print(f"machine: {os.cpu_count()} CPUs, {freq.max if freq else '?'} MHz; load average "
           f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}; date {time.strftime('%Y-%m-%d %H:%M')}; executor "
@@ -173,7 +194,7 @@ def main(argv=None) -> int:
             reference = results[mode][0] if results[mode] else None
             r["reference_rate"] = args.rates[0]
             separate = next((s for s in results.get("separate", []) if s["rate"] == rate), None) \
-                if mode == "composed" else None
+                if mode.startswith("composed") else None
             results[mode].append(r)
             report(r, reference, separate)
     print(f"\nagainst the targets (each mode's reference rate {args.rates[0]:g}x):")
@@ -186,9 +207,9 @@ def main(argv=None) -> int:
         print(f"  {mode}: frame -> robot motion p99 {motion if motion is None else round(motion, 1)} ms "
               f"(target <= {TARGETS['motion_p99_ms']:g}); frame -> decision p99 "
               f"{decision if decision is None else round(decision, 1)} ms (target <= "
-              f"{TARGETS['decision_p99_ms'][mode]:g}); graph CPU {cpu:.0f} % of a core (target <= "
-              f"{TARGETS['cpu_1x'][mode]:g}); rates held {rates}, fastest {max(rates) if rates else None}x "
-              f"(target >= {TARGETS['rate_held'][mode]:g}x)")
+              f"{target('decision_p99_ms', mode):g}); graph CPU {cpu:.0f} % of a core (target <= "
+              f"{target('cpu_1x', mode):g}); rates held {rates}, fastest {max(rates) if rates else None}x "
+              f"(target >= {target('rate_held', mode):g}x)")
     write_text_atomic(out / "bench_pipeline.json", json.dumps(
         [{k: v for k, v in r.items() if k != "summary"} | {"latency": r["summary"]["latency"],
                                                             "frames": r["summary"]["frames"], "decided": decided(r)}

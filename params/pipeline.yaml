@@ -4,7 +4,9 @@
 # publishes / subscribes to: the graph counts as up when every one of them is matched
 # (docs/pipeline.md). The drivers start last, once the graph is up, with a common start_at.
 # `groups`: with `scripts/run_pipeline.sh --composed` the nodes of each group run in one process
-# (`gesture-hri run-group`, one executor), constructed in the order listed here.
+# (`gesture-hri run-group`, one executor), constructed in the order listed here; `intra_process: true`
+# hands the messages between them over in the process (run-group --intra-process; docs/pipeline.md),
+# not for a group whose nodes call each other's services (task_manager calls iiwa_sim's).
 nodes:
   - name: iiwa_sim
     params: params/iiwa_sim.yaml
@@ -45,5 +47,5 @@ operator:   # run_pipeline.sh --operator TASK: the simulated operator in place o
   publishes: [/glove/raw, /tracker/pose, /ground_truth, /operator/events]
   subscribes: [/tool_pose, /task/state, /gripper/grasped]
 groups:
-  recognition: [fusion, segmentation, sg_classifier, dg_classifier, decision]
+  recognition: {nodes: [fusion, segmentation, sg_classifier, dg_classifier, decision], intra_process: true}
   robot: [iiwa_sim, task_manager]

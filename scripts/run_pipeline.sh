@@ -279,9 +279,11 @@ while IFS=$'\t' read -r -a fields; do
   name="${fields[0]}"
   start "$name" "$RUN_DIR/logs/$name.log" "${fields[@]:1}"
   NAMES+=("$name")
-  if [ "${fields[2]}" = run-group ]; then  # gesture-hri run-group --name NAME NODE... --ros-args ...
+  if [ "${fields[2]}" = run-group ]; then  # gesture-hri run-group --name NAME [--intra-process] NODE... --ros-args ...
     members=""
-    for field in "${fields[@]:5}"; do [ "$field" != --ros-args ] || break; members+="${members:+ }$field"; done
+    for field in "${fields[@]:5}"; do
+      case "$field" in --ros-args) break ;; --*) ;; *) members+="${members:+ }$field" ;; esac
+    done
     GROUP_OF[$name]="$members"
   fi
 done <<<"$NODE_LINES"

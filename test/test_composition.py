@@ -7,6 +7,7 @@
   and the other nodes of the group are closed.
 """
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -15,7 +16,7 @@ import textwrap
 import psutil
 import pytest
 
-from gesture_hri.pipeline.config import load_pipeline
+from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
 from gesture_hri.ros.graph import REPO, fresh_domain_id, ros_env, wait_until
 from gesture_hri.ros.node_main import FAILED_LINE
 
@@ -37,13 +38,33 @@ def test_groups_of_the_pipeline_file_and_their_command_lines():
     assert processes == ["robot", "recognition"]  # each group where its first node is in the node list
     assert [p.name for p in config.processes()] == [s.name for s in config.nodes]
     recognition = next(g for g in config.groups if g.name == "recognition")
+    assert recognition.intra_process and not next(g for g in config.groups if g.name == "robot").intra_process
     cmd = recognition.command("/m", {"decision": {"tau_static": "0.9"}})
-    assert cmd[:4] == ["gesture-hri", "run-group", "--name", "recognition"]
-    assert cmd[4:4 + len(RECOGNITION)] == list(RECOGNITION)
+    assert cmd[:5] == ["gesture-hri", "run-group", "--name", "recognition", "--intra-process"]
+    assert cmd[5:5 + len(RECOGNITION)] == list(RECOGNITION)
     # -p applies to one node of the group only (rcl's NODE:NAME:=VALUE); each node keeps its parameter file
     assert "sg_classifier:models_dir:=/m" in cmd and "dg_classifier:models_dir:=/m" in cmd
     assert "decision:tau_static:=0.9" in cmd and "models_dir:=/m" not in cmd
     assert str(REPO / "params" / "segmentation.yaml") in cmd and str(REPO / "params" / "decision.yaml") in cmd
+
+
+def test_group_entries_are_validated(tmp_path):
+    nodes = "nodes:\n  - {name: fusion}\n  - {name: segmentation, params: params/segmentation.yaml}\n"
+    cases = {"  g: {nodes: [fusion, segmentation], intra_process: maybe}": "g.intra_process: expected true or false",
+             "  g: {nodes: [fusion], shared: true}": "g: unknown field(s) ['shared']",
+             "  g: {intra_process: true}": "g: expected a non-empty list of node names",
+             "  g: {nodes: [fusion, decision]}": "'decision' is not one of the pipeline's nodes"}
+    for entry, message in cases.items():
+        path = tmp_path / "pipeline.yaml"
+        path.write_text(nodes + "groups:\n" + entry + "\n")
+        with pytest.raises(PipelineConfigError, match=re.escape(message)):
+            load_pipeline(path)
+    path.write_text(nodes + "groups:\n  g: {nodes: [segmentation, fusion], intra_process: true}\n  h: [fusion]\n")
+    with pytest.raises(PipelineConfigError, match="already in group 'g'"):
+        load_pipeline(path)
+    path.write_text(nodes + "groups:\n  g: {nodes: [segmentation, fusion], intra_process: true}\n")
+    (group,) = load_pipeline(path).groups
+    assert group.intra_process and [s.name for s in group.nodes] == ["segmentation", "fusion"]
 
 
 def test_nodes_command_prints_the_groups_with_the_overrides_of_their_nodes(capsys):

@@ -88,8 +88,8 @@ def test_every_process_of_the_pipeline_has_a_host_and_an_unknown_one_is_refused(
     spanning = tmp_path / "pipeline.yaml"
     spanning.write_text((REPO / "params" / "pipeline.yaml").read_text().replace(
         "robot: [iiwa_sim, task_manager]", "robot: [iiwa_sim, task_manager, decision]").replace(
-        "recognition: [fusion, segmentation, sg_classifier, dg_classifier, decision]",
-        "recognition: [fusion, segmentation, sg_classifier, dg_classifier]"))
+        "recognition: {nodes: [fusion, segmentation, sg_classifier, dg_classifier, decision]",
+        "recognition: {nodes: [fusion, segmentation, sg_classifier, dg_classifier]"))
     with pytest.raises(ValueError, match="group 'robot' spans hosts"):
         netns.process_hosts(load_pipeline(spanning, root=REPO).groups)
     mapped = subprocess.run([sys.executable, "-m", "gesture_hri.netns", "--tag", "ghri1", "map", "--pipeline",

@@ -4,7 +4,8 @@
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
-from gesture_hri_msgs.msg import GestureScores, GloveFrame, GroundTruth, HandFrame, MotionState, SegmentEvent
+from gesture_hri_msgs.msg import (GestureDecision, GestureScores, GloveFrame, GroundTruth, HandFrame, MotionState,
+                                  SegmentEvent)
 from rclpy.serialization import deserialize_message, serialize_message
 
 from gesture_hri.ros import wire
@@ -40,6 +41,16 @@ def rclpy_and_wire(msg_type, frame_id):
                       pause=len(frame_id) % 2 == 1, model="SequenceNetClassifier")
         ours = w.new(header=header, class_names=names, scores=scores, **fields)
         theirs = GestureScores(class_names=names, scores=scores.tolist(), **fields)
+    elif msg_type is SegmentEvent:  # a static sample carries its frame, the other events none
+        values = rng.normal(size=28 if len(frame_id) % 2 == 0 else 0)
+        fields = dict(event=2 if len(values) else 1, segment_id=12, length=87, pose_change=3.5)
+        ours = w.new(header=header, start_stamp=wire.stamp(STAMP - 900_000_000), frame=values, **fields)
+        theirs = SegmentEvent(start_stamp=from_ns(STAMP - 900_000_000), frame=values.tolist(), **fields)
+    elif msg_type is GestureDecision:
+        fields = dict(kind=1, label="DG4" + "x" * (len(frame_id) % 3), score=0.875, segment_id=3, early=True,
+                      elapsed_frames=41)
+        ours = w.new(header=header, decided_at=wire.stamp(STAMP + 2_500_000), **fields)
+        theirs = GestureDecision(decided_at=from_ns(STAMP + 2_500_000), **fields)
     else:
         p, q = rng.normal(size=3), rng.normal(size=4)
         pose = wire.message("geometry_msgs/msg/Pose",
@@ -55,7 +66,7 @@ def rclpy_and_wire(msg_type, frame_id):
     return w, ours, theirs
 
 
-TYPES = [HandFrame, GloveFrame, GroundTruth, MotionState, GestureScores, PoseStamped]
+TYPES = [HandFrame, GloveFrame, GroundTruth, MotionState, GestureScores, SegmentEvent, GestureDecision, PoseStamped]
 
 
 @pytest.mark.parametrize("msg_type", TYPES, ids=lambda t: t.__name__)
@@ -74,7 +85,7 @@ def test_decoded_fields_are_rclpys(msg_type):
     ours, again = w.decode(data), deserialize_message(data, msg_type)
     assert to_ns(ours.header.stamp) == STAMP and ours.header.frame_id == "hand"
     for name in msg_type.get_fields_and_field_types():
-        if name in ("header", "pose", "tracker_stamp"):
+        if name in ("header", "pose", "tracker_stamp", "start_stamp", "decided_at"):
             continue
         np.testing.assert_array_equal(np.asarray(getattr(ours, name)), np.asarray(getattr(again, name)), name)
     assert deserialize_message(w.encode(ours), msg_type) == theirs

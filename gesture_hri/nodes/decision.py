@@ -22,11 +22,11 @@ from rclpy.node import Node
 
 from gesture_hri.online.decision import RANGES, DecisionParams
 from gesture_hri.online.decision_stage import DecisionStage
-from gesture_hri.ros import qos
+from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
-from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.ros.time import to_ns
 
 LOG_THROTTLE_S = 5.0  # at most one log line per cause in this time
 
@@ -66,6 +66,7 @@ class Decision(Node):
         self.stage = DecisionStage(DecisionParams(**values), settle_timeout, report=self.report_input)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.pub = self.create_publisher(GestureDecision, "gesture/decision", qos.RELIABLE)
+        self.wire = wire.Wire(GestureDecision)  # the end of every decision's path: sent serialized
         for msg_type, topic, callback, profile in (
                 (GestureScores, "gesture/static_scores", self.on_static, qos.RELIABLE),
                 (GestureScores, "gesture/dynamic_scores", self.on_dynamic, qos.RELIABLE),
@@ -121,17 +122,10 @@ class Decision(Node):
 
     def publish(self, decisions):
         for d in decisions:
-            msg = GestureDecision()
-            msg.header.stamp = from_ns(d.stamp_ns)
-            msg.header.frame_id = "hand"
-            msg.kind = int(d.kind)
-            msg.label = d.label
-            msg.score = float(d.score)
-            msg.segment_id = int(d.segment_id)
-            msg.early = bool(d.early)
-            msg.elapsed_frames = int(d.elapsed_frames)
-            msg.decided_at = self.get_clock().now().to_msg()
-            self.pub.publish(msg)
+            self.pub.publish(self.wire.encode(self.wire.new(
+                header=wire.header(d.stamp_ns, "hand"), kind=int(d.kind), label=d.label, score=float(d.score),
+                segment_id=int(d.segment_id), early=bool(d.early), elapsed_frames=int(d.elapsed_frames),
+                decided_at=wire.stamp(self.get_clock().now().nanoseconds))))
             self.decisions += 1
             self.get_logger().info(f"decision {d.label} ({d.score:.3f}) segment {d.segment_id}"
                                    f"{' early at frame %d' % d.elapsed_frames if d.early else ''}")

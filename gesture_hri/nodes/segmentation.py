@@ -25,7 +25,7 @@ from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
-from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.ros.time import to_ns
 from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 DESCRIPTIONS = {
@@ -56,6 +56,7 @@ class Segmentation(Node):
         self.state_pub = self.create_publisher(MotionState, "motion/state", qos.SENSOR)
         self.state_wire = wire.Wire(MotionState)  # one per frame: sent serialized
         self.event_pub = self.create_publisher(SegmentEvent, "segment/events", qos.RELIABLE)
+        self.event_wire = wire.Wire(SegmentEvent)  # on the path of every decision: sent serialized
         self.drops = DropLog(self.get_logger())
         self.stamps = StampGate()
         subscribe_checked(self, HandFrame, "hand/frame", self.on_frame, qos.SENSOR,
@@ -89,17 +90,12 @@ class Segmentation(Node):
             acceleration_ratio=float(measure.acceleration_ratio) if measure is not None else math.nan,
             seq=int(msg.seq))))
         for event in result.events + ([result.pause] if result.pause is not None else []):
-            out = SegmentEvent()
-            out.header.stamp = from_ns(event.stamp_ns)
-            out.header.frame_id = msg.header.frame_id
-            out.event = int(event.event)
-            out.segment_id = int(event.segment_id)
-            out.start_stamp = from_ns(event.start_stamp_ns)
-            out.length = int(event.length)
-            if event.frame is not None:
-                out.frame = event.frame.tolist()
-            out.pose_change = float(event.pose_change)
-            self.event_pub.publish(out)
+            self.event_pub.publish(self.event_wire.encode(self.event_wire.new(
+                header=wire.header(event.stamp_ns, msg.header.frame_id), event=int(event.event),
+                segment_id=int(event.segment_id), start_stamp=wire.stamp(event.start_stamp_ns),
+                length=int(event.length),
+                frame=np.zeros(0) if event.frame is None else np.asarray(event.frame, dtype=np.float64),
+                pose_change=float(event.pose_change))))
             if event.event == SegmentEvent.DYNAMIC_ABORT:
                 self.get_logger().warning(
                     f"block {event.segment_id} aborted after {event.length} frames: no valid motion data "

@@ -18,11 +18,11 @@ from rclpy.node import Node
 
 from gesture_hri.fusion import fused_frame_problem
 from gesture_hri.recognition.deployed import STATIC_ROLES, load_deployed
-from gesture_hri.ros import qos
+from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
 from gesture_hri.ros.params import declare
-from gesture_hri.ros.time import from_ns, to_ns
+from gesture_hri.ros.time import to_ns
 from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 
@@ -34,6 +34,8 @@ class SGClassifier(Node):
         self.models.warm_up()
         self.model_name = type(self.models.sg).__name__
         self.pub = self.create_publisher(GestureScores, "gesture/static_scores", qos.RELIABLE)
+        self.wire = wire.Wire(GestureScores)  # on the path of every static decision: sent serialized
+        self.names = list(self.models.static_class_names)
         self.drops = DropLog(self.get_logger())
         self.stamps = StampGate()
         subscribe_checked(self, SegmentEvent, "segment/events", self.on_event, qos.RELIABLE,
@@ -57,17 +59,10 @@ class SGClassifier(Node):
         if verdict == RESYNC:
             self.drops.note(RESYNC, f"stamps resynchronised at the static sample of segment {msg.segment_id}")
         proba = self.models.classify_static(frame)
-        out = GestureScores()
-        out.header.stamp = from_ns(stamp)
-        out.header.frame_id = msg.header.frame_id
-        out.kind = GestureScores.STATIC
-        out.class_names = list(self.models.static_class_names)
-        out.scores = [float(p) for p in proba]
-        out.segment_id = msg.segment_id
-        out.elapsed_frames = 1
-        out.final = False
-        out.model = self.model_name
-        self.pub.publish(out)
+        self.pub.publish(self.wire.encode(self.wire.new(
+            header=wire.header(stamp, msg.header.frame_id), kind=GestureScores.STATIC, class_names=self.names,
+            scores=np.asarray(proba, dtype=np.float32), segment_id=int(msg.segment_id), elapsed_frames=1,
+            final=False, pause=False, model=self.model_name)))
         self.classified += 1
 
     def counters(self) -> dict:

@@ -49,11 +49,13 @@ class GroupSpec:
 
     name: str
     nodes: tuple[NodeSpec, ...]
+    intra_process: bool = False  # messages between its nodes handed over in the process (run-group --intra-process)
 
     def command(self, models_dir: str | Path | None = None, overrides: dict | None = None) -> list[str]:
-        """``gesture-hri run-group --name NAME NODE... --ros-args`` + every node's arguments, ``-p`` per node;
-        ``overrides``: ``{node: {name: value}}``."""
-        cmd = ["gesture-hri", "run-group", "--name", self.name, *(s.name for s in self.nodes), "--ros-args"]
+        """``gesture-hri run-group --name NAME [--intra-process] NODE... --ros-args`` + every node's arguments,
+        ``-p`` per node; ``overrides``: ``{node: {name: value}}``."""
+        cmd = ["gesture-hri", "run-group", "--name", self.name, *(["--intra-process"] if self.intra_process else []),
+               *(s.name for s in self.nodes), "--ros-args"]
         for spec in self.nodes:
             cmd += spec.ros_args(models_dir, (overrides or {}).get(spec.name), prefix=f"{spec.name}:")
         return cmd
@@ -99,7 +101,8 @@ class PipelineConfig:
             operator = NodeSpec(operator.name, operator.params, operator.models,
                                 tuple(dict.fromkeys(operator.publishes + ("/gesture/decision",))), operator.subscribes)
         nodes = tuple(s for s in self.nodes if s.name not in upstream)
-        groups = tuple(GroupSpec(g.name, tuple(s for s in g.nodes if s in nodes)) for g in self.groups)
+        groups = tuple(GroupSpec(g.name, tuple(s for s in g.nodes if s in nodes), g.intra_process)
+                       for g in self.groups)
         return PipelineConfig(nodes, self.drivers, self.source, self.root, tuple(g for g in groups if g.nodes),
                               operator)
 
@@ -181,11 +184,21 @@ def _groups(value, where: str, nodes: tuple[NodeSpec, ...]) -> tuple[GroupSpec, 
     if value is None:
         return ()
     if not isinstance(value, dict):
-        raise PipelineConfigError(f"{where}: groups: expected a mapping GROUP: [NODE, ...], got {value!r}")
+        raise PipelineConfigError(f"{where}: groups: expected a mapping GROUP: [NODE, ...] or "
+                                  f"GROUP: {{nodes: [NODE, ...], intra_process: BOOL}}, got {value!r}")
     by_name = {s.name: s for s in nodes}
     groups, seen = [], {}
     for name, members in value.items():
         here = f"{where}: groups.{name}"
+        intra_process = False
+        if isinstance(members, dict):
+            unknown = set(members) - {"nodes", "intra_process"}
+            if unknown:
+                raise PipelineConfigError(f"{here}: unknown field(s) {sorted(unknown)}")
+            intra_process = members.get("intra_process", False)
+            if not isinstance(intra_process, bool):
+                raise PipelineConfigError(f"{here}.intra_process: expected true or false, got {intra_process!r}")
+            members = members.get("nodes")
         if not isinstance(members, list) or not members:
             raise PipelineConfigError(f"{here}: expected a non-empty list of node names, got {members!r}")
         for member in members:
@@ -197,5 +210,5 @@ def _groups(value, where: str, nodes: tuple[NodeSpec, ...]) -> tuple[GroupSpec, 
             seen[member] = name
         if name in by_name:
             raise PipelineConfigError(f"{here}: a group may not have a node's name")
-        groups.append(GroupSpec(str(name), tuple(by_name[m] for m in members)))
+        groups.append(GroupSpec(str(name), tuple(by_name[m] for m in members), intra_process))
     return tuple(groups)

@@ -11,6 +11,8 @@ with one line ``<node>: error: <cause>`` and exit status 1 (:mod:`gesture_hri.er
 the traceback only with GESTURE_HRI_DEBUG=1); any other exception of a node ends it
 with its traceback. In a group the failing node is named on a last line
 ``run-group GROUP: node 'NAME' failed`` and every other node of the group is closed.
+With ``intra_process`` the group's nodes hand each other their messages in-process
+(:mod:`gesture_hri.ros.in_process`) and DDS carries only what crosses the process.
 """
 import os
 import signal
@@ -67,7 +69,21 @@ def failing_node(exc: BaseException, nodes) -> object | None:
     return found
 
 
-def spin_nodes(node_classes, args=None, executor: str | None = None, group: str | None = None) -> int:
+def in_process_router(node_classes, label: str):
+    """(node classes, router, DDS profile) for in-process delivery; the classes unchanged and two Nones,
+    after one line saying why, where this environment cannot have it."""
+    from gesture_hri.ros import in_process
+
+    why = in_process.unavailable()
+    if why is not None:
+        print(f"{label}: in-process delivery off: {why}; the nodes talk over DDS", file=sys.stderr, flush=True)
+        return node_classes, None, None
+    router = in_process.InProcessRouter()
+    return [router.routed(c) for c in node_classes], router, in_process.IgnoreLocalEndpoints()
+
+
+def spin_nodes(node_classes, args=None, executor: str | None = None, group: str | None = None,
+               intra_process: bool = False) -> int:
     """Create each of ``node_classes`` in one process, spin them on one executor until shutdown,
     close them; return an exit code (see the module docstring)."""
     loopback_default()
@@ -75,8 +91,12 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
     nodes, constructing = [], node_classes[0] if group is None else None
     stop = {"flag": False}
     spinner, failed, rc = None, None, 0
+    label = f"run-group {group}" if group is not None else node_name(node_classes[0])
+    router = profile = None
     try:
         kind = executor_kind(executor)
+        if intra_process:
+            node_classes, router, profile = in_process_router(node_classes, label)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # fails on bad --ros-args
         # Until the nodes are up Ctrl-C and TERM (as run_pipeline.sh sends) raise KeyboardInterrupt (a
         # constructor may wait for a service); while spinning they only set a flag seen within 0.1 s, so
@@ -94,6 +114,8 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         constructing = None
         for node in nodes:
             staging.remove_node(node)
+        if router is not None:
+            router.start()
         spinner = make_executor(kind)
 
         def on_signal(signum, frame):
@@ -112,7 +134,7 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
     except Exception as exc:  # noqa: BLE001 - reported (one line or traceback), then every node is closed
         owner = failing_node(exc, nodes)
         name = (owner.get_name() if owner is not None else node_name(constructing) if constructing is not None
-                else f"run-group {group}")
+                else label)
         if isinstance(exc, user_errors()):
             rc = report_user_error(name, exc)
         else:
@@ -125,6 +147,9 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if spinner is not None:  # first: no callback runs while (or after) a node closes
             spinner.shutdown()
+        if router is not None:  # nor an in-process delivery: what a node publishes on closing goes to DDS only
+            router.stop()
+            print(f"{label}: {router.delivered} messages delivered in-process", file=sys.stderr, flush=True)
         for node in nodes:  # each one, even when another's close fails
             try:
                 close = getattr(node, "close", None)
@@ -136,6 +161,8 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()
+        if profile is not None:
+            profile.close()
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if failed is not None and group is not None:  # last, after the other nodes' closing lines
