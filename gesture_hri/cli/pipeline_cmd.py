@@ -162,7 +162,7 @@ def monitor_cmd(args) -> int:
     from gesture_hri.pipeline.summary import DecisionRecord, RunRecord
     from gesture_hri.ros import qos
     from gesture_hri.ros.bad_input import subscribe_checked
-    from gesture_hri.ros.node_main import executor_kind, loopback_default, make_executor
+    from gesture_hri.ros.node_main import executor_kind, freeze_start_up_objects, loopback_default, make_executor
     from gesture_hri.ros.parent_watch import start_parent_watch
     from gesture_hri.ros.time import from_ns, to_ns
 
@@ -282,6 +282,7 @@ def monitor_cmd(args) -> int:
 
     for msg_type, topic, callback, profile in subscriptions:  # decoded by rosbags: the monitor takes every frame
         subscribe_checked(node, msg_type, topic, callback, profile, lambda exc, topic=topic: on_malformed(topic, exc))
+    freeze_start_up_objects()  # no collector pause in the receive times it records
     expected = config.expected_endpoints(include_drivers=args.start_drivers)
     if args.recorder:
         expected += [(args.recorder, "sub", t) for s in inputs for t in s.publishes]

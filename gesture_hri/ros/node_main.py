@@ -14,6 +14,7 @@ with its traceback. In a group the failing node is named on a last line
 With ``intra_process`` the group's nodes hand each other their messages in-process
 (:mod:`gesture_hri.ros.in_process`) and DDS carries only what crosses the process.
 """
+import gc
 import os
 import signal
 import sys
@@ -52,6 +53,19 @@ def make_executor(kind: str):
 
         return EventsExecutor()
     return SingleThreadedExecutor()
+
+
+def freeze_start_up_objects() -> None:
+    """Move every object alive now (modules, models, the nodes) out of the cyclic collector's sight.
+
+    A full collection scans every tracked object: with torch, sklearn and the models loaded,
+    about 250 000 of them and 60-150 ms on this VM, a pause in the middle of a decision or a
+    control period whenever one runs. Frozen, they are never scanned (gc.freeze, Python's own
+    advice for a process that forks or serves after a long set-up); they were meant to live as
+    long as the process anyway.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def _raise_keyboard_interrupt(signum, frame):
@@ -116,6 +130,7 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
             staging.remove_node(node)
         if router is not None:
             router.start()
+        freeze_start_up_objects()
         spinner = make_executor(kind)
 
         def on_signal(signum, frame):
