@@ -14,7 +14,8 @@ understates the load during the replay itself; the whole graph's CPU is also giv
 per second of replay.
 
     .venv/bin/python bench/pipeline.py [--modes separate composed [composed-dds]] [--rates 1 5 10 20]
-        [--executor events|single] [--fusion-policy nearest|preceding|latest] [--start-delay S] [--models models] [--out DIR]
+        [--executor events|single] [--fusion-policy nearest|preceding|latest] [--start-delay S] [--repeat N]
+        [--models models] [--out DIR]
 """
 import argparse
 import json
@@ -86,7 +87,8 @@ def run_once(mode: str, rate: float, scenario: Path, args, run_dir: Path) -> dic
     cmd = [str(REPO / "scripts" / "run_pipeline.sh"), "--scenario", str(scenario), "--rate", str(rate),
            "--models", args.models, "--run-dir", str(run_dir), "--no-image", "--start-delay", str(args.start_delay)]
     cmd += ["--composed"] if mode.startswith("composed") else []
-    cmd += ["--pipeline", str(dds_only_pipeline(run_dir.parent / "pipeline_dds.yaml"))] if mode == "composed-dds" else []
+    if mode == "composed-dds":
+        cmd += ["--pipeline", str(dds_only_pipeline(run_dir.parent / "pipeline_dds.yaml"))]
     cmd += ["--set", f"fusion:policy:={args.fusion_policy}"] if args.fusion_policy else []
     load_before = os.getloadavg()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -13,6 +13,7 @@ bench/robot.py, not asserted here.
 """
 import json
 import os
+import re
 import signal
 import subprocess
 from pathlib import Path
@@ -130,6 +131,10 @@ def test_recorded_run_replayed_into_a_fresh_graph_gives_the_same_decisions(first
             (node, logs["recognition"][-3000:])
     assert "[iiwa_sim]" in logs["robot"] and "control periods in" in logs["robot"], logs["robot"][-3000:]
     assert not any("Traceback" in text or "FATAL" in text for text in logs.values()), logs
+    # the recognition group's nodes handed each other their messages in-process (params/pipeline.yaml)
+    delivered = re.search(r"run-group recognition: (\d+) messages delivered in-process", logs["recognition"])
+    assert delivered and int(delivered.group(1)) > 1000 and "in-process delivery off" not in logs["recognition"]
+    assert "messages delivered in-process" not in logs["robot"]
     # The robot's motion follows the decisions' wall-clock timing (jog hold time, stale-command
     # halts when a loaded machine delays the twist stream), so it matches to within half a jog (3 cm).
     np.testing.assert_allclose(replayed["robot"]["displacement_m"], before["robot"]["displacement_m"], atol=0.015)

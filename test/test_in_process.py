@@ -79,10 +79,13 @@ GROUP = textwrap.dedent("""
             self.create_subscription(String, "chat", on_chat, RELIABLE)
             self.create_subscription(String, "relay", lambda m: log.append(["relay", m.data]), RELIABLE)
             self.create_subscription(String, "state", lambda m: log.append(["state", m.data]), LATCHED)
+            # a volatile subscriber gets no history (DDS keeps it for transient-local readers only)
+            self.create_subscription(String, "state", lambda m: log.append(["volatile state", m.data]), RELIABLE)
             self.infos = []
 
         def on_chat_with_info(self, msg, info):
-            self.infos.append(sorted(info))
+            if msg.data.startswith("a"):  # delivered in-process (or over DDS without the option)
+                self.infos.append(sorted(info))
             self.on_chat(msg)
 
         def on_chat(self, msg):
@@ -120,7 +123,7 @@ def run_group(probe, intra_process: str, executor: str = "events", extra_env=Non
             proc.kill()
     assert proc.returncode == 0, err[-3000:]
     result = json.loads(out.splitlines()[-1])
-    probe.wait_for(lambda: sum(1 for _, m in outside_relay if m.data.startswith("r:a")) >= N_OWN, 10)
+    probe.wait_for(lambda: sum(1 for _, m in outside_relay if m.data.startswith("r:a")) >= N_OWN - 1, 10)
     return result, err, [m.data for _, m in outside_chat], [m.data for _, m in outside_relay]
 
 
@@ -129,7 +132,7 @@ def check_delivery(result, outside_chat, outside_relay, causal_order: bool = Tru
     chat = [d for t, d in log if t == "chat"]
     relay = [d for t, d in log if t == "relay"]
     own = [d for d in chat if d.startswith("a")]
-    assert own[:N_OWN] == [f"a{k}" for k in range(N_OWN)]  # each once, in order
+    assert own == [f"a{k}" for k in range(len(own))] and len(own) >= N_OWN  # each once, in order
     heard = [d for d in chat if d.startswith("e")]
     assert len(heard) >= 3 and heard == sorted(set(heard), key=lambda d: int(d[1:]))  # outside, each once
     for k in range(N_OWN - 1):  # (the last one's relay may come after the sink has stopped the group)
@@ -138,6 +141,7 @@ def check_delivery(result, outside_chat, outside_relay, causal_order: bool = Tru
             assert log.index(["chat", f"a{k}"]) < log.index(["relay", f"r:a{k}"])
     assert len(relay) == len(set(relay))
     assert [d for t, d in log if t == "state"] == ["ready"]  # the latched message, once, to a later subscriber
+    assert not [d for t, d in log if t == "volatile state"]
     # the outside process still gets the group's messages over DDS
     assert [d for d in outside_chat if d.startswith("a")][:N_OWN] == [f"a{k}" for k in range(N_OWN)]
     assert {f"r:a{k}" for k in range(N_OWN - 1)} <= set(outside_relay)

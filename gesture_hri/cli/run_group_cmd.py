@@ -1,13 +1,14 @@
 """`gesture-hri run-group NODE... [--ros-args ...]`: several nodes in one process on one executor.
 
 ROS 2's composition without components: the nodes share one process, one rclpy
-context and one executor: fewer processes to wake, no interpreter per node.
-Messages between them go through DDS, or with ``--intra-process`` are handed over
-in the process (rclcpp's intra-process communication, which rclpy lacks:
-:mod:`gesture_hri.ros.in_process`), while other processes still get them over DDS. Each node keeps its name, its parameters and its topics; ``--ros-args`` apply
-to all of them (``-p NODE:NAME:=VALUE`` to one). A node that fails ends the
-group, naming it (``run-group GROUP: node 'NAME' failed``). Groups of the
-pipeline: params/pipeline.yaml, ``groups``.
+context and one executor: fewer processes to wake, no interpreter per node. Messages
+between them go through DDS, or with ``--intra-process`` are handed over in the
+process (rclcpp's intra-process communication, which rclpy lacks:
+:mod:`gesture_hri.ros.in_process`) while other processes still get them over DDS.
+Each node keeps its name, its parameters and its topics; ``--ros-args`` apply to all
+of them (``-p NODE:NAME:=VALUE`` to one). A node that fails ends the group, naming it
+(``run-group GROUP: node 'NAME' failed``). Groups of the pipeline:
+params/pipeline.yaml, ``groups``.
 """
 import sys
 

@@ -9,18 +9,25 @@ ignores its own endpoints (Fast DDS's ``fastdds.ignore_local_endpoints``), so a
 subscription of the group never also gets the DDS copy of a message of the group,
 while it still gets every other process's messages on the topic.
 
-- Order: breadth-first, as an executor would take them: the messages published while
-  one is being handled are handled after it, in the order they were published (a
-  fused frame reaches every subscriber of /hand/frame before the segment event it
-  caused does).
+- Order: breadth-first, as an executor would take them: what a callback of the group
+  (subscription, timer, service) publishes is delivered once it returns, in publish
+  order, and so on (a fused frame reaches every subscriber of /hand/frame before the
+  segment event it caused does; every frame fusion releases at once reaches DDS first).
+  Nothing is delivered before the group spins (no callback of a node under construction).
 - What a callback gets is what DDS would give it: the serialized bytes for a ``raw``
   subscription, a fresh copy of the message otherwise; a callback taking message info
   gets one with the publish time as source and reception stamp.
-- A pair is routed only when DDS would match it (same type, compatible QoS); a
-  transient-local publisher's last ``depth`` messages reach a subscription created
-  later, as DDS durability would deliver them.
+- A pair is routed only when DDS would match it (same type, compatible QoS; a node's own
+  subscription to its own topic included); a transient-local publisher's last messages
+  reach a transient-local subscription created later (at most its depth), as DDS
+  durability would deliver them.
 - Services are not routed: a client of a service served by the same group could never
-  reach it, so creating such a pair is an error naming both.
+  reach it, so creating such a pair is an error naming both. Nor are actions (rclpy
+  creates their endpoints in C): not for a group whose nodes talk by actions.
+- ``Publisher.get_subscription_count`` / ``Subscription.get_publisher_count`` count DDS
+  matches, i.e. other processes only (``Node.count_subscribers`` still counts the group).
+- One thread: the group's nodes must publish from the thread that spins them (a node
+  publishing from a thread of its own, like the replay drivers, is refused when it does).
 - Fast DDS only (``rmw_fastrtps_cpp``, ROS 2's default here), and only when no Fast DDS
   profile file of the user's is in effect (the property comes with this process's
   profile, which would replace it): otherwise the group runs over DDS as without the
@@ -31,11 +38,12 @@ from __future__ import annotations
 import inspect
 import os
 import tempfile
+import threading
 import time
 from collections import deque
 from pathlib import Path
 
-from rclpy.qos import DurabilityPolicy, QoSCompatibility, qos_check_compatible
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_check_compatible
 from rclpy.serialization import deserialize_message, serialize_message
 
 PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
@@ -115,34 +123,55 @@ class _Route:
     def __init__(self, node, publisher):
         self.node, self.publisher, self.sequence = node, publisher, 0
         qos = publisher.qos_profile
-        self.history = deque(maxlen=max(1, qos.depth)) \
-            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL else None
+        self.history = None
+        if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+            self.history = deque(maxlen=None if qos.history == HistoryPolicy.KEEP_ALL else max(1, qos.depth))
 
 
 class InProcessRouter:
     """Delivers the group's publications to the group's subscriptions (see the module docstring).
 
-    `routed` makes the node classes register their endpoints here; `stop` ends the routing
-    (publishes then go to DDS only, as when the executor has stopped taking messages)."""
+    `routed` makes the node classes register their endpoints and callbacks here; `start`
+    (once every node is constructed) begins the deliveries, `stop` ends them (publishes then
+    go to DDS only, as when the executor has stopped taking messages). Single-threaded: a
+    publish from another thread than the one that spins the group is an error."""
 
     def __init__(self):
         self._routes: dict[int, _Route] = {}            # id(publisher) -> its route
-        self._subscriptions: dict[str, list] = {}       # topic -> [(node, subscription)]
-        self._with_info: dict[int, bool] = {}           # id(subscription) -> its callback takes message info
-        self._targets: dict[int, list] = {}             # id(publisher) -> subscriptions it reaches (cache)
+        self._subscriptions: dict[str, list] = {}       # topic -> [(node, subscription, takes message info)]
+        self._targets: dict[int, list] = {}             # id(publisher) -> [(node, subscription, info)] (cache)
         self._clients: dict[str, list] = {}             # service name -> [node]
         self._services: dict[str, object] = {}          # service name -> node serving it
-        self._queue: deque = deque()
-        self._draining = False
+        self._queue: deque = deque()                    # (node, subscription, takes info, payload)
+        self._busy = False  # inside a callback or a delivery: what is published waits in the queue
         self._spinning = False
+        self._thread = threading.get_ident()
         self.stopped = False
         self.delivered = 0
 
     def routed(self, node_class):
         """A subclass of ``node_class`` whose endpoints this router sees (its name, module and docs kept)."""
-        router = self
         return type(node_class.__name__, (_RoutedEndpoints, node_class),
-                    {"_router": router, "__module__": node_class.__module__, "__doc__": node_class.__doc__})
+                    {"_router": self, "__module__": node_class.__module__, "__doc__": node_class.__doc__})
+
+    def held(self, callback):
+        """``callback`` (of a subscription, timer or service of the group) such that what it publishes reaches
+        the group after it returns, breadth-first, as an executor would take it."""
+        def run(*args):
+            if self._busy:  # (a delivery: the drain is already running)
+                return callback(*args)
+            self._busy = True
+            try:
+                result = callback(*args)
+            finally:
+                self._busy = False
+            self._drain()
+            return result
+
+        # the same arity, so that rclpy still tells a (msg, info) callback from a (msg) one
+        if takes_message_info(callback) and len(inspect.signature(callback).parameters) == 2:
+            return lambda msg, info: run(msg, info)
+        return run
 
     # -- endpoints (called by _RoutedEndpoints) ---------------------------------------------------------------
 
@@ -157,97 +186,102 @@ class InProcessRouter:
         self._targets.clear()
 
     def add_subscription(self, node, subscription) -> None:
-        self._subscriptions.setdefault(subscription.topic_name, []).append((node, subscription))
-        self._with_info[id(subscription)] = takes_message_info(subscription.callback)
+        entry = (node, subscription, takes_message_info(subscription.callback))
+        self._subscriptions.setdefault(subscription.topic_name, []).append(entry)
         self._targets.clear()
-        history = [(subscription, payload) for route in self._routes.values()
-                   if route.history and self._matches(route, node, subscription) for payload in route.history]
-        if history:  # a late-joining transient-local reader gets the history, from the executor (as DDS would)
-            self._queue.extend(history)
-            if self._spinning:
-                self._drain_soon(node)
+        qos = subscription.qos_profile
+        if qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+            return  # a late-joining transient-local reader gets the history (at most its depth), as from DDS
+        for route in self._routes.values():
+            if route.history and self._matches(route, subscription):
+                history = list(route.history)
+                self._queue.extend((*entry, payload) for payload in
+                                   (history if qos.history == HistoryPolicy.KEEP_ALL else history[-qos.depth:]))
 
     def remove_subscription(self, subscription) -> None:
-        for pairs in self._subscriptions.values():
-            pairs[:] = [(n, s) for n, s in pairs if s is not subscription]
-        self._queue = deque(item for item in self._queue if item[0] is not subscription)
+        for entries in self._subscriptions.values():
+            entries[:] = [e for e in entries if e[1] is not subscription]
+        self._queue = deque(item for item in self._queue if item[1] is not subscription)
         self._targets.clear()
 
     def add_client(self, node, name: str) -> None:
         server = self._services.get(name)
-        if server is not None and server is not node:
-            raise InProcessError(f"{node.get_name()} calls the service {name} of {server.get_name()} in the same "
-                                 f"in-process group: services are not delivered in-process (run this group "
-                                 f"without intra_process)")
+        if server is not None:
+            raise InProcessError(_service_refusal(node, name, server))
         self._clients.setdefault(name, []).append(node)
 
     def add_service(self, node, name: str) -> None:
-        callers = [n for n in self._clients.get(name, []) if n is not node]
+        callers = self._clients.get(name)
         if callers:
-            raise InProcessError(f"{callers[0].get_name()} calls the service {name} of {node.get_name()} in the "
-                                 f"same in-process group: services are not delivered in-process (run this group "
-                                 f"without intra_process)")
+            raise InProcessError(_service_refusal(callers[0], name, node))
         self._services[name] = node
+
+    def remove_client(self, node, name: str) -> None:
+        callers = self._clients.get(name, [])
+        if node in callers:
+            callers.remove(node)
+
+    def remove_service(self, node, name: str) -> None:
+        if self._services.get(name) is node:
+            del self._services[name]
 
     # -- delivery ----------------------------------------------------------------------------------------------
 
     @staticmethod
-    def _matches(route: _Route, node, subscription) -> bool:
+    def _matches(route: _Route, subscription) -> bool:
+        """As DDS would match them: the same type and compatible QoS (a node hears its own topic too)."""
         publisher = route.publisher
-        if node is route.node or subscription.msg_type is not publisher.msg_type:
-            return False  # (a node hearing itself: DDS ignores it too with local endpoints ignored)
+        if subscription.msg_type is not publisher.msg_type:
+            return False
         compatibility, _ = qos_check_compatible(publisher.qos_profile, subscription.qos_profile)
         return compatibility != QoSCompatibility.ERROR
 
     def _targets_of(self, route: _Route) -> list:
         targets = self._targets.get(id(route.publisher))
         if targets is None:
-            targets = [s for n, s in self._subscriptions.get(route.publisher.topic_name, ())
-                       if self._matches(route, n, s)]
+            targets = [e for e in self._subscriptions.get(route.publisher.topic_name, ())
+                       if self._matches(route, e[1])]
             self._targets[id(route.publisher)] = targets
         return targets
 
     def _publish(self, route: _Route, dds_publish, msg) -> None:
+        if threading.get_ident() != self._thread:
+            raise InProcessError(f"{route.node.get_name()} published on {route.publisher.topic_name} from a thread "
+                                 f"of its own: an in-process group delivers from the thread that spins it only "
+                                 f"(run this node without intra_process)")
         targets = [] if self.stopped else self._targets_of(route)
         if not targets and route.history is None:
             dds_publish(msg)
             return
-        data = msg if isinstance(msg, (bytes, bytearray)) else serialize_message(msg)
+        if not isinstance(msg, (bytes, route.publisher.msg_type)):  # as rclpy's publish would refuse it
+            raise TypeError(f"Expected {route.publisher.msg_type}, got {type(msg)}")
+        data = msg if isinstance(msg, bytes) else serialize_message(msg)
         dds_publish(data)  # every other process gets it as before (serialized once for both)
         route.sequence += 1
-        payload = (bytes(data), route.publisher.msg_type, time.time_ns(), route.sequence)
+        payload = (data, route.publisher.msg_type, time.time_ns(), route.sequence)
         if route.history is not None:
             route.history.append(payload)
-        self._queue.extend((subscription, payload) for subscription in targets)
+        self._queue.extend((*entry, payload) for entry in targets)
         self._drain()
 
     def _drain(self) -> None:
-        if self._draining:  # a callback published: its messages wait their turn in the queue
+        """Deliver what is queued, in order, unless a callback or a delivery is running (it drains after)."""
+        if self._busy or not self._spinning:
             return
-        self._draining = True
+        self._busy = True
         try:
             while self._queue and not self.stopped:
-                subscription, (data, msg_type, stamp_ns, sequence) = self._queue.popleft()
+                node, subscription, with_info, (data, msg_type, stamp_ns, sequence) = self._queue.popleft()
                 msg = data if subscription.raw else deserialize_message(data, msg_type)
                 self.delivered += 1
-                if self._with_info.get(id(subscription)):
-                    subscription.callback(msg, _message_info(stamp_ns, sequence))
-                else:
-                    subscription.callback(msg)
+                args = (msg, _message_info(stamp_ns, sequence)) if with_info else (msg,)
+                node._deliver_in_process(subscription.callback, args)
         finally:
-            self._draining = False
-
-    def _drain_soon(self, node) -> None:
-        """Drain from the executor: a one-shot timer of ``node`` (EventsExecutor has no guard conditions)."""
-        def once():
-            node.destroy_timer(timer)
-            self._drain()
-
-        timer = node.create_timer(0.0, once)
+            self._busy = False
 
     def start(self) -> None:
         """Before spinning (every node constructed): deliver what construction queued (transient-local
-        history); later such deliveries come from the executor."""
+        history); from now on deliveries follow each publish."""
         self._spinning = True
         self._drain()
 
@@ -257,29 +291,42 @@ class InProcessRouter:
         self._queue.clear()
 
 
+def _service_refusal(caller, name: str, server) -> str:
+    return (f"{caller.get_name()} calls the service {name} of {server.get_name()} in the same in-process group: "
+            f"services are not delivered in-process (run this group without intra_process)")
+
+
 class _RoutedEndpoints:
     """Mixin in front of a Node subclass: its publishers, subscriptions, clients and services are told to
-    ``_router`` (an :class:`InProcessRouter`) as they are created and destroyed."""
+    ``_router`` (an :class:`InProcessRouter`) as they are created and destroyed, and its callbacks are held
+    (`InProcessRouter.held`)."""
 
     _router: InProcessRouter
+
+    def _deliver_in_process(self, callback, args):
+        """Call a subscription callback of this node for the router (an error in it names this node)."""
+        return callback(*args)
 
     def create_publisher(self, *args, **kwargs):
         publisher = super().create_publisher(*args, **kwargs)
         self._router.add_publisher(self, publisher)
         return publisher
 
-    def create_subscription(self, *args, **kwargs):
-        subscription = super().create_subscription(*args, **kwargs)
+    def create_subscription(self, msg_type, topic, callback, *args, **kwargs):
+        subscription = super().create_subscription(msg_type, topic, self._router.held(callback), *args, **kwargs)
         self._router.add_subscription(self, subscription)
         return subscription
+
+    def create_timer(self, timer_period_sec, callback, *args, **kwargs):
+        return super().create_timer(timer_period_sec, self._router.held(callback), *args, **kwargs)
 
     def create_client(self, *args, **kwargs):
         client = super().create_client(*args, **kwargs)
         self._router.add_client(self, self.resolve_service_name(client.srv_name))
         return client
 
-    def create_service(self, *args, **kwargs):
-        service = super().create_service(*args, **kwargs)
+    def create_service(self, srv_type, srv_name, callback, *args, **kwargs):
+        service = super().create_service(srv_type, srv_name, self._router.held(callback), *args, **kwargs)
         self._router.add_service(self, self.resolve_service_name(service.srv_name))
         return service
 
@@ -290,3 +337,11 @@ class _RoutedEndpoints:
     def destroy_subscription(self, subscription) -> bool:
         self._router.remove_subscription(subscription)
         return super().destroy_subscription(subscription)
+
+    def destroy_client(self, client) -> bool:
+        self._router.remove_client(self, self.resolve_service_name(client.srv_name))
+        return super().destroy_client(client)
+
+    def destroy_service(self, service) -> bool:
+        self._router.remove_service(self, self.resolve_service_name(service.srv_name))
+        return super().destroy_service(service)

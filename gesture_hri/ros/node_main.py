@@ -60,9 +60,8 @@ def freeze_start_up_objects() -> None:
 
     A full collection scans every tracked object: with torch, sklearn and the models loaded,
     about 250 000 of them and 60-150 ms on this VM, a pause in the middle of a decision or a
-    control period whenever one runs. Frozen, they are never scanned (gc.freeze, Python's own
-    advice for a process that forks or serves after a long set-up); they were meant to live as
-    long as the process anyway.
+    control period whenever one runs. Frozen (``gc.freeze``), they are never scanned again;
+    they were meant to live as long as the process anyway.
     """
     gc.collect()
     gc.freeze()
@@ -83,17 +82,32 @@ def failing_node(exc: BaseException, nodes) -> object | None:
     return found
 
 
-def in_process_router(node_classes, label: str):
-    """(node classes, router, DDS profile) for in-process delivery; the classes unchanged and two Nones,
-    after one line saying why, where this environment cannot have it."""
+def in_process_profile(label: str):
+    """The DDS profile of in-process delivery, to be in place before the process's participant exists;
+    None after one line saying why this environment cannot have it."""
     from gesture_hri.ros import in_process
 
     why = in_process.unavailable()
     if why is not None:
         print(f"{label}: in-process delivery off: {why}; the nodes talk over DDS", file=sys.stderr, flush=True)
-        return node_classes, None, None
+        return None
+    return in_process.IgnoreLocalEndpoints()
+
+
+def in_process_router(node_classes, label: str):
+    """(node classes, router) once rclpy is initialised: the classes routed, or unchanged and None (one line
+    why) where the RMW in use is not Fast DDS after all (its default when RMW_IMPLEMENTATION is unset)."""
+    from rclpy.utilities import get_rmw_implementation_identifier
+
+    from gesture_hri.ros import in_process
+
+    rmw = get_rmw_implementation_identifier()
+    if rmw not in in_process.FAST_DDS_RMWS:
+        print(f"{label}: in-process delivery off: the RMW is {rmw} (needs Fast DDS, rmw_fastrtps_cpp); the nodes "
+              f"talk over DDS", file=sys.stderr, flush=True)
+        return node_classes, None
     router = in_process.InProcessRouter()
-    return [router.routed(c) for c in node_classes], router, in_process.IgnoreLocalEndpoints()
+    return [router.routed(c) for c in node_classes], router
 
 
 def spin_nodes(node_classes, args=None, executor: str | None = None, group: str | None = None,
@@ -109,9 +123,10 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
     router = profile = None
     try:
         kind = executor_kind(executor)
-        if intra_process:
-            node_classes, router, profile = in_process_router(node_classes, label)
+        profile = in_process_profile(label) if intra_process else None
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # fails on bad --ros-args
+        if profile is not None:
+            node_classes, router = in_process_router(node_classes, label)
         # Until the nodes are up Ctrl-C and TERM (as run_pipeline.sh sends) raise KeyboardInterrupt (a
         # constructor may wait for a service); while spinning they only set a flag seen within 0.1 s, so
         # that no callback is cut short and every node's close() runs with a valid context.
@@ -128,6 +143,8 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         constructing = None
         for node in nodes:
             staging.remove_node(node)
+        if profile is not None:  # the participant has read it (rmw creates it with the first node)
+            profile.close()
         if router is not None:
             router.start()
         freeze_start_up_objects()
