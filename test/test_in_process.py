@@ -6,7 +6,8 @@
   messages reach them too, the group's messages still reach the outside process, a
   latched message reaches a subscriber created after it; without the option (or where
   it is unavailable) the same group gives the same messages over DDS;
-- a node calling a service of its own group is refused with one line.
+- a node calling a service of its own group is refused with one line; an error in a callback the
+  group delivered to names that callback's node.
 (The whole recognition group runs with it in test_end_to_end's composed replay, which must decide as
 the separate processes do.)
 """
@@ -16,11 +17,12 @@ import sys
 import textwrap
 
 import pytest
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from gesture_hri.ros.graph import REPO, ros_env
 from gesture_hri.ros.in_process import CWD_PROFILE, PROFILE_ENV, unavailable
+from gesture_hri.ros.node_main import FAILED_LINE
 
 N_OWN = 12  # messages the group's source publishes before the group stops (with >= 3 from outside heard)
 
@@ -203,3 +205,37 @@ def test_a_node_calling_a_service_of_its_own_group_is_refused_in_one_line(domain
     assert "error: caller calls the service /do_it of server in the same in-process group" \
         in result.stderr, result.stderr[-3000:]
     assert "Traceback" not in result.stderr
+
+
+FAILING_SUBSCRIBER = textwrap.dedent("""
+    import sys
+    from rclpy.node import Node
+    from std_msgs.msg import String
+    from gesture_hri.ros.node_main import spin_nodes
+
+    class Talker(Node):
+        def __init__(self):
+            super().__init__("talker")
+            self.pub = self.create_publisher(String, "chat", 10)
+            self.create_timer(0.05, lambda: self.pub.publish(String(data="hello")))
+
+    class Listener(Node):
+        def __init__(self):
+            super().__init__("listener")
+            self.create_subscription(String, "chat", self.on_chat, 10)
+
+        def on_chat(self, msg):
+            raise RuntimeError("listener gave up")
+
+    sys.exit(spin_nodes([Talker, Listener], args=sys.argv[:1], group="pair", intra_process=True))
+""")
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(60)
+def test_an_error_in_a_delivered_callback_names_the_subscriber_not_the_publisher(domain_id):
+    result = subprocess.run([sys.executable, "-c", FAILING_SUBSCRIBER], env=ros_env(domain_id), capture_output=True,
+                            text=True, timeout=50, cwd=REPO)
+    assert result.returncode == 1, result.stderr[-3000:]
+    assert "RuntimeError: listener gave up" in result.stderr
+    assert result.stderr.rstrip().endswith(FAILED_LINE.format(group="pair", node="listener")), result.stderr[-3000:]
