@@ -69,8 +69,8 @@ PROFILE_XML = """<?xml version="1.0" encoding="UTF-8"?>
 
 
 class InProcessError(ValueError):
-    """A group's nodes need something in-process delivery cannot give (a service of the same group):
-    reported as one line, like a bad parameter."""
+    """A group's nodes need something in-process delivery cannot give (a service of the same group, a
+    publish from a thread of a node's own): reported as one line, like a bad parameter."""
 
 
 def unavailable(environ=os.environ, cwd: Path | None = None) -> str | None:
