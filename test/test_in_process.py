@@ -6,8 +6,9 @@
   messages reach them too, the group's messages still reach the outside process, a
   latched message reaches a subscriber created after it; without the option (or where
   it is unavailable) the same group gives the same messages over DDS;
-- a node calling a service of its own group is refused with one line; an error in a callback the
-  group delivered to names that callback's node.
+- a node calling a service of its own group is refused with one line, and so is a publish from a
+  thread of a node's own (it ends the group); an error in a callback the group delivered to names
+  that callback's node.
 (The whole recognition group runs with it in test_end_to_end's composed replay, which must decide as
 the separate processes do.)
 """
@@ -239,3 +240,41 @@ def test_an_error_in_a_delivered_callback_names_the_subscriber_not_the_publisher
     assert result.returncode == 1, result.stderr[-3000:]
     assert "RuntimeError: listener gave up" in result.stderr
     assert result.stderr.rstrip().endswith(FAILED_LINE.format(group="pair", node="listener")), result.stderr[-3000:]
+
+
+THREADED_PUBLISHER = textwrap.dedent("""
+    import sys, threading
+    from rclpy.node import Node
+    from std_msgs.msg import String
+    from gesture_hri.ros.node_main import spin_nodes
+
+    class Pacer(Node):  # publishes from a thread of its own, as the replay drivers do
+        def __init__(self):
+            super().__init__("pacer")
+            self.pub = self.create_publisher(String, "chat", 10)
+            self.create_timer(0.05, self.once)
+            self.started = False
+
+        def once(self):
+            if not self.started:
+                self.started = True
+                threading.Thread(target=lambda: self.pub.publish(String(data="hello")), daemon=True).start()
+
+    class Listener(Node):
+        def __init__(self):
+            super().__init__("listener")
+            self.create_subscription(String, "chat", lambda msg: None, 10)
+
+    sys.exit(spin_nodes([Pacer, Listener], args=sys.argv[:1], group="pair", intra_process=True))
+""")
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(60)
+def test_a_publish_from_a_thread_of_its_own_ends_the_group_in_one_line(domain_id):
+    result = subprocess.run([sys.executable, "-c", THREADED_PUBLISHER], env=ros_env(domain_id), capture_output=True,
+                            text=True, timeout=50, cwd=REPO)
+    assert result.returncode == 1, result.stderr[-3000:]
+    assert "pacer: error: pacer published on /chat from a thread of its own" in result.stderr, result.stderr[-3000:]
+    assert result.stderr.rstrip().endswith(FAILED_LINE.format(group="pair", node="pacer"))
+    assert "Traceback" not in result.stderr

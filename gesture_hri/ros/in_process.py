@@ -2,8 +2,8 @@
 
 In a group run with it (``gesture-hri run-group --intra-process``; params/pipeline.yaml
 ``intra_process: true``), a message that a node of the group publishes is handed to
-every subscription of the group's other nodes on that topic directly, in the same
-thread, right after the publish: no DDS round trip and no executor wake-up per hop.
+every subscription of the group's nodes on that topic directly, in the same thread,
+once the publishing callback returns: no DDS round trip and no executor wake-up per hop.
 It is still published to DDS for every other process. The process's DDS participant
 ignores its own endpoints (Fast DDS's ``fastdds.ignore_local_endpoints``), so a
 subscription of the group never also gets the DDS copy of a message of the group,
@@ -27,7 +27,9 @@ while it still gets every other process's messages on the topic.
 - ``Publisher.get_subscription_count`` / ``Subscription.get_publisher_count`` count DDS
   matches, i.e. other processes only (``Node.count_subscribers`` still counts the group).
 - One thread: the group's nodes must publish from the thread that spins them (a node
-  publishing from a thread of its own, like the replay drivers, is refused when it does).
+  publishing from a thread of its own, like the replay drivers, ends the group when it does).
+  Held are subscription, timer and service callbacks; a publish from any other context
+  (a future's done-callback, a QoS event, an ``async`` callback) is delivered at once.
 - Fast DDS only (``rmw_fastrtps_cpp``, ROS 2's default here), and only when no Fast DDS
   profile file of the user's is in effect (the property comes with this process's
   profile, which would replace it): otherwise the group runs over DDS as without the
@@ -35,8 +37,10 @@ while it still gets every other process's messages on the topic.
 """
 from __future__ import annotations
 
+import functools
 import inspect
 import os
+import signal
 import tempfile
 import threading
 import time
@@ -46,8 +50,9 @@ from pathlib import Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_check_compatible
 from rclpy.serialization import deserialize_message, serialize_message
 
-PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # Fast DDS 2 (Jazzy); 3 reads the other one: both are set
 USER_PROFILE_ENVS = (PROFILE_ENV, "FASTDDS_DEFAULT_PROFILES_FILE")
+MAX_HISTORY = 5000  # a KEEP_ALL transient-local publisher's history (Fast DDS's default max_samples)
 CWD_PROFILE = "DEFAULT_FASTRTPS_PROFILES.xml"  # Fast DDS loads it from the working directory when no file is set
 FAST_DDS_RMWS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 PROFILE_XML = """<?xml version="1.0" encoding="UTF-8"?>
@@ -95,11 +100,13 @@ class IgnoreLocalEndpoints:
         self._dir = tempfile.TemporaryDirectory(prefix="gesture_hri_dds_")
         path = Path(self._dir.name) / "in_process_profile.xml"
         path.write_text(PROFILE_XML)
-        environ[PROFILE_ENV] = str(path)
+        for name in USER_PROFILE_ENVS:
+            environ[name] = str(path)
 
     def close(self) -> None:
         """After rclpy's shutdown: the file and the variable go (they were this object's)."""
-        self.environ.pop(PROFILE_ENV, None)
+        for name in USER_PROFILE_ENVS:
+            self.environ.pop(name, None)
         self._dir.cleanup()
 
 
@@ -125,7 +132,7 @@ class _Route:
         qos = publisher.qos_profile
         self.history = None
         if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
-            self.history = deque(maxlen=None if qos.history == HistoryPolicy.KEEP_ALL else max(1, qos.depth))
+            self.history = deque(maxlen=MAX_HISTORY if qos.history == HistoryPolicy.KEEP_ALL else max(1, qos.depth))
 
 
 class InProcessRouter:
@@ -148,6 +155,7 @@ class InProcessRouter:
         self._thread = threading.get_ident()
         self.stopped = False
         self.delivered = 0
+        self.failure: InProcessError | None = None  # a publish from another thread: the group ends with it
 
     def routed(self, node_class):
         """A subclass of ``node_class`` whose endpoints this router sees (its name, module and docs kept)."""
@@ -157,20 +165,23 @@ class InProcessRouter:
     def held(self, callback):
         """``callback`` (of a subscription, timer or service of the group) such that what it publishes reaches
         the group after it returns, breadth-first, as an executor would take it."""
-        def run(*args):
+        if inspect.iscoroutinefunction(callback):
+            return callback  # (an executor awaits it: it cannot be held; none here)
+
+        # functools.wraps: rclpy (and the executors) see the callback's own signature ((msg) or (msg, info), a
+        # timer's arguments), inspect.signature following __wrapped__
+        @functools.wraps(callback)
+        def run(*args, **kwargs):
             if self._busy:  # (a delivery: the drain is already running)
-                return callback(*args)
+                return callback(*args, **kwargs)
             self._busy = True
             try:
-                result = callback(*args)
+                result = callback(*args, **kwargs)
             finally:
                 self._busy = False
             self._drain()
             return result
 
-        # the same arity, so that rclpy still tells a (msg, info) callback from a (msg) one
-        if takes_message_info(callback) and len(inspect.signature(callback).parameters) == 2:
-            return lambda msg, info: run(msg, info)
         return run
 
     # -- endpoints (called by _RoutedEndpoints) ---------------------------------------------------------------
@@ -196,7 +207,7 @@ class InProcessRouter:
             if route.history and self._matches(route, subscription):
                 history = list(route.history)
                 self._queue.extend((*entry, payload) for payload in
-                                   (history if qos.history == HistoryPolicy.KEEP_ALL else history[-qos.depth:]))
+                                   (history if qos.history == HistoryPolicy.KEEP_ALL else history[-max(1, qos.depth):]))
 
     def remove_subscription(self, subscription) -> None:
         for entries in self._subscriptions.values():
@@ -245,10 +256,15 @@ class InProcessRouter:
         return targets
 
     def _publish(self, route: _Route, dds_publish, msg) -> None:
-        if threading.get_ident() != self._thread:
-            raise InProcessError(f"{route.node.get_name()} published on {route.publisher.topic_name} from a thread "
-                                 f"of its own: an in-process group delivers from the thread that spins it only "
-                                 f"(run this node without intra_process)")
+        if threading.get_ident() != self._thread:  # dropped; the group ends with the error (`spin_nodes`)
+            if self.failure is None:
+                self.failure = InProcessError(f"{route.node.get_name()} published on {route.publisher.topic_name} "
+                                              f"from a thread of its own: an in-process group delivers from the "
+                                              f"thread that spins it only (run this node without intra_process)")
+                self.failure.node = route.node
+                self.stopped = True
+                os.kill(os.getpid(), signal.SIGINT)
+            return
         targets = [] if self.stopped else self._targets_of(route)
         if not targets and route.history is None:
             dds_publish(msg)
@@ -275,7 +291,11 @@ class InProcessRouter:
                 msg = data if subscription.raw else deserialize_message(data, msg_type)
                 self.delivered += 1
                 args = (msg, _message_info(stamp_ns, sequence)) if with_info else (msg,)
-                node._deliver_in_process(subscription.callback, args)
+                try:
+                    node._deliver_in_process(subscription.callback, args)
+                except Exception as exc:  # (it leaves through the publisher's callback: say where it was)
+                    exc.add_note(f"in-process delivery to {node.get_name()} on {subscription.topic_name}")
+                    raise
         finally:
             self._busy = False
 

@@ -145,8 +145,6 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
             staging.remove_node(node)
         if profile is not None:  # the participant has read it (rmw creates it with the first node)
             profile.close()
-        if router is not None:
-            router.start()
         freeze_start_up_objects()
         spinner = make_executor(kind)
 
@@ -158,13 +156,17 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         signal.signal(signal.SIGTERM, on_signal)
         for node in nodes:
             spinner.add_node(node)
+        if router is not None:  # (signals only set the flag now: no delivery is cut short)
+            router.start()
         # Short waits, so that the flag is seen within 0.1 s even by nodes with no timer.
         while rclpy.ok() and not stop["flag"]:
             spinner.spin_once(timeout_sec=0.1)
+        if router is not None and router.failure is not None:  # a node published from a thread of its own
+            raise router.failure
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: BLE001 - reported (one line or traceback), then every node is closed
-        owner = failing_node(exc, nodes)
+        owner = failing_node(exc, nodes) or getattr(exc, "node", None)  # (in_process: a publish off-thread)
         name = (owner.get_name() if owner is not None else node_name(constructing) if constructing is not None
                 else label)
         if isinstance(exc, user_errors()):
