@@ -176,6 +176,14 @@ def test_without_it_or_where_it_is_unavailable_the_group_talks_over_dds(probe, t
     assert "messages delivered in-process" not in err and mine.is_file()
 
 
+def run_failing_group(script: str, domain_id: int):
+    """Run a group script that must fail: its result (exit status 1 checked)."""
+    result = subprocess.run([sys.executable, "-c", script], env=ros_env(domain_id), capture_output=True, text=True,
+                            timeout=50, cwd=REPO)
+    assert result.returncode == 1, result.stderr[-3000:]
+    return result
+
+
 SERVICE_GROUP = textwrap.dedent("""
     import sys
     from rclpy.node import Node
@@ -199,9 +207,7 @@ SERVICE_GROUP = textwrap.dedent("""
 @pytest.mark.ros
 @pytest.mark.timeout(60)
 def test_a_node_calling_a_service_of_its_own_group_is_refused_in_one_line(domain_id):
-    result = subprocess.run([sys.executable, "-c", SERVICE_GROUP], env=ros_env(domain_id), capture_output=True,
-                            text=True, timeout=50, cwd=REPO)
-    assert result.returncode == 1, result.stderr[-3000:]
+    result = run_failing_group(SERVICE_GROUP, domain_id)
     # (named by its module, as a node that fails in its constructor is: here __main__)
     assert "error: caller calls the service /do_it of server in the same in-process group" \
         in result.stderr, result.stderr[-3000:]
@@ -235,9 +241,7 @@ FAILING_SUBSCRIBER = textwrap.dedent("""
 @pytest.mark.ros
 @pytest.mark.timeout(60)
 def test_an_error_in_a_delivered_callback_names_the_subscriber_not_the_publisher(domain_id):
-    result = subprocess.run([sys.executable, "-c", FAILING_SUBSCRIBER], env=ros_env(domain_id), capture_output=True,
-                            text=True, timeout=50, cwd=REPO)
-    assert result.returncode == 1, result.stderr[-3000:]
+    result = run_failing_group(FAILING_SUBSCRIBER, domain_id)
     assert "RuntimeError: listener gave up" in result.stderr
     assert result.stderr.rstrip().endswith(FAILED_LINE.format(group="pair", node="listener")), result.stderr[-3000:]
 
@@ -272,9 +276,7 @@ THREADED_PUBLISHER = textwrap.dedent("""
 @pytest.mark.ros
 @pytest.mark.timeout(60)
 def test_a_publish_from_a_thread_of_its_own_ends_the_group_in_one_line(domain_id):
-    result = subprocess.run([sys.executable, "-c", THREADED_PUBLISHER], env=ros_env(domain_id), capture_output=True,
-                            text=True, timeout=50, cwd=REPO)
-    assert result.returncode == 1, result.stderr[-3000:]
+    result = run_failing_group(THREADED_PUBLISHER, domain_id)
     assert "pacer: error: pacer published on /chat from a thread of its own" in result.stderr, result.stderr[-3000:]
     assert result.stderr.rstrip().endswith(FAILED_LINE.format(group="pair", node="pacer"))
     assert "Traceback" not in result.stderr
