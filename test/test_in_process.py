@@ -36,6 +36,9 @@ def test_unavailable_names_what_stands_in_the_way(tmp_path):
     assert "FASTDDS_DEFAULT_PROFILES_FILE" in unavailable({"FASTDDS_DEFAULT_PROFILES_FILE": "x.xml"}, cwd=tmp_path)
     (tmp_path / CWD_PROFILE).write_text("<dds/>")
     assert CWD_PROFILE in unavailable({}, cwd=tmp_path)
+    # once rclpy is initialised: the RMW in use (the group's own profile is then set)
+    assert unavailable({PROFILE_ENV: "ours.xml"}, rmw="rmw_fastrtps_cpp") is None
+    assert "rmw_cyclonedds_cpp" in unavailable({}, rmw="rmw_cyclonedds_cpp")
 
 
 GROUP = textwrap.dedent("""

@@ -122,10 +122,10 @@ class Decision(Node):
 
     def publish(self, decisions):
         for d in decisions:
-            self.pub.publish(self.wire.encode(self.wire.new(
+            self.pub.publish(self.wire.pack(
                 header=wire.header(d.stamp_ns, "hand"), kind=int(d.kind), label=d.label, score=float(d.score),
                 segment_id=int(d.segment_id), early=bool(d.early), elapsed_frames=int(d.elapsed_frames),
-                decided_at=wire.stamp(self.get_clock().now().nanoseconds))))
+                decided_at=wire.stamp(self.get_clock().now().nanoseconds)))
             self.decisions += 1
             self.get_logger().info(f"decision {d.label} ({d.score:.3f}) segment {d.segment_id}"
                                    f"{' early at frame %d' % d.elapsed_frames if d.early else ''}")

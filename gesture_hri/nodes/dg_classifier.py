@@ -112,11 +112,11 @@ class DGClassifier(Node):
             self.drops.drop("unknown_event", f"segment event of unknown kind {msg.event} (segment {msg.segment_id})")
 
     def publish(self, scores, stamp_ns: int, model: str):
-        self.pub.publish(self.wire.encode(self.wire.new(
+        self.pub.publish(self.wire.pack(
             header=wire.header(stamp_ns, "hand"), kind=GestureScores.DYNAMIC, class_names=self.names,
             scores=np.asarray(scores.proba, dtype=np.float32), segment_id=int(scores.segment_id),
             elapsed_frames=int(scores.elapsed_frames), final=bool(scores.final), pause=bool(scores.pause),
-            model=model if len(scores.proba) else "")))
+            model=model if len(scores.proba) else ""))
 
     def counters(self) -> dict:
         return {**self.core.counters, **self.drops.counts}

@@ -105,10 +105,10 @@ class Fusion(Node):
 
     def publish(self, frames):
         for frame in frames:
-            self.pub.publish(self.wire.encode(self.wire.new(
+            self.pub.publish(self.wire.pack(
                 header=wire.header(frame.stamp_ns, "hand"), channels=frame.channels,
                 tracker_stamp=wire.stamp(frame.tracker_stamp_ns), tracker_offset=float(frame.tracker_offset_s),
-                tracker_stale=bool(frame.tracker_stale), seq=frame.seq)))
+                tracker_stale=bool(frame.tracker_stale), seq=frame.seq))
 
     def note_first(self, stream: str, stamp_ns: int):
         """Log the stamp of a stream's first admitted frame (frames a sender published before it was

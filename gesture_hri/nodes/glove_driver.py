@@ -32,12 +32,12 @@ class GloveDriver(ReplayDriver):
 
     def publish_frame(self, stamp_ns, index):
         header = wire.header(stamp_ns, self.frame_id)
-        self.pub.publish(self.glove_wire.encode(self.glove_wire.new(header=header, sensors=self.values[index])))
+        self.pub.publish(self.glove_wire.pack(header=header, sensors=self.values[index]))
         if self.truth:
             t = self.truth[index]
-            self.truth_pub.publish(self.truth_wire.encode(self.truth_wire.new(
+            self.truth_pub.publish(self.truth_wire.pack(
                 header=header, phase=int(t["phase"]), label=str(t["label"]), gesture_index=int(t["gesture_index"]),
-                completion=float(t["completion"]), subject=str(t["subject"]))))
+                completion=float(t["completion"]), subject=str(t["subject"])))
 
 
 main = node_entry(GloveDriver)

@@ -84,18 +84,18 @@ class Segmentation(Node):
             frame[:6] = np.nan  # no tracker data, whatever the message holds
         result = self.core.process(stamp, frame)
         measure = result.measure
-        self.state_pub.publish(self.state_wire.encode(self.state_wire.new(
+        self.state_pub.publish(self.state_wire.pack(
             header=wire.header(result.stamp_ns if measure is not None else stamp, msg.header.frame_id),
             state=int(result.state), velocity_ratio=float(measure.velocity_ratio) if measure is not None else math.nan,
             acceleration_ratio=float(measure.acceleration_ratio) if measure is not None else math.nan,
-            seq=int(msg.seq))))
+            seq=int(msg.seq)))
         for event in result.events + ([result.pause] if result.pause is not None else []):
-            self.event_pub.publish(self.event_wire.encode(self.event_wire.new(
+            self.event_pub.publish(self.event_wire.pack(
                 header=wire.header(event.stamp_ns, msg.header.frame_id), event=int(event.event),
                 segment_id=int(event.segment_id), start_stamp=wire.stamp(event.start_stamp_ns),
                 length=int(event.length),
                 frame=np.zeros(0) if event.frame is None else np.asarray(event.frame, dtype=np.float64),
-                pose_change=float(event.pose_change))))
+                pose_change=float(event.pose_change)))
             if event.event == SegmentEvent.DYNAMIC_ABORT:
                 self.get_logger().warning(
                     f"block {event.segment_id} aborted after {event.length} frames: no valid motion data "

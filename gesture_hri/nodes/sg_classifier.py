@@ -59,10 +59,10 @@ class SGClassifier(Node):
         if verdict == RESYNC:
             self.drops.note(RESYNC, f"stamps resynchronised at the static sample of segment {msg.segment_id}")
         proba = self.models.classify_static(frame)
-        self.pub.publish(self.wire.encode(self.wire.new(
+        self.pub.publish(self.wire.pack(
             header=wire.header(stamp, msg.header.frame_id), kind=GestureScores.STATIC, class_names=self.names,
             scores=np.asarray(proba, dtype=np.float32), segment_id=int(msg.segment_id), elapsed_frames=1,
-            final=False, pause=False, model=self.model_name)))
+            final=False, pause=False, model=self.model_name))
         self.classified += 1
 
     def counters(self) -> dict:

@@ -32,7 +32,7 @@ class TrackerDriver(ReplayDriver):
         (x, y, z), (qx, qy, qz, qw) = self.poses[index]
         pose = wire.message("geometry_msgs/msg/Pose", position=wire.message("geometry_msgs/msg/Point", x=x, y=y, z=z),
                             orientation=wire.message("geometry_msgs/msg/Quaternion", x=qx, y=qy, z=qz, w=qw))
-        self.pub.publish(self.wire.encode(self.wire.new(header=wire.header(stamp_ns, self.frame_id), pose=pose)))
+        self.pub.publish(self.wire.pack(header=wire.header(stamp_ns, self.frame_id), pose=pose))
 
 
 main = node_entry(TrackerDriver)

@@ -78,11 +78,15 @@ class InProcessError(ValueError):
     publish from a thread of a node's own): reported as one line, like a bad parameter."""
 
 
-def unavailable(environ=os.environ, cwd: Path | None = None) -> str | None:
-    """Why in-process delivery cannot be used in this environment, or None if it can."""
-    rmw = environ.get("RMW_IMPLEMENTATION") or FAST_DDS_RMWS[0]
-    if rmw not in FAST_DDS_RMWS:
-        return f"RMW_IMPLEMENTATION={rmw} (needs Fast DDS, rmw_fastrtps_cpp)"
+def unavailable(environ=os.environ, cwd: Path | None = None, rmw: str | None = None) -> str | None:
+    """Why in-process delivery cannot be used in this environment, or None if it can; with ``rmw`` (the RMW
+    in use, once rclpy is initialised: Fast DDS is only assumed where RMW_IMPLEMENTATION is unset) why not
+    with that one."""
+    if rmw is not None:
+        return None if rmw in FAST_DDS_RMWS else f"the RMW is {rmw} (needs Fast DDS, rmw_fastrtps_cpp)"
+    chosen = environ.get("RMW_IMPLEMENTATION") or FAST_DDS_RMWS[0]
+    if chosen not in FAST_DDS_RMWS:
+        return f"RMW_IMPLEMENTATION={chosen} (needs Fast DDS, rmw_fastrtps_cpp)"
     for name in USER_PROFILE_ENVS:
         if environ.get(name):
             return f"{name} is set (a Fast DDS profile of yours; this option would replace it)"
@@ -104,7 +108,8 @@ class IgnoreLocalEndpoints:
             environ[name] = str(path)
 
     def close(self) -> None:
-        """After rclpy's shutdown: the file and the variable go (they were this object's)."""
+        """Once the participant exists (or the process ends): the file and the variables go (they were this
+        object's); a second call does nothing."""
         for name in USER_PROFILE_ENVS:
             self.environ.pop(name, None)
         self._dir.cleanup()

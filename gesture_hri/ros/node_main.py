@@ -82,32 +82,8 @@ def failing_node(exc: BaseException, nodes) -> object | None:
     return found
 
 
-def in_process_profile(label: str):
-    """The DDS profile of in-process delivery, to be in place before the process's participant exists;
-    None after one line saying why this environment cannot have it."""
-    from gesture_hri.ros import in_process
-
-    why = in_process.unavailable()
-    if why is not None:
-        print(f"{label}: in-process delivery off: {why}; the nodes talk over DDS", file=sys.stderr, flush=True)
-        return None
-    return in_process.IgnoreLocalEndpoints()
-
-
-def in_process_router(node_classes, label: str):
-    """(node classes, router) once rclpy is initialised: the classes routed, or unchanged and None (one line
-    why) where the RMW in use is not Fast DDS after all (its default when RMW_IMPLEMENTATION is unset)."""
-    from rclpy.utilities import get_rmw_implementation_identifier
-
-    from gesture_hri.ros import in_process
-
-    rmw = get_rmw_implementation_identifier()
-    if rmw not in in_process.FAST_DDS_RMWS:
-        print(f"{label}: in-process delivery off: the RMW is {rmw} (needs Fast DDS, rmw_fastrtps_cpp); the nodes "
-              f"talk over DDS", file=sys.stderr, flush=True)
-        return node_classes, None
-    router = in_process.InProcessRouter()
-    return [router.routed(c) for c in node_classes], router
+def in_process_off(label: str, why: str) -> None:
+    print(f"{label}: in-process delivery off: {why}; the nodes talk over DDS", file=sys.stderr, flush=True)
 
 
 def spin_nodes(node_classes, args=None, executor: str | None = None, group: str | None = None,
@@ -123,10 +99,24 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
     router = profile = None
     try:
         kind = executor_kind(executor)
-        profile = in_process_profile(label) if intra_process else None
+        if intra_process:  # the profile must be in place before the process's participant exists
+            from gesture_hri.ros import in_process
+
+            why = in_process.unavailable()
+            if why is None:
+                profile = in_process.IgnoreLocalEndpoints()
+            else:
+                in_process_off(label, why)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # fails on bad --ros-args
-        if profile is not None:
-            node_classes, router = in_process_router(node_classes, label)
+        if profile is not None:  # Fast DDS was only assumed where RMW_IMPLEMENTATION is unset
+            from rclpy.utilities import get_rmw_implementation_identifier
+
+            why = in_process.unavailable(rmw=get_rmw_implementation_identifier())
+            if why is None:
+                router = in_process.InProcessRouter()
+                node_classes = [router.routed(c) for c in node_classes]
+            else:
+                in_process_off(label, why)
         # Until the nodes are up Ctrl-C and TERM (as run_pipeline.sh sends) raise KeyboardInterrupt (a
         # constructor may wait for a service); while spinning they only set a flag seen within 0.1 s, so
         # that no callback is cut short and every node's close() runs with a valid context.

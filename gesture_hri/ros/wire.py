@@ -72,6 +72,10 @@ class Wire:
         """A message object of this type (every field given, nested messages built with `message`)."""
         return self._cls(**fields)
 
+    def pack(self, **fields) -> bytes:
+        """The bytes of a new message with ``fields`` (`encode` of `new`): what a node publishes."""
+        return self.encode(self._cls(**fields))
+
 
 @functools.lru_cache(maxsize=None)
 def _message_class(type_name: str):
