@@ -15,6 +15,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from gesture_hri.recognition.augmentation import expand_dynamic
 from gesture_hri.recognition.cubic_resample import CubicResample
+from gesture_hri.recognition.fast_pipeline import pipeline_proba
 from gesture_hri.recognition.heads import rbf_svm
 from gesture_hri.recognition.estimator import GestureModel
 from gesture_hri.recognition.local_frame import LocalFrame
@@ -83,7 +84,9 @@ class FullGestureClassifier(GestureModel):
 
     def predict_proba(self, samples):
         check_is_fitted(self)
-        return self.pipeline_.predict_proba(list(samples))
+        samples = list(samples)
+        proba = pipeline_proba(self.pipeline_, samples)  # the same numbers, without sklearn's per-step checks
+        return self.pipeline_.predict_proba(samples) if proba is None else proba
 
     def __setstate__(self, state):
         self.__dict__.update({"augment": 0, **state})  # model files from before the augment option

@@ -33,7 +33,7 @@ class ChannelScaler(TransformerMixin, BaseEstimator):
         return frames
 
     def transform_frame(self, frame) -> np.ndarray:
-        """Scale one frame (d,)."""
+        """Scale one frame (d,) or the frames (n, d) of a sample, without the fit check."""
         return (self._rotated(np.asarray(frame, dtype=np.float64)) - self.mean_) / self.scale_
 
     def transform(self, samples):

@@ -112,9 +112,12 @@ class NoisyMLPClassifier(ClassifierMixin, BaseEstimator):
 
     def predict_proba(self, X):
         check_is_fitted(self)
-        X = validate_data(self, X, dtype=np.float32, reset=False)
+        return self.proba_of(validate_data(self, X, dtype=np.float32, reset=False))
+
+    def proba_of(self, X) -> np.ndarray:
+        """Class probabilities of a 2-D array of the fitted width, unchecked (`predict_proba` checks it)."""
         with torch.no_grad():
-            logits = self.net_(torch.as_tensor(X))
+            logits = self.net_(torch.as_tensor(np.asarray(X, dtype=np.float32)))
             return torch.softmax(logits, dim=-1).numpy().astype(np.float64)
 
     def predict(self, X):
