@@ -89,9 +89,21 @@ def main() -> int:
     parser.add_argument("--per-class", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", help="also write the results here")
+    parser.add_argument("--work", default=None, metavar="DIR",
+                        help="keep the base and enrolled models here (default: a temporary directory, removed at the "
+                             "end)")
     args = parser.parse_args()
+    if args.work:
+        Path(args.work).mkdir(parents=True, exist_ok=True)
+        return run(args, Path(args.work))
+    with tempfile.TemporaryDirectory(prefix="bench_enroll_") as work:
+        return run(args, Path(work))
+
+
+def run(args, root: Path) -> int:
+    """Every user's base, enrolment variants and their accuracy, with the models under ``root``."""
     static_all, unseen_dg, pairs = unseen_users(args.data, args.seed, args.users)
-    rows, root = [], Path(tempfile.mkdtemp(prefix="bench_enroll_"))
+    rows = []
     for user, dg_user in pairs:
         base = root / f"base_{user}"
         t0 = time.perf_counter()

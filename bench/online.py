@@ -154,10 +154,21 @@ def main() -> int:
                     help="enrolment: base models trained without the users (default: train them here)")
     ap.add_argument("--quick", action="store_true", help="one stream per user (the first seed), no live run")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
+    ap.add_argument("--work", default=None, metavar="DIR",
+                    help="keep the streams, base and enrolled models here (default: a temporary directory, removed "
+                         "at the end)")
     args = ap.parse_args()
     if args.quick:
         args.seeds, args.no_live = args.seeds[:1], True
-    work = Path(tempfile.mkdtemp(prefix="bench_online_"))
+    if args.work:
+        Path(args.work).mkdir(parents=True, exist_ok=True)
+        return run(args, Path(args.work))
+    with tempfile.TemporaryDirectory(prefix="bench_online_") as work:
+        return run(args, Path(work))
+
+
+def run(args, work: Path) -> int:
+    """The sections of ``args`` with their files under ``work``."""
     results = {}
     if "enrolment" in args.sections:
         results["enrolment"] = enrolment_section(args, work)

@@ -16,7 +16,7 @@ from gesture_hri.data.locate import STATIC_EULER_FILE  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
 from gesture_hri.recognition.enrollment import (ENROLLMENT_FILE, EnrollmentError, EnrollmentParams,  # noqa: E402
                                                UserSamples, enroll, load_user_data)
-from gesture_hri.recognition.motion_frame import scaler_of  # noqa: E402
+from gesture_hri.recognition.motion_frame import scaler_of, set_user_rotation  # noqa: E402
 from gesture_hri.recognition.training import training_sets  # noqa: E402
 
 
@@ -84,6 +84,22 @@ def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):
         assert scaler_of(getattr(base_models, role)).rotation_ is None
     without = enroll(base, user, tmp_path / "plain", EnrollmentParams(dg_motion_frame=False), log=lambda *_: None)
     assert "dg_motion_frame" not in without and scaler_of(load_deployed(tmp_path / "plain").dg_full).rotation_ is None
+    # the enrolled full-gesture model blends its refit with the base model, which takes the user's motion frame too
+    full = enrolled.dg_full
+    assert full.prior_weight == EnrollmentParams().dg_full_prior_weight > 0
+    rotation, prior_rotation = scaler_of(full).rotation_, full.prior_.named_steps["channelscaler"].rotation_
+    assert (rotation is None and prior_rotation is None) or np.array_equal(rotation, prior_rotation)
+    set_user_rotation(base_models.dg_full, scaler_of(full).rotation_)
+    np.testing.assert_allclose(full.prior_.predict_proba(dynamic.samples[:3]),
+                               base_models.dg_full.pipeline_.predict_proba(dynamic.samples[:3]), atol=1e-12)
+    # enrolling an enrolled base blends with the population model, not with the previous user's refit
+    again = enroll(tmp_path / "enrolled", user, tmp_path / "again", log=lambda *_: None)
+    assert again["adapted"] == ["sg", "dg_online", "dg_full"]
+    prior = load_deployed(tmp_path / "again").dg_full.prior_
+    np.testing.assert_array_equal(*(m.named_steps["standardscaler"].mean_ for m in (prior, base_models.dg_full.pipeline_)))
+    unblended = enroll(base, user, tmp_path / "unblended", EnrollmentParams(dg_full_prior_weight=0.0),
+                       log=lambda *_: None)
+    assert unblended["adapted"][-1] == "dg_full" and load_deployed(tmp_path / "unblended").dg_full.prior_ is None
 
 
 def test_user_data_directory_with_both_files_is_read(setup, tmp_path):

@@ -1,4 +1,5 @@
-"""The full-gesture models' fast path (`fast_pipeline.pipeline_proba`) gives scikit-learn's probabilities."""
+"""The full-gesture models' fast path (`fast_pipeline.pipeline_proba`) gives scikit-learn's probabilities; the
+prior blend of an enrolled full-gesture model."""
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -43,3 +44,36 @@ def test_other_heads_and_bad_samples_take_scikit_learn_s_path(dynamic):
     assert pipeline_proba(lr.pipeline_, [bad]) is None
     with pytest.raises(ValueError, match="finite"):
         lr.predict_proba([bad])
+
+
+def test_a_prior_blends_in_by_its_weight_and_survives_save_and_load(dynamic, tmp_path):
+    from gesture_hri.recognition.persistence import load_model
+
+    X, y = dynamic.samples, dynamic.labels
+    prior = FullGestureClassifier("ci", "lr", n_knots=12, seed=1).fit(X[::2], y[::2])
+    blended = FullGestureClassifier("ci", "lr", n_knots=12, prior_weight=0.25).fit(X, y, prior=prior)
+    alone = FullGestureClassifier("ci", "lr", n_knots=12).fit(X, y)
+    crops = _crops(dynamic)
+    logp = 0.75 * np.log(alone.predict_proba(crops)) + 0.25 * np.log(prior.predict_proba(crops))
+    expected = np.exp(logp) / np.exp(logp).sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(blended.predict_proba(crops), expected, atol=1e-9)
+    assert blended.prior_ is not prior.pipeline_  # a copy: a user's motion frame set on it stays its own
+    again = FullGestureClassifier("ci", "lr", n_knots=12, prior_weight=0.5).fit(X, y, prior=blended)
+    np.testing.assert_allclose(pipeline_proba(again.prior_, crops), prior.predict_proba(crops), rtol=0, atol=0)
+    # ... the prior's own prior: the population model stays the prior
+    set_user_rotation(blended, Rotation.from_rotvec([0.0, 0.0, 0.3]).as_matrix())
+    assert prior.pipeline_.named_steps["channelscaler"].rotation_ is None
+    assert blended.prior_.named_steps["channelscaler"].rotation_ is not None
+    set_user_rotation(blended, None)
+    blended.save(tmp_path / "m")
+    loaded, meta = load_model(tmp_path / "m")
+    assert meta["params"]["prior_weight"] == 0.25
+    np.testing.assert_allclose(loaded.predict_proba(crops), blended.predict_proba(crops), atol=1e-12)
+    with pytest.raises(ValueError, match="prior"):
+        FullGestureClassifier("ci", "lr", prior_weight=0.5).fit(X, y)
+    with pytest.raises(ValueError, match=r"\[0, 1\)"):
+        FullGestureClassifier("ci", "lr", prior_weight=1.0).fit(X, y, prior=prior)
+    fewer = np.isin(y, np.unique(y)[:-1])
+    with pytest.raises(ValueError, match="classes"):
+        FullGestureClassifier("ci", "lr", prior_weight=0.5).fit([s for s, k in zip(X, fewer) if k], y[fewer],
+                                                                prior=prior)

@@ -7,7 +7,9 @@ with extra weight (``EnrollmentParams``), and:
 - ``sg``: every subject's glove channels are standardised with that subject's own
   statistics (the user's from their enrolment frames: `UserGloveCalibration`), and the
   extra trees are refitted on training frames + the user's frames;
-- ``dg_full``: the CI ANN+LR is refitted on training samples + the user's samples;
+- ``dg_full``: the CI ANN+LR is refitted on training samples + the user's samples, and its scores
+  blended with the base model's (``dg_full_prior_weight``: the base keeps what the refit's own
+  variance would cost the training subjects);
 - ``dg_online``: the LSTM is fine-tuned a few epochs on training + the user's samples
   (other online models are refitted);
 - both DG models first take the user's motion frame: the rotation of their gestures'
@@ -39,6 +41,7 @@ from gesture_hri.atomic_io import atomic_output_dir
 from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUATERNION_FILE
 from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic,
                                     load_static)
+from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, rotation_deg,
                                                   set_user_rotation)
 from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
@@ -64,6 +67,7 @@ class EnrollmentParams:
     sg_copies: int = 20  # each user SG frame enters the extra trees this many times
     dg_motion_frame: bool = True  # rotate the user's DG paths into the training population's frame
     dg_copies: int = 5  # each user DG sample enters the DG training set this many times
+    dg_full_prior_weight: float = 0.3  # the base full-gesture model's weight in the enrolled one's scores (0: none)
     lstm_epochs: int = 2  # fine-tuning epochs of the online LSTM
     lstm_lr: float = 1e-4  # small: the user refits the full-gesture model; the LSTM keeps what it learnt (docs)
     min_per_class: int = 1  # user samples needed per class of a kind that is given (0: any)
@@ -78,6 +82,8 @@ class EnrollmentParams:
             raise ValueError("min_per_class must be >= 0 and min_agreement within [0, 1]")
         if not self.lstm_lr > 0:
             raise ValueError(f"lstm_lr must be > 0, got {self.lstm_lr}")
+        if not 0 <= self.dg_full_prior_weight < 1:
+            raise ValueError(f"dg_full_prior_weight must be in [0, 1), got {self.dg_full_prior_weight}")
 
 
 @dataclass
@@ -255,6 +261,11 @@ def _adapt(role: str, base_model, meta: dict, train, user_X, user_y, params: Enr
     X = list(train_X) + [s for s in user_X for _ in range(copies)]
     if role == "dg_online" and hasattr(base_model, "fine_tune"):
         return base_model.fine_tune(X, y, params.lstm_epochs, params.lstm_lr, seed=params.seed)
+    if role == "dg_full" and isinstance(base_model, FullGestureClassifier):
+        # the refit blended with the population model it started from: less forgetting (docs/recognition.md)
+        weight = params.dg_full_prior_weight
+        return type(base_model)(**{**meta["params"], "prior_weight": weight}).fit(
+            X, y, prior=base_model if weight > 0 else None)
     return type(base_model)(**meta["params"]).fit(X, y)
 
 
@@ -388,7 +399,8 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
                 record["warnings"].append(f"{role}: accuracy on the training subjects' hold-out dropped from "
                                           f"{100 * before:.1f} to {100 * after:.1f} %")
             keep = {k: v for k, v in meta.items() if k not in ("format_version", "model_class", "params",
-                                                                "feature_config", "classes", "class_names")}
+                                                                "feature_config", "classes", "class_names",
+                                                                "enrollment")}  # an enrolled base's: replaced
             keep["metrics"] = {**keep.get("metrics", {}), "holdout_accuracy": after}
             model.save(tmp / role, class_names=meta["class_names"], **keep,
                        enrollment={"base": record["base"], "user_data_hash": user_hash, "user_source": user.source,

@@ -2,8 +2,13 @@
 
 ``augment`` adds that many augmented copies of every training sample (speed, time warp,
 amplitude, rotation about the vertical axis and tilt about a horizontal one, glove fit; see
-`augmentation`).
+`augmentation`). ``prior_weight`` > 0 blends a prior model's scores (``fit(..., prior=)``) into
+the model's own: enrolment refits the model on the training samples and the user's, and keeps
+the population model it started from as the prior, so that the refit's own variance costs the
+training subjects less (docs/recognition.md, "Enrolment").
 """
+import copy
+
 import numpy as np
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
 from sklearn.ensemble import RandomForestClassifier, VotingClassifier
@@ -25,6 +30,7 @@ from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
 FULL_METHODS = ("ann", "lda", "knn", "rf", "svm", "lr", "ann+lr")
 FULL_FEATURES = ("ci", "pv")
+_PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm (the prior blend)
 
 
 def make_full_head(method: str, features: str, seed: int = 0):
@@ -54,12 +60,13 @@ class FullGestureClassifier(GestureModel):
     input_kind = "dynamic"
 
     def __init__(self, features: str = "ci", method: str = "ann", n_knots: int = 20, seed: int = 0,
-                 augment: int = 0):
+                 augment: int = 0, prior_weight: float = 0.0):
         self.features = features
         self.method = method
         self.n_knots = n_knots
         self.seed = seed
         self.augment = augment
+        self.prior_weight = prior_weight
 
     def _feature_params(self):
         if self.features == "ci":
@@ -72,7 +79,16 @@ class FullGestureClassifier(GestureModel):
         self._feature_params()
         return CubicResample(self.n_knots) if self.features == "ci" else PrincipalVectorFeatures()
 
-    def fit(self, samples, y):
+    def fit(self, samples, y, prior=None):
+        """Fit on ``samples`` (list of (n_i, 28)) and labels ``y``; ``prior``: a fitted FullGestureClassifier with
+        the same classes whose scores are blended in with weight ``prior_weight`` (its own prior, where it has
+        one: the population model stays the prior however often a model is re-enrolled)."""
+        if not 0.0 <= self.prior_weight < 1.0:
+            raise ValueError(f"prior_weight must be in [0, 1), got {self.prior_weight}")
+        if self.prior_weight > 0.0:
+            if not isinstance(prior, FullGestureClassifier):
+                raise ValueError("prior_weight > 0 needs a fitted FullGestureClassifier as fit(..., prior=)")
+            check_is_fitted(prior)
         self.pipeline_ = make_pipeline(LocalFrame(), ChannelScaler(), self._extractor(), StandardScaler(),
                                        make_full_head(self.method, self.features, self.seed))
         samples, y = list(samples), np.asarray(y)
@@ -80,13 +96,31 @@ class FullGestureClassifier(GestureModel):
             samples, y = expand_dynamic(samples, y, self.augment, seed=self.seed)
         self.pipeline_.fit(samples, y)
         self.classes_ = np.asarray(self.pipeline_.classes_)
+        self.prior_ = None
+        if self.prior_weight > 0.0:
+            if not np.array_equal(prior.classes_, self.classes_):
+                raise ValueError(f"the prior model's classes {list(prior.classes_)} differ from the training "
+                                 f"labels' {list(self.classes_)}")
+            self.prior_ = copy.deepcopy(prior.prior_ if prior.prior_ is not None else prior.pipeline_)
         return self
+
+    @staticmethod
+    def _pipeline_proba(pipeline, samples):
+        proba = pipeline_proba(pipeline, samples)  # the same numbers, without sklearn's per-step checks
+        return pipeline.predict_proba(samples) if proba is None else proba
 
     def predict_proba(self, samples):
         check_is_fitted(self)
         samples = list(samples)
-        proba = pipeline_proba(self.pipeline_, samples)  # the same numbers, without sklearn's per-step checks
-        return self.pipeline_.predict_proba(samples) if proba is None else proba
+        proba = self._pipeline_proba(self.pipeline_, samples)
+        if self.prior_ is None:
+            return proba
+        w = self.prior_weight  # weighted geometric mean with the prior's scores, renormalised
+        logp = (1.0 - w) * np.log(np.clip(proba, _PROBA_FLOOR, 1.0)) \
+            + w * np.log(np.clip(self._pipeline_proba(self.prior_, samples), _PROBA_FLOOR, 1.0))
+        p = np.exp(logp - logp.max(axis=1, keepdims=True))
+        return p / p.sum(axis=1, keepdims=True)
 
     def __setstate__(self, state):
-        self.__dict__.update({"augment": 0, **state})  # model files from before the augment option
+        # model files from before the augment and prior options
+        self.__dict__.update({"augment": 0, "prior_weight": 0.0, "prior_": None, **state})

@@ -87,6 +87,11 @@ def scaler_of(model):
 
 
 def set_user_rotation(model, matrix) -> None:
-    """Make ``model`` rotate the local-frame positions it is given by ``matrix`` (None: no rotation)."""
-    scaler_of(model).rotation_ = None if matrix is None else np.asarray(matrix, dtype=np.float64)
+    """Make ``model`` rotate the local-frame positions it is given by ``matrix`` (None: no rotation); a
+    full-gesture model's prior (`FullGestureClassifier.prior_`) too."""
+    rotation = None if matrix is None else np.asarray(matrix, dtype=np.float64)
+    scaler_of(model).rotation_ = rotation
+    prior = getattr(model, "prior_", None)
+    if prior is not None:
+        prior.named_steps["channelscaler"].rotation_ = rotation
 
