@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate
-from gesture_hri.online.dynamic_block import DynamicBlockClassifier, fuse_final
+from gesture_hri.online.dynamic_block import (MIN_FINAL_FRAMES, DynamicBlockClassifier, fuse_final,
+                                              shipped_block_settings)
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.stream.compose import DYNAMIC as PH_DYNAMIC, IDLE, STATIC as PH_STATIC, TRANSITION, GestureEvent
 
@@ -89,7 +90,7 @@ def frame(i, x_cm=0.0):
 
 def test_block_is_stepped_from_its_first_frame_then_once_per_frame():
     models = FakeModels()
-    dg = DynamicBlockClassifier(models, buffer_frames=32, min_excursion_cm=0.0, online_weight=0.0)
+    dg = DynamicBlockClassifier(models, buffer_frames=32, min_excursion_cm=0.0, online_weight=0.0, min_final_frames=0)
     for i in range(20):  # block starts at frame 10, detected at frame 19
         assert dg.add_frame(i * MS, frame(i)) is None
     scores = dg.start(1, 10 * MS)
@@ -118,7 +119,7 @@ def test_nan_frames_are_never_classified_and_abort_drops_the_block():
 
 def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_blocks_last_frame():
     models = FakeModels()  # online score of class 0 after n frames: n / 100; full model: [0.9, 0.1]
-    dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.75)
+    dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.75, min_final_frames=0)
     dg.start(1, 0)
     for i in range(40):
         dg.add_frame(i * MS, frame(i))
@@ -126,7 +127,7 @@ def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_block
     expected = np.array([0.9, 0.1]) ** 0.25 * np.array([0.1, 0.9]) ** 0.75
     np.testing.assert_allclose(final.proba, expected / expected.sum())
     assert final.proba.argmax() == 1  # the fused scores can overturn the full model
-    alone = DynamicBlockClassifier(FakeModels(), min_excursion_cm=0.0, online_weight=0.0)
+    alone = DynamicBlockClassifier(FakeModels(), min_excursion_cm=0.0, online_weight=0.0, min_final_frames=0)
     alone.start(1, 0)
     for i in range(40):
         alone.add_frame(i * MS, frame(i))
@@ -135,9 +136,32 @@ def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_block
         DynamicBlockClassifier(models, online_weight=1.5)
 
 
+def test_a_block_shorter_than_min_final_frames_gets_no_final_scores():
+    def stepped(n, **kw):
+        models = FakeModels()
+        dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.0, **kw)
+        dg.start(1, 0)
+        for i in range(n):
+            dg.add_frame(i * MS, frame(i))
+        return dg, models
+
+    dg, models = stepped(69, min_final_frames=70)  # a return after a gesture: short
+    assert dg.pause(1, 69) is None and dg.end(1, 69) is None
+    assert dg.counters["too_short"] == 1 and models.full == [] and not dg.open
+    dg, models = stepped(90, min_final_frames=70)
+    assert dg.pause(1, 60) is None  # the pause of a block with 60 frames so far: too short too
+    assert dg.pause(1, 70).pause and dg.end(1, 70).final and dg.counters["too_short"] == 0
+    dg, _ = stepped(30, min_final_frames=0)  # 0: every block is scored
+    assert dg.end(1, 30).final
+    assert stepped(80)[0].min_final_frames == MIN_FINAL_FRAMES == shipped_block_settings()["min_final_frames"]
+    for bad in (-1, 2.5):
+        with pytest.raises(ValueError, match="min_final_frames"):
+            DynamicBlockClassifier(FakeModels(), min_final_frames=bad)
+
+
 def test_a_block_classified_at_its_pause_ends_with_the_same_scores_without_classifying_again():
     def stepped(models):
-        dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.5)
+        dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.5, min_final_frames=0)
         dg.start(1, 0)
         for i in range(40):
             dg.add_frame(i * MS, frame(i))
