@@ -63,3 +63,4 @@ decision:
     pause_commit: true
     end_pose_dwell_s: 1.5
     new_pose_change: 20.0
+    min_final_frames: 70  # not fitted: a shorter block's full-gesture scores never decide (docs/online.md, "Returns")

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate
-from gesture_hri.online.dynamic_block import (MIN_FINAL_FRAMES, DynamicBlockClassifier, fuse_final,
-                                              shipped_block_settings)
+from gesture_hri.online.dynamic_block import DynamicBlockClassifier, fuse_final
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.stream.compose import DYNAMIC as PH_DYNAMIC, IDLE, STATIC as PH_STATIC, TRANSITION, GestureEvent
 
@@ -90,7 +89,7 @@ def frame(i, x_cm=0.0):
 
 def test_block_is_stepped_from_its_first_frame_then_once_per_frame():
     models = FakeModels()
-    dg = DynamicBlockClassifier(models, buffer_frames=32, min_excursion_cm=0.0, online_weight=0.0, min_final_frames=0)
+    dg = DynamicBlockClassifier(models, buffer_frames=32, min_excursion_cm=0.0, online_weight=0.0)
     for i in range(20):  # block starts at frame 10, detected at frame 19
         assert dg.add_frame(i * MS, frame(i)) is None
     scores = dg.start(1, 10 * MS)
@@ -119,7 +118,7 @@ def test_nan_frames_are_never_classified_and_abort_drops_the_block():
 
 def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_blocks_last_frame():
     models = FakeModels()  # online score of class 0 after n frames: n / 100; full model: [0.9, 0.1]
-    dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.75, min_final_frames=0)
+    dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.75)
     dg.start(1, 0)
     for i in range(40):
         dg.add_frame(i * MS, frame(i))
@@ -127,7 +126,7 @@ def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_block
     expected = np.array([0.9, 0.1]) ** 0.25 * np.array([0.1, 0.9]) ** 0.75
     np.testing.assert_allclose(final.proba, expected / expected.sum())
     assert final.proba.argmax() == 1  # the fused scores can overturn the full model
-    alone = DynamicBlockClassifier(FakeModels(), min_excursion_cm=0.0, online_weight=0.0, min_final_frames=0)
+    alone = DynamicBlockClassifier(FakeModels(), min_excursion_cm=0.0, online_weight=0.0)
     alone.start(1, 0)
     for i in range(40):
         alone.add_frame(i * MS, frame(i))
@@ -136,32 +135,9 @@ def test_final_scores_fuse_the_full_model_with_the_online_scores_after_the_block
         DynamicBlockClassifier(models, online_weight=1.5)
 
 
-def test_a_block_shorter_than_min_final_frames_gets_no_final_scores():
-    def stepped(n, **kw):
-        models = FakeModels()
-        dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.0, **kw)
-        dg.start(1, 0)
-        for i in range(n):
-            dg.add_frame(i * MS, frame(i))
-        return dg, models
-
-    dg, models = stepped(69, min_final_frames=70)  # a return after a gesture: short
-    assert dg.pause(1, 69) is None and dg.end(1, 69) is None
-    assert dg.counters["too_short"] == 1 and models.full == [] and not dg.open
-    dg, models = stepped(90, min_final_frames=70)
-    assert dg.pause(1, 60) is None  # the pause of a block with 60 frames so far: too short too
-    assert dg.pause(1, 70).pause and dg.end(1, 70).final and dg.counters["too_short"] == 0
-    dg, _ = stepped(30, min_final_frames=0)  # 0: every block is scored
-    assert dg.end(1, 30).final
-    assert stepped(80)[0].min_final_frames == MIN_FINAL_FRAMES == shipped_block_settings()["min_final_frames"]
-    for bad in (-1, 2.5):
-        with pytest.raises(ValueError, match="min_final_frames"):
-            DynamicBlockClassifier(FakeModels(), min_final_frames=bad)
-
-
 def test_a_block_classified_at_its_pause_ends_with_the_same_scores_without_classifying_again():
     def stepped(models):
-        dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.5, min_final_frames=0)
+        dg = DynamicBlockClassifier(models, min_excursion_cm=0.0, online_weight=0.5)
         dg.start(1, 0)
         for i in range(40):
             dg.add_frame(i * MS, frame(i))
@@ -392,16 +368,16 @@ def test_motion_gate_starts_over_when_the_segmentation_restarts():
 
 def test_the_pose_a_classified_dynamic_block_ends_in_must_be_held_to_count():
     rule = DecisionRule(DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.8))
-    assert rule.dynamic_scores(1, [0.9, 0.1], DG, 10, 40, final=True).label == "DG1"
+    assert rule.dynamic_scores(1, [0.9, 0.1], DG, 10, 80, final=True).label == "DG1"
     assert rule.dynamic_settled(1) and rule.needs_dwell(1)
     assert rule.static_scores(1, [0.9, 0.05, 0.05], SG, 11, True, held_s=0.5) is None  # perhaps its end pose
     assert rule.static_scores(1, [0.9, 0.05, 0.05], SG, 12, True, held_s=0.8).label == "SG1"  # held: a gesture
     assert not rule.needs_dwell(2)
     assert rule.static_scores(2, [0.9, 0.05, 0.05], SG, 13, True, held_s=0.0).label == "SG1"
-    assert rule.dynamic_scores(3, [0.4, 0.6], ["DG1", "NG"], 13, 40, final=True) is None  # NG: rejected
+    assert rule.dynamic_scores(3, [0.4, 0.6], ["DG1", "NG"], 13, 80, final=True) is None  # NG: rejected
     assert rule.needs_dwell(3)  # its end pose too must be held to count
-    assert rule.dynamic_scores(5, [0.3, 0.7], DG, 13, 40, final=True).label == "DG2"
-    assert rule.dynamic_scores(6, [0.45], ["DG1"], 13, 40, final=True) is None and rule.needs_dwell(6)  # < tau
+    assert rule.dynamic_scores(5, [0.3, 0.7], DG, 13, 80, final=True).label == "DG2"
+    assert rule.dynamic_scores(6, [0.45], ["DG1"], 13, 80, final=True) is None and rule.needs_dwell(6)  # < tau
     rule.block_unscored(4)
     assert rule.dynamic_settled(4) and not rule.dynamic_settled(7) and not rule.needs_dwell(4)
     assert rule.static_scores(4, [0.9, 0.05, 0.05], SG, 14, True, held_s=0.0).label == "SG1"
@@ -412,10 +388,28 @@ def test_the_pose_a_classified_dynamic_block_ends_in_must_be_held_to_count():
     rule.static_sample(6, 3.0)
     assert not rule.end_pose_only(6)  # a rejected block: its end pose counts once held
     at_once = DecisionRule(DecisionParams(tau_static=0.5, tau_dynamic=0.5, end_pose_dwell_s=0.0))
-    at_once.dynamic_scores(1, [0.9, 0.1], DG, 10, 40, final=True)
+    at_once.dynamic_scores(1, [0.9, 0.1], DG, 10, 80, final=True)
     assert not at_once.needs_dwell(1)
     with pytest.raises(ValueError, match="end_pose_dwell_s"):
         DecisionParams(end_pose_dwell_s=-1.0)
+
+
+def test_a_block_shorter_than_min_final_frames_is_a_rejected_return():
+    rule = DecisionRule(DecisionParams(tau_dynamic=0.5, tau_pause=0.8, min_final_frames=70, end_pose_dwell_s=1.0))
+    assert rule.dynamic_scores(1, [0.95, 0.05], DG, 10, 69, final=False, pause=True) is None  # not at the pause
+    assert rule.dynamic_scores(1, [0.95, 0.05], DG, 11, 69, final=True) is None  # nor at its end: rejected
+    assert rule.dynamic_settled(1) and rule.needs_dwell(1)  # and the pose after it waits out the dwell
+    assert rule.static_scores(1, [0.9, 0.1], ["SG1", "SG2"], 12, True, held_s=0.5) is None
+    assert rule.static_scores(1, [0.9, 0.1], ["SG1", "SG2"], 13, True, held_s=1.0).label == "SG1"
+    assert rule.dynamic_scores(2, [0.95, 0.05], DG, 20, 70, final=False, pause=True).label == "DG1"
+    assert rule.dynamic_scores(3, [0.95, 0.05], DG, 30, 70, final=True).label == "DG1"
+    early = DecisionRule(DecisionParams(tau_early=0.9, early_frames=2, min_early_frames=1, min_final_frames=70))
+    assert [early.dynamic_scores(4, [0.95, 0.05], DG, n, n, False) for n in (1, 2)][-1].early  # early: unchanged
+    off = DecisionRule(DecisionParams(tau_dynamic=0.5, min_final_frames=0))
+    assert off.dynamic_scores(5, [0.95, 0.05], DG, 40, 5, final=True).label == "DG1"
+    assert DecisionParams().min_final_frames == 70
+    with pytest.raises(ValueError, match="min_final_frames"):
+        DecisionParams(min_final_frames=-1)
 
 
 def test_non_gesture_class_is_never_accepted_early_or_final():
@@ -424,7 +418,7 @@ def test_non_gesture_class_is_never_accepted_early_or_final():
     assert all(rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, n, n, False, True) is None for n in range(1, 30))
     assert rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, 30, 30, final=True) is None
     assert rule.dynamic_settled(1) and rule.needs_dwell(1)
-    assert rule.dynamic_scores(2, [0.6, 0.0, 0.4], names, 1, 40, final=True).label == "DG1"
+    assert rule.dynamic_scores(2, [0.6, 0.0, 0.4], names, 1, 80, final=True).label == "DG1"
 
 
 def test_the_full_gesture_scores_are_the_mean_over_the_lead_crops_that_keep_enough_frames():

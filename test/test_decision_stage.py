@@ -264,7 +264,7 @@ def test_offline_pipeline_decides_through_the_stage():
     stamps = np.arange(len(x)) * 10 * MS
     params = dict(tau_static=0.5, tau_dynamic=0.5, early_commit=False, end_pose_dwell_s=1.5)
     rec = OnlineRecognizer(FixedModels(NG_SCORES), SegmentationParams(), DecisionParams(**params),
-                           min_excursion_cm=8.0, min_final_frames=0)  # block 2 (50 frames) classified
+                           min_excursion_cm=8.0)
     run = rec.run(stamps, frames, record_trace=True)
     ends = [e for e in run.events if e.event == DYNAMIC_END]
     assert len(ends) == 2, run.events
@@ -285,7 +285,7 @@ def test_offline_pipeline_decides_through_the_stage():
     closing = len(x) - 3 * rate - rate // 4  # over the transition's last 0.25 s
     frames[closing:, 10] += 60.0 * np.clip(np.arange(len(x) - closing) / (rate // 4), 0, 1)
     run = OnlineRecognizer(FixedModels(NG_SCORES), SegmentationParams(), DecisionParams(**params),
-                           min_excursion_cm=8.0, min_final_frames=0).run(stamps, frames, record_trace=True)
+                           min_excursion_cm=8.0).run(stamps, frames, record_trace=True)
     sample = next(e for e in run.events if e.event == 2 and e.segment_id == 2)
     assert sample.pose_change > 40.0 and labels(run.decisions) == ["SG1"]
     assert run.decisions[0].stamp_ns == sample.stamp_ns  # no dwell
@@ -293,12 +293,6 @@ def test_offline_pipeline_decides_through_the_stage():
     assert replay_decisions(record, DecisionParams(**params)) == run.decisions
     always = replay_decisions(record, DecisionParams(**{**params, "new_pose_change": 256.0}))
     assert always[0].stamp_ns - sample.stamp_ns == pytest.approx(1.5e9, abs=0.1e9)
-    # With the shipped min_final_frames (70) the 50-frame transition back is no gesture without being classified
-    # (unscored, like a slight adjustment): still no DG decision, and the SG after it is taken.
-    run = OnlineRecognizer(FixedModels(NG_SCORES), SegmentationParams(), DecisionParams(**params),
-                           min_excursion_cm=8.0).run(stamps, frames, record_trace=True)
-    assert labels(run.decisions) == ["SG1"] and run.decisions[0].segment_id == 2
-    assert not [sc for sc in run.scores if sc.segment_id == 2 and sc.kind == DYNAMIC and (sc.final or sc.pause)]
 
 
 def test_a_clock_tick_from_the_future_neither_completes_a_dwell_nor_stops_the_clock():

@@ -45,6 +45,8 @@ DESCRIPTIONS = {
     "end_pose_dwell_s": "s the hand must stay still before the static sample after a classified dynamic block "
                         "(accepted or rejected) is decided (0: at once); an accepted gesture's own end pose is "
                         "never decided",
+    "min_final_frames": "frames a dynamic block needs for its full-gesture scores (at a pause or its end) to decide; "
+                        "a shorter block (the hand's return after a gesture) counts as rejected",
     "new_pose_change": "raw glove units: a static sample whose hand changed shape by this much as it came to rest "
                        "(largest sensor, the segmentation's pose_change) after a rejected block is a new pose and "
                        "needs no end-pose dwell (256: never)",

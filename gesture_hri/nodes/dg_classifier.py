@@ -9,8 +9,7 @@ the block's frames are classified by the full-gesture (CI) model, its scores the
 mean over the crops that leave out the first ``full_lead_crops`` frames of the block
 (with ``full_motion_crop``: of its fast movement, `gesture_hri.online.motion_span`),
 fused with the online model's (final=true, stamped like the event; a block that moved
-less than ``min_excursion_cm``, or has fewer than ``min_final_frames``, gets a final with no scores and no model
-name, so the
+less than ``min_excursion_cm`` gets a final with no scores and no model name, so the
 decision node knows its outcome at once); on DYNAMIC_PAUSE (the block's motion stopped)
 the block as it would end there is classified and published (pause=true, stamped like
 the event: the decision may take them there), and its DYNAMIC_END with that length
@@ -26,8 +25,8 @@ import numpy as np
 from gesture_hri_msgs.msg import GestureScores, HandFrame, SegmentEvent
 from rclpy.node import Node
 
-from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MIN_FINAL_FRAMES,
-                                              MOTION_CROP, ONLINE_WEIGHT, BlockScores, DynamicBlockClassifier)
+from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MOTION_CROP,
+                                              ONLINE_WEIGHT, BlockScores, DynamicBlockClassifier)
 from gesture_hri.recognition.deployed import DYNAMIC_ROLES, LEAD_CROP_MIN_FRAMES, load_deployed
 from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
@@ -45,10 +44,6 @@ class DGClassifier(Node):
         excursion = declare(self, "min_excursion_cm", MIN_EXCURSION_CM,
                             "cm the hand must move from a block's start before it is scored (rejects transitions)",
                             read_only=True, range_=(0.0, 100.0))
-        min_final = declare(self, "min_final_frames", MIN_FINAL_FRAMES,
-                            "frames a block needs when it pauses or ends to get final scores (shorter: a return or "
-                            "transition, announced unscored like one under min_excursion_cm)",
-                            read_only=True, range_=(0, 100000))
         online_weight = declare(self, "final_online_weight", ONLINE_WEIGHT,
                                 "weight of the online model's scores in a block's final scores (weighted geometric "
                                 "mean with the full-gesture model's; 0: the full-gesture model alone)",
@@ -71,7 +66,7 @@ class DGClassifier(Node):
         self.full_name = type(self.models.dg_full).__name__
         self.names = list(self.models.dynamic_class_names)
         self.core = DynamicBlockClassifier(self.models, buffer_frames, excursion, online_weight, lead_crops,
-                                           motion_crop, min_final)
+                                           motion_crop)
         self.models.warm_up(self.core.lead_crops)  # the first block must not pay the networks' set-up
         self.pub = self.create_publisher(GestureScores, "gesture/dynamic_scores", qos.RELIABLE)
         self.wire = wire.Wire(GestureScores)  # one per frame inside a block: sent serialized

@@ -21,6 +21,9 @@
   case of two dynamic decisions for one block.
 - Otherwise the full-gesture (final) scores at the block's end decide with
   ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
+- A block's full-gesture scores (at a pause or at its end) decide only if the block has
+  ``min_final_frames`` frames: a shorter one is the hand's return after a gesture, or a
+  transition, and counts as rejected (the end-pose dwell applies after it).
 - At most one decision per segment and kind (but the second gesture above); an aborted
   block gives none.
 - The non-gesture class (`NON_GESTURE`, "NG": transitions, return motions, small
@@ -82,6 +85,7 @@ class DecisionParams:
     tau_pause: float = 0.8
     end_pose_dwell_s: float = 1.5
     new_pose_change: float = 40.0
+    min_final_frames: int = 70  # a block's full-gesture scores decide only with this many frames (shorter: a return)
 
     def __post_init__(self):
         for name, (low, high, unit) in RANGES.items():
@@ -90,6 +94,8 @@ class DecisionParams:
                 raise ValueError(f"{name} must be in [{low:g}, {high:g}]{unit}, got {value!r}")
         if self.early_frames < 1 or self.min_early_frames < 1:
             raise ValueError("early_frames and min_early_frames must be >= 1")
+        if self.min_final_frames < 0:
+            raise ValueError(f"min_final_frames must be >= 0, got {self.min_final_frames!r}")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -224,8 +230,10 @@ class DecisionRule:
         best, score = _top(proba)
         p = self.params
         gesture = class_names[best] != NON_GESTURE  # a non-gesture is never accepted (a rejected block)
+        long_enough = elapsed_frames >= p.min_final_frames  # full-gesture scores of a shorter block: a return
         if pause and not final:
-            if not (p.pause_commit and motion_dynamic and gesture and score >= max(p.tau_pause, p.tau_dynamic)):
+            if not (p.pause_commit and motion_dynamic and gesture and long_enough
+                    and score >= max(p.tau_pause, p.tau_dynamic)):
                 return None
             self._streak.pop(int(segment_id), None)
             self._decided.add(key)
@@ -238,7 +246,7 @@ class DecisionRule:
             self._streak.pop(int(segment_id), None)
             self._decided.add(key)
             self._classified.add(int(segment_id))
-            if score < p.tau_dynamic or not gesture:
+            if score < p.tau_dynamic or not gesture or not long_enough:
                 return None
             self._accepted.add(int(segment_id))
             return Decision(DYNAMIC, class_names[best], score, int(segment_id), int(stamp_ns), False,

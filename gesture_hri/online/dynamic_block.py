@@ -17,10 +17,7 @@ how long that lead-in lasts varies (docs/online.md, "Lead crops").
 Movement epenthesis (the hand moving from one gesture to the next) also forms
 dynamic blocks. It is short-range: scores are given only once the hand has moved
 ``min_excursion_cm`` away from the block's first position, so a block that never
-does (a transition) is never classified, online or at its end; nor is a block shorter than
-``min_final_frames`` when it pauses or ends (a return from the previous gesture: the short
-blocks after a dynamic gesture are the transitions the classifiers took for gestures, and no
-dynamic gesture of the benchmark's performers makes a block that short). Frames without
+does (a transition) is never classified, online or at its end. Frames without
 tracker data (NaN) are never given to a model; malformed frames (see
 :func:`gesture_hri.fusion.fused_frame_problem`) and frames stamped out of order are
 dropped and counted by cause, and so are frames stamped beyond ``max_future`` of the
@@ -55,7 +52,6 @@ class BlockScores:
 
 BUFFER_FRAMES = 64  # recent frames kept to step a block from its first frame (> the start event's lag)
 MIN_EXCURSION_CM = 8.0  # cm the hand must move from a block's start before it is scored
-MIN_FINAL_FRAMES = 70  # a block that pauses or ends with fewer frames gets no final scores (docs/online.md)
 ONLINE_WEIGHT = 0.5  # weight of the online model in a block's final scores (chosen in docs/online.md)
 LEAD_CROPS = (0, 15, 30, 45)  # frames left out of a block's start, per crop the full-gesture model scores
 MOTION_CROP = False  # the full-gesture model scores the block's motion span (`motion_span`) instead of the block
@@ -71,9 +67,9 @@ def lead_crops_of(value) -> tuple[int, ...]:
 
 
 def shipped_block_settings() -> dict:
-    """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight, lead_crops, motion_crop,
-    min_final_frames) of the shipped params/dg_classifier.yaml, the node's defaults where the file sets none: what the
-    offline tools run with."""
+    """The dg_classifier's block settings (buffer_frames, min_excursion_cm, online_weight, lead_crops, motion_crop) of
+    the shipped params/dg_classifier.yaml, the node's defaults where the file sets none: what the offline tools run
+    with."""
     from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 
     values = read_node_parameters(shipped_params_file("dg_classifier.yaml"), "dg_classifier")
@@ -81,8 +77,7 @@ def shipped_block_settings() -> dict:
             "min_excursion_cm": float(values.get("min_excursion_cm", MIN_EXCURSION_CM)),
             "online_weight": float(values.get("final_online_weight", ONLINE_WEIGHT)),
             "lead_crops": lead_crops_of(values.get("full_lead_crops", LEAD_CROPS)),
-            "motion_crop": bool(values.get("full_motion_crop", MOTION_CROP)),
-            "min_final_frames": int(values.get("min_final_frames", MIN_FINAL_FRAMES))}
+            "motion_crop": bool(values.get("full_motion_crop", MOTION_CROP))}
 
 
 def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
@@ -102,17 +97,13 @@ class DynamicBlockClassifier:
     """
 
     def __init__(self, models, buffer_frames: int = BUFFER_FRAMES, min_excursion_cm: float = MIN_EXCURSION_CM,
-                 online_weight: float = ONLINE_WEIGHT, lead_crops=LEAD_CROPS, motion_crop: bool = MOTION_CROP,
-                 min_final_frames: int = MIN_FINAL_FRAMES):
+                 online_weight: float = ONLINE_WEIGHT, lead_crops=LEAD_CROPS, motion_crop: bool = MOTION_CROP):
         if buffer_frames < 1:
             raise ValueError(f"buffer_frames must be >= 1, got {buffer_frames}")
         if not min_excursion_cm >= 0:
             raise ValueError(f"min_excursion_cm must be >= 0, got {min_excursion_cm}")
         if not 0.0 <= online_weight <= 1.0:
             raise ValueError(f"online_weight must be in [0, 1], got {online_weight}")
-        if int(min_final_frames) != min_final_frames or min_final_frames < 0:
-            raise ValueError(f"min_final_frames must be a frame count >= 0, got {min_final_frames}")
-        self.min_final_frames = int(min_final_frames)
         self.lead_crops = lead_crops_of(lead_crops)
         self.motion_crop = bool(motion_crop)
         self.min_excursion_cm = float(min_excursion_cm)
@@ -129,7 +120,7 @@ class DynamicBlockClassifier:
         self._stamps = StampGate()
         self.last_drop: str | None = None  # why the latest frame was dropped (None: it was not)
         self.counters = {"blocks": 0, "steps": 0, "invalid_frames": 0, "start_not_buffered": 0, "aborted": 0,
-                         "below_excursion": 0, "too_short": 0, "classified_ahead": 0, "ahead_used": 0}
+                         "below_excursion": 0, "classified_ahead": 0, "ahead_used": 0}
 
     @property
     def open(self) -> bool:
@@ -183,15 +174,14 @@ class DynamicBlockClassifier:
         numbers without computing them again. None: not this block, frames missing, or too small so far."""
         length = max(int(length), 1)
         if self.segment_id != int(segment_id) or len(self._frames) < length \
-                or self.excursion_cm < self.min_excursion_cm or length < self.min_final_frames:
+                or self.excursion_cm < self.min_excursion_cm:
             return None  # `end` decides
         self._ahead = (length, self._final_scores(length))
         self.counters["classified_ahead"] += 1
         return BlockScores(int(segment_id), self._frames[length - 1][0], self._ahead[1], length, False, pause=True)
 
     def end(self, segment_id: int, length: int) -> BlockScores | None:
-        """Close the block: full-gesture scores of its first ``length`` frames (None if not open, or not scored:
-        under ``min_excursion_cm``, or shorter than ``min_final_frames``)."""
+        """Close the block: full-gesture scores of its first ``length`` frames (None if not open)."""
         if self.segment_id != int(segment_id) or not self._frames:
             self._close()
             return None
@@ -200,10 +190,6 @@ class DynamicBlockClassifier:
             self._close()
             return None
         n = min(max(int(length), 1), len(self._frames))
-        if n < self.min_final_frames:
-            self.counters["too_short"] += 1
-            self._close()
-            return None
         if self._ahead is not None and self._ahead[0] == n:
             proba = self._ahead[1]
             self.counters["ahead_used"] += 1

@@ -13,8 +13,8 @@ import numpy as np
 
 from gesture_hri.online.decision import DYNAMIC as KIND_DYNAMIC, STATIC as KIND_STATIC, DecisionParams
 from gesture_hri.online.decision_stage import DecisionStage
-from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MIN_FINAL_FRAMES,
-                                              MOTION_CROP, ONLINE_WEIGHT, DynamicBlockClassifier)
+from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MOTION_CROP, ONLINE_WEIGHT,
+                                            DynamicBlockClassifier)
 from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
                                              SegmentationParams, Segmenter)
 
@@ -40,11 +40,11 @@ class OnlineRecognizer:
     def __init__(self, models, segmentation: SegmentationParams | None = None,
                  decision: DecisionParams | None = None, buffer_frames: int = BUFFER_FRAMES,
                  min_excursion_cm: float = MIN_EXCURSION_CM, online_weight: float = ONLINE_WEIGHT,
-                 lead_crops=LEAD_CROPS, motion_crop: bool = MOTION_CROP, min_final_frames: int = MIN_FINAL_FRAMES):
+                 lead_crops=LEAD_CROPS, motion_crop: bool = MOTION_CROP):
         self.models = models
         self.segmenter = Segmenter(segmentation)
         self.dynamic = DynamicBlockClassifier(models, buffer_frames, min_excursion_cm, online_weight, lead_crops,
-                                              motion_crop, min_final_frames)
+                                              motion_crop)
         self.stage = DecisionStage(decision)
         self._trace = _ignore  # where `step` puts the stage's inputs (`run(record_trace=True)`: PipelineRun.trace)
 

@@ -1,6 +1,4 @@
 """CI features: a sample resampled to a fixed number of frames by cubic interpolation."""
-from functools import lru_cache
-
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.linalg import solve_banded
@@ -12,10 +10,10 @@ def cubic_resample(sample, n_knots: int = 20) -> np.ndarray:
     """Resample (n, d) to (n_knots, d) with a not-a-knot cubic spline over normalised time [0, 1].
 
     The values of scipy's ``CubicSpline(linspace(0, 1, n), sample)(linspace(0, 1, n_knots))``
-    (``test/test_features.py`` checks them for n = 4 ... 400). The spline is linear in the data, so
-    for n >= 4 the result is one product with an (n_knots, n) matrix that depends only on n
-    (`resample_matrix`, cached): a live block is resampled once per lead crop when it ends, and a
-    spline object's set-up costs ten times the arithmetic. scipy itself for n < 4.
+    (``test/test_features.py`` checks them for n = 4 ... 400): for n >= 4 the spline's slopes
+    come from one banded solve (scipy's) on the uniform grid and are evaluated in Hermite form,
+    without building a spline object, whose set-up costs ten times the arithmetic (a live
+    block is resampled once per lead crop when it ends); scipy itself for n < 4.
     """
     sample = np.asarray(sample, dtype=np.float64)
     if sample.ndim != 2 or len(sample) == 0:
@@ -28,16 +26,6 @@ def cubic_resample(sample, n_knots: int = 20) -> np.ndarray:
         return CubicSpline(t, sample, axis=0)(np.linspace(0.0, 1.0, n_knots))
     if not np.all(np.isfinite(sample)):
         raise ValueError("`y` must contain only finite values.")
-    return resample_matrix(n, int(n_knots)) @ sample
-
-
-@lru_cache(maxsize=256)  # <= 256 * 20 * n doubles (n ~ 40-400 frames: a few MB)
-def resample_matrix(n: int, n_knots: int) -> np.ndarray:
-    """(n_knots, n) weights of the not-a-knot cubic spline through n >= 4 uniform samples, at n_knots uniform
-    times: slopes from scipy's banded solve on the uniform grid, each interval's cubic in Hermite form."""
-    if n < 4:
-        raise ValueError(f"resample_matrix needs n >= 4 samples, got {n}")
-    sample = np.eye(n)
     h = 1.0 / (n - 1)
     slope = np.diff(sample, axis=0) / h
     # scipy's not-a-knot system on a uniform grid (scipy.interpolate.CubicSpline, banded form)
@@ -50,14 +38,13 @@ def resample_matrix(n: int, n_knots: int) -> np.ndarray:
     rhs[0] = h * (5.0 * slope[0] + slope[1]) / 2.0
     rhs[-1] = h * (slope[-2] + 5.0 * slope[-1]) / 2.0
     s = solve_banded((1, 1), bands, rhs, overwrite_ab=True, overwrite_b=True, check_finite=False)
+    # Hermite form of each interval's cubic, evaluated at the knots
     x = np.linspace(0.0, 1.0, n_knots) * (n - 1)
     k = np.minimum(x.astype(np.intp), n - 2)
     u = (x - k)[:, None]
     y0, y1, s0, s1 = sample[k], sample[k + 1], s[k] * h, s[k + 1] * h
-    weights = (y0 * (1 + 2 * u) * (1 - u) ** 2 + s0 * u * (1 - u) ** 2 + y1 * u ** 2 * (3 - 2 * u)
-               - s1 * u ** 2 * (1 - u))
-    weights.flags.writeable = False
-    return weights
+    return (y0 * (1 + 2 * u) * (1 - u) ** 2 + s0 * u * (1 - u) ** 2 + y1 * u ** 2 * (3 - 2 * u)
+            - s1 * u ** 2 * (1 - u))
 
 
 class CubicResample(StatelessTransformer):

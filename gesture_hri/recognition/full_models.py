@@ -82,13 +82,17 @@ class FullGestureClassifier(GestureModel):
     def fit(self, samples, y, prior=None):
         """Fit on ``samples`` (list of (n_i, 28)) and labels ``y``; ``prior``: a fitted FullGestureClassifier with
         the same classes whose scores are blended in with weight ``prior_weight`` (its own prior, where it has
-        one: the population model stays the prior however often a model is re-enrolled)."""
+        one: the population model stays the prior however often a model is re-enrolled; ignored with prior_weight
+        0). A blended model's predict_proba runs both pipelines (twice the cost of one)."""
         if not 0.0 <= self.prior_weight < 1.0:
             raise ValueError(f"prior_weight must be in [0, 1), got {self.prior_weight}")
         if self.prior_weight > 0.0:
             if not isinstance(prior, FullGestureClassifier):
                 raise ValueError("prior_weight > 0 needs a fitted FullGestureClassifier as fit(..., prior=)")
             check_is_fitted(prior)
+            if not np.array_equal(prior.classes_, np.unique(np.asarray(y))):
+                raise ValueError(f"the prior model's classes {list(prior.classes_)} differ from the training "
+                                 f"labels' {list(np.unique(np.asarray(y)))}")
         self.pipeline_ = make_pipeline(LocalFrame(), ChannelScaler(), self._extractor(), StandardScaler(),
                                        make_full_head(self.method, self.features, self.seed))
         samples, y = list(samples), np.asarray(y)
@@ -98,9 +102,6 @@ class FullGestureClassifier(GestureModel):
         self.classes_ = np.asarray(self.pipeline_.classes_)
         self.prior_ = None
         if self.prior_weight > 0.0:
-            if not np.array_equal(prior.classes_, self.classes_):
-                raise ValueError(f"the prior model's classes {list(prior.classes_)} differ from the training "
-                                 f"labels' {list(self.classes_)}")
             self.prior_ = copy.deepcopy(prior.prior_ if prior.prior_ is not None else prior.pipeline_)
         return self
 

@@ -190,10 +190,8 @@ def cut_stream(stream, settings: LiveSettings, static_class_names, dynamic_class
     """Run the live pipeline over ``stream``: ([CutBlock], [CutStaticSample]) with ground-truth labels."""
     fused = fuse_stream(stream)
     rec = _RecordingModels(static_class_names, dynamic_class_names)
-    # min_final_frames 0: the full model also learns the short blocks (as NG), which live it is not asked about
     run = OnlineRecognizer(rec, settings.segmentation, _NO_DECISIONS, settings.buffer_frames,
-                           settings.min_excursion_cm, online_weight=0.0, motion_crop=settings.motion_crop,
-                           min_final_frames=0).run(
+                           settings.min_excursion_cm, online_weight=0.0, motion_crop=settings.motion_crop).run(
         fused.stamps_ns, fused.frames)
     truth_of = np.clip(np.searchsorted(stream.glove_stamps, fused.stamps_ns), 0, len(stream.glove_stamps) - 1)
     phase, label = stream.truth.phase[truth_of], stream.truth.label[truth_of]
