@@ -93,10 +93,15 @@ def main() -> int:
                         help="keep the base and enrolled models here (default: a temporary directory, removed at the "
                              "end)")
     args = parser.parse_args()
+    return in_work_dir(run, args, "bench_enroll_")
+
+
+def in_work_dir(run, args, prefix: str) -> int:
+    """``run(args, directory)`` in ``args.work`` (kept), or in a temporary directory removed at the end."""
     if args.work:
         Path(args.work).mkdir(parents=True, exist_ok=True)
         return run(args, Path(args.work))
-    with tempfile.TemporaryDirectory(prefix="bench_enroll_") as work:
+    with tempfile.TemporaryDirectory(prefix=prefix) as work:
         return run(args, Path(work))
 
 

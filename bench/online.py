@@ -42,7 +42,6 @@ import io  # noqa: E402
 import json  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from collections import Counter  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -52,7 +51,7 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-from enrollment import enrolment_picks, measure, unseen_users  # noqa: E402 (bench/enrollment.py)
+from enrollment import enrolment_picks, in_work_dir, measure, unseen_users  # noqa: E402 (bench/enrollment.py)
 
 from gesture_hri.atomic_io import write_text_atomic  # noqa: E402
 from gesture_hri.cli.enroll_cmd import session_user  # noqa: E402
@@ -160,11 +159,7 @@ def main() -> int:
     args = ap.parse_args()
     if args.quick:
         args.seeds, args.no_live = args.seeds[:1], True
-    if args.work:
-        Path(args.work).mkdir(parents=True, exist_ok=True)
-        return run(args, Path(args.work))
-    with tempfile.TemporaryDirectory(prefix="bench_online_") as work:
-        return run(args, Path(work))
+    return in_work_dir(run, args, "bench_online_")
 
 
 def run(args, work: Path) -> int:
