@@ -6,7 +6,8 @@
 # score >= tau_early for early_frames consecutive frames, at least min_early_frames into the
 # block; at a pause of the block's motion, DG_t if the block's final p as it would end there
 # >= tau_pause (pause_commit; if the block then runs on, its final may name a second gesture); the
-# non-gesture class NG is never accepted. At most one decision per segment otherwise; the
+# non-gesture class NG is never accepted, nor a block shorter than min_final_frames (a return;
+# not fitted). At most one decision per segment otherwise; the
 # static sample right after a classified dynamic block, accepted or rejected (perhaps only its
 # end pose), only after end_pose_dwell_s still - after a rejected block at once if the hand
 # changed shape by new_pose_change (raw glove units) as it came to rest (a new pose); after an

@@ -46,7 +46,7 @@ def test_early_commit_waits_for_min_frames_and_dynamic_motion():
 def test_final_decision_uses_tau_dynamic_and_abort_blocks_everything():
     rule = DecisionRule(DecisionParams(tau_dynamic=0.8, early_commit=False))
     assert rule.dynamic_scores(1, [1.0, 0.0], DG, 1, 30, False, True) is None  # early commits off
-    assert rule.dynamic_scores(1, [0.7, 0.3], DG, 2, 60, final=True) is None
+    assert rule.dynamic_scores(1, [0.7, 0.3], DG, 2, 90, final=True) is None  # < tau_dynamic
     d = rule.dynamic_scores(2, [0.1, 0.9], DG, 3, 70, final=True)
     assert d.label == "DG2" and not d.early and d.elapsed_frames == 70
     rule.abort(3)
@@ -416,7 +416,7 @@ def test_non_gesture_class_is_never_accepted_early_or_final():
     names = ["DG1", "DG2", "NG"]
     rule = DecisionRule(DecisionParams(tau_dynamic=0.5, tau_early=0.9, early_frames=2, min_early_frames=1))
     assert all(rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, n, n, False, True) is None for n in range(1, 30))
-    assert rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, 30, 30, final=True) is None
+    assert rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, 30, 90, final=True) is None
     assert rule.dynamic_settled(1) and rule.needs_dwell(1)
     assert rule.dynamic_scores(2, [0.6, 0.0, 0.4], names, 1, 80, final=True).label == "DG1"
 

@@ -315,7 +315,7 @@ def test_a_block_confident_at_a_pause_is_decided_there_and_its_later_final_adds_
     s, _ = stage(tau_pause=0.8)
     s.segment_event(DYNAMIC_START, 1)
     # a pause the block moves on from, classified below tau_pause: nothing; then one at 0.85: decided there
-    assert s.scores(DYNAMIC, 1, [0.7, 0.2, 0.1], DG, 400 * MS, 40, pause=True) == []
+    assert s.scores(DYNAMIC, 1, [0.7, 0.2, 0.1], DG, 400 * MS, 75, pause=True) == []
     d = s.scores(DYNAMIC, 1, [0.85, 0.1, 0.05], DG, 700 * MS, 70, pause=True)
     assert [(x.label, x.early, x.stamp_ns, x.elapsed_frames) for x in d] == [("DG1", False, 700 * MS, 70)]
     s.segment_event(DYNAMIC_END, 1)

@@ -69,7 +69,10 @@ def decision_params(path) -> DecisionParams:
     unknown = sorted(set(values) - set(DecisionParams.names()))
     if unknown:
         raise ValueError(f"{path}: unknown decision parameter(s) {unknown}; expected {list(DecisionParams.names())}")
-    return DecisionParams(**values)
+    try:
+        return DecisionParams(**values)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
 
 
 def offline_decisions(models_dir, seg, dec, fused):

@@ -10,7 +10,7 @@ reliable) stamped with the frame that triggered it. A thin adapter of
 offline pipeline runs): the settle wait for a block's outcome, the end-pose dwell
 after a classified dynamic block, the check of every incoming message (invalid
 ones are dropped, counted by cause and logged throttled by cause). Its
-thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames,
+thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames, min_final_frames,
 early_commit, pause_commit, tau_pause, end_pose_dwell_s, new_pose_change) can be changed at run time (`gesture-hri param
 set decision tau_static 0.9`); invalid values are refused with the reason.
 """

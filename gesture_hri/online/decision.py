@@ -23,7 +23,9 @@
   ``tau_dynamic``; a dynamic block is motion m = 1 by construction.
 - A block's full-gesture scores (at a pause or at its end) decide only if the block has
   ``min_final_frames`` frames: a shorter one is the hand's return after a gesture, or a
-  transition, and counts as rejected (the end-pose dwell applies after it).
+  transition, and counts as rejected (the end-pose dwell applies after it, as after any
+  rejected block). Not applied to the second gesture of a block decided at a pause (below:
+  ``MIN_SECOND_GESTURE_FRAMES`` after the pause), nor to early commits.
 - At most one decision per segment and kind (but the second gesture above); an aborted
   block gives none.
 - The non-gesture class (`NON_GESTURE`, "NG": transitions, return motions, small
@@ -88,6 +90,14 @@ class DecisionParams:
     min_final_frames: int = 70  # a block's full-gesture scores decide only with this many frames (shorter: a return)
 
     def __post_init__(self):
+        for f in fields(self):  # as the node's typed parameters: no 70.0 for a frame count, no 1 for a flag
+            value = getattr(self, f.name)
+            if f.type == "int" and (not isinstance(value, int) or isinstance(value, bool)):
+                raise ValueError(f"{f.name} must be an integer, got {value!r}")
+            if f.type == "bool" and not isinstance(value, bool):
+                raise ValueError(f"{f.name} must be true or false, got {value!r}")
+            if f.type == "float" and (not isinstance(value, (int, float)) or isinstance(value, bool)):
+                raise ValueError(f"{f.name} must be a number, got {value!r}")
         for name, (low, high, unit) in RANGES.items():
             value = getattr(self, name)
             if not low <= value <= high:

@@ -195,7 +195,8 @@ class DynamicBlockClassifier:
             self.counters["ahead_used"] += 1
         else:
             proba = self._final_scores(n)
-        scores = BlockScores(int(segment_id), self._frames[n - 1][0], proba, n, True)
+        # elapsed: the segmentation's length (the decision's min_final_frames), also where frames were missed here
+        scores = BlockScores(int(segment_id), self._frames[n - 1][0], proba, max(int(length), 1), True)
         self._close()
         return scores
 
