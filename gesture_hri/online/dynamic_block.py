@@ -35,6 +35,7 @@ from gesture_hri import channels
 from gesture_hri.fusion import fused_frame_problem
 from gesture_hri.online.motion_span import motion_span
 from gesture_hri.recognition.deployed import LEAD_CROP_MIN_FRAMES
+from gesture_hri.recognition.score_blend import geometric_blend
 from gesture_hri.stamp_gate import REJECTED, RESYNC, StampGate
 
 
@@ -55,7 +56,6 @@ MIN_EXCURSION_CM = 8.0  # cm the hand must move from a block's start before it i
 ONLINE_WEIGHT = 0.5  # weight of the online model in a block's final scores (chosen in docs/online.md)
 LEAD_CROPS = (0, 15, 30, 45)  # frames left out of a block's start, per crop the full-gesture model scores
 MOTION_CROP = False  # the full-gesture model scores the block's motion span (`motion_span`) instead of the block
-_PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm
 
 
 def lead_crops_of(value) -> tuple[int, ...]:
@@ -80,13 +80,7 @@ def shipped_block_settings() -> dict:
             "motion_crop": bool(values.get("full_motion_crop", MOTION_CROP))}
 
 
-def fuse_final(full_proba, online_proba, online_weight: float) -> np.ndarray:
-    """Weighted geometric mean of two probability vectors, renormalised (``online_weight`` of the second)."""
-    full = np.log(np.clip(np.asarray(full_proba, dtype=np.float64), _PROBA_FLOOR, 1.0))
-    online = np.log(np.clip(np.asarray(online_proba, dtype=np.float64), _PROBA_FLOOR, 1.0))
-    logp = (1.0 - online_weight) * full + online_weight * online
-    p = np.exp(logp - logp.max())
-    return p / p.sum()
+fuse_final = geometric_blend  # fuse_final(full_proba, online_proba, online_weight): a block's final scores
 
 
 class DynamicBlockClassifier:

@@ -25,12 +25,12 @@ from gesture_hri.recognition.heads import rbf_svm
 from gesture_hri.recognition.estimator import GestureModel
 from gesture_hri.recognition.local_frame import LocalFrame
 from gesture_hri.recognition.principal_vector import PrincipalVectorFeatures
+from gesture_hri.recognition.score_blend import geometric_blend
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
 from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
 FULL_METHODS = ("ann", "lda", "knn", "rf", "svm", "lr", "ann+lr")
 FULL_FEATURES = ("ci", "pv")
-_PROBA_FLOOR = 1e-6  # probabilities are clipped to this before their logarithm (the prior blend)
 
 
 def make_full_head(method: str, features: str, seed: int = 0):
@@ -116,11 +116,7 @@ class FullGestureClassifier(GestureModel):
         proba = self._pipeline_proba(self.pipeline_, samples)
         if self.prior_ is None:
             return proba
-        w = self.prior_weight  # weighted geometric mean with the prior's scores, renormalised
-        logp = (1.0 - w) * np.log(np.clip(proba, _PROBA_FLOOR, 1.0)) \
-            + w * np.log(np.clip(self._pipeline_proba(self.prior_, samples), _PROBA_FLOOR, 1.0))
-        p = np.exp(logp - logp.max(axis=1, keepdims=True))
-        return p / p.sum(axis=1, keepdims=True)
+        return geometric_blend(proba, self._pipeline_proba(self.prior_, samples), self.prior_weight)
 
     def __setstate__(self, state):
         # model files from before the augment and prior options
