@@ -63,6 +63,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from gesture_hri.data.uc2017 import NON_GESTURE
+from gesture_hri.field_types import check_field_types
 
 STATIC, DYNAMIC = 0, 1  # values of GestureScores.kind / GestureDecision.kind
 MIN_SECOND_GESTURE_FRAMES = 40  # frames (0.4 s at 100 Hz) a block decided at a pause must go on for before its final
@@ -90,14 +91,7 @@ class DecisionParams:
     min_final_frames: int = 70  # a block's full-gesture scores decide only with this many frames (shorter: a return)
 
     def __post_init__(self):
-        for f in fields(self):  # as the node's typed parameters: no 70.0 for a frame count, no 1 for a flag
-            value = getattr(self, f.name)
-            if f.type == "int" and (not isinstance(value, int) or isinstance(value, bool)):
-                raise ValueError(f"{f.name} must be an integer, got {value!r}")
-            if f.type == "bool" and not isinstance(value, bool):
-                raise ValueError(f"{f.name} must be true or false, got {value!r}")
-            if f.type == "float" and (not isinstance(value, (int, float)) or isinstance(value, bool)):
-                raise ValueError(f"{f.name} must be a number, got {value!r}")
+        check_field_types(self)  # as the node's typed parameters
         for name, (low, high, unit) in RANGES.items():
             value = getattr(self, name)
             if not low <= value <= high:

@@ -36,11 +36,12 @@ turning ``check_collisions`` off.
 """
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from gesture_hri.field_types import check_field_types
 from gesture_hri.robot.status import ServoCode
 
 SCALING_LAWS = ("braking", "linear", "smoothstep", "exponential")
@@ -70,11 +71,7 @@ class CollisionParameters:
     grasp_zone: float = 0.06
 
     def __post_init__(self):
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type is float and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                    or not math.isfinite(value)):
-                raise ValueError(f"collision parameter {f.name} must be a finite number, got {value!r}")
+        check_field_types(self, "collision parameter ")
         if self.collision_scaling_law not in SCALING_LAWS:
             raise ValueError(f"collision_scaling_law must be one of {SCALING_LAWS}, got {self.collision_scaling_law!r}")
         for kind in ("scene", "self"):

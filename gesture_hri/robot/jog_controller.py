@@ -36,11 +36,12 @@ with its parameter names where there is one):
 Everything is deterministic: the same states and commands give the same joint positions.
 """
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
+from gesture_hri.field_types import check_field_types
 from gesture_hri.robot.model import RobotModel
 from gesture_hri.robot.servo_interface import DEFAULT as SHARED
 from gesture_hri.robot.servo_interface import ServoInterface
@@ -73,11 +74,7 @@ class JogParameters:
 
     def __post_init__(self):
         self.interface()  # frame names and the speed limits (> 0, finite)
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type is float and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                    or not math.isfinite(value)):
-                raise ValueError(f"jog parameter {f.name} must be a finite number, got {value!r}")
+        check_field_types(self, "jog parameter ")
         lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
         if lo.shape != (3,) or hi.shape != (3,) or not np.all(lo < hi):
             raise ValueError(f"workspace_min {self.workspace_min} must be 3 values below workspace_max {self.workspace_max}")
