@@ -90,9 +90,10 @@ class FullGestureClassifier(GestureModel):
             if not isinstance(prior, FullGestureClassifier):
                 raise ValueError("prior_weight > 0 needs a fitted FullGestureClassifier as fit(..., prior=)")
             check_is_fitted(prior)
-            if not np.array_equal(prior.classes_, np.unique(np.asarray(y))):
+            labels = np.unique(np.asarray(y))
+            if not np.array_equal(prior.classes_, labels):
                 raise ValueError(f"the prior model's classes {list(prior.classes_)} differ from the training "
-                                 f"labels' {list(np.unique(np.asarray(y)))}")
+                                 f"labels' {list(labels)}")
         self.pipeline_ = make_pipeline(LocalFrame(), ChannelScaler(), self._extractor(), StandardScaler(),
                                        make_full_head(self.method, self.features, self.seed))
         samples, y = list(samples), np.asarray(y)
