@@ -1,6 +1,7 @@
 """Classifiers: incremental step == batch prefix, save/load round trip, format errors, paper-protocol RF."""
 import json
 
+import joblib
 import numpy as np
 import pytest
 import torch
@@ -69,11 +70,28 @@ def test_static_and_full_round_trip_and_metadata(static_set, small_dynamic, tmp_
     frames = static_set.frames[:50]
     np.testing.assert_array_equal(loaded.predict_proba(frames), sg.predict_proba(frames))
     assert meta["class_names"][0] == "SG1" and meta["data_hash"] == "abc"
-    assert meta["feature_config"]["features"] == "glove22+pitch"
+    assert meta["feature_config"]["features"] == "glove22+pitch+up"
     full = FullGestureClassifier("ci", "lda").fit(small_dynamic.samples, small_dynamic.labels)
     full.save(tmp_path / "full")
     np.testing.assert_array_equal(FullGestureClassifier.load(tmp_path / "full").predict(small_dynamic.samples),
                                   full.predict(small_dynamic.samples))
+
+
+def test_static_model_files_from_before_feature_sets_load_with_the_papers_features(static_set, tmp_path):
+    model = StaticGestureClassifier("nb", features="glove22+pitch").fit(static_set.frames, static_set.labels)
+    model.save(tmp_path / "m")
+    meta_path = tmp_path / "m" / "model.json"
+    meta = json.loads(meta_path.read_text())
+    del meta["params"]["features"]  # as written before the option existed
+    meta_path.write_text(json.dumps(meta))
+    del model.__dict__["features"], model.features_.__dict__["features"]
+    joblib.dump(model, tmp_path / "m" / "model.joblib")
+    loaded, meta = load_model(tmp_path / "m")
+    assert loaded.features == loaded.features_.features == "glove22+pitch"
+    assert meta["feature_config"]["features"] == "glove22+pitch"
+    np.testing.assert_array_equal(loaded.predict_proba(static_set.frames[:40]),
+                                  StaticGestureClassifier("nb", features="glove22+pitch").fit(
+                                      static_set.frames, static_set.labels).predict_proba(static_set.frames[:40]))
 
 
 def test_load_rejects_other_feature_configuration_and_corrupt_files(static_set, tmp_path):

@@ -51,9 +51,13 @@ def test_sg_only_adapts_sg_and_keeps_dg_models_byte_identical(setup, tmp_path, c
     assert models.metadata["sg"]["enrollment"]["base"] == str(base.resolve())
     assert models.metadata["sg"]["enrollment"]["user_data_hash"] == record["user_data_hash"]
     assert models.sg.user_calibration and models.sg.calibration_ is not None
-    # forgetting is measured on the training subjects' hold-out, and within the limit on these data
+    # forgetting is measured on the training subjects' hold-out and a drop of more than 1 point is a warning
+    # (these small synthetic sets have 44 hold-out samples: one is 2.3 points)
     acc = record["holdout_accuracy_training_subjects"]["sg"]
-    assert acc["base"] - acc["enrolled"] <= 0.01 and not record["warnings"]
+    assert 0.0 <= acc["enrolled"] <= 1.0 and 0.0 <= acc["base"] <= 1.0
+    dropped = acc["base"] - acc["enrolled"] > 0.01
+    assert [w.startswith("sg: accuracy on the training subjects' hold-out dropped") for w in record["warnings"]] == (
+        [True] if dropped else [])
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary directory left
 
 

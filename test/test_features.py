@@ -1,6 +1,7 @@
 """Feature pipeline: Psi local frame, PV (batch vs incremental), CI, static features, channel scaling."""
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from gesture_hri import channels as ch
 from gesture_hri.recognition.cubic_resample import CubicResample, cubic_resample
@@ -8,7 +9,8 @@ from gesture_hri.recognition.local_frame import LocalFrameTracker, to_local_fram
 from gesture_hri.recognition.principal_vector import (IncrementalPrincipalVector, principal_vector,
                                                       prefix_principal_vectors)
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
-from gesture_hri.recognition.static_features import StaticFeatures, select_static_features
+from gesture_hri.recognition.static_features import (FEATURE_NAMES, PAPER_FEATURES, UP_FEATURES, StaticFeatures,
+                                                     hand_up, select_static_features)
 
 
 def _world_sample(local_xyz, local_yaw, yaw0, p0, rng):
@@ -118,17 +120,39 @@ def test_ci_is_exact_for_cubic_trajectories():
                                                                       np.ones_like(knots)]), atol=1e-9)
 
 
-def test_static_features_use_training_statistics(static_set):
+@pytest.mark.parametrize("features, width", [(PAPER_FEATURES, 23), (UP_FEATURES, 26)])
+def test_static_features_use_training_statistics(static_set, features, width):
     train = static_set.subjects != static_set.subjects.max()
-    feats = StaticFeatures().fit(static_set.frames[train])
+    feats = StaticFeatures(features).fit(static_set.frames[train])
     z_train = feats.transform(static_set.frames[train])
-    assert z_train.shape == (train.sum(), 23)
+    assert z_train.shape == (train.sum(), width) and len(FEATURE_NAMES[features]) == width
     np.testing.assert_allclose(z_train.mean(axis=0), 0, atol=1e-9)
     np.testing.assert_allclose(z_train.std(axis=0), 1, atol=1e-9)
-    raw_test = select_static_features(static_set.frames[~train])
+    raw_test = select_static_features(static_set.frames[~train], features)
     np.testing.assert_array_equal(raw_test[:, :22], static_set.frames[~train][:, 6:])
     np.testing.assert_array_equal(raw_test[:, 22], static_set.frames[~train][:, ch.PITCH])
     np.testing.assert_allclose(feats.transform(static_set.frames[~train]), (raw_test - feats.mean_) / feats.scale_)
+
+
+def test_hand_up_is_the_vertical_in_the_tracker_frame():
+    rng = np.random.default_rng(3)
+    frames = np.zeros((50, ch.N_CHANNELS))
+    frames[:, ch.YAW] = rng.uniform(-180, 180, 50)
+    frames[:, ch.PITCH] = rng.uniform(-90, 90, 50)
+    frames[:, ch.ROLL] = rng.uniform(-180, 180, 50)
+    rotation = Rotation.from_euler("ZYX", frames[:, [ch.YAW, ch.PITCH, ch.ROLL]], degrees=True)
+    np.testing.assert_allclose(hand_up(frames), rotation.inv().apply([0.0, 0.0, 1.0]), atol=1e-12)
+    turned = frames.copy()
+    turned[:, ch.YAW] += 90.0  # the heading does not change it
+    np.testing.assert_allclose(hand_up(turned), hand_up(frames), atol=1e-12)
+    wrapped = frames.copy()
+    wrapped[:, ch.ROLL] -= 360.0  # nor roll's wrap
+    np.testing.assert_allclose(hand_up(wrapped), hand_up(frames), atol=1e-12)
+
+
+def test_unknown_static_feature_set_is_refused():
+    with pytest.raises(ValueError, match="unknown static feature set"):
+        StaticFeatures("glove").fit(np.zeros((3, ch.N_CHANNELS)))
 
 
 def test_channel_scaler_constant_channel_keeps_unit_scale():

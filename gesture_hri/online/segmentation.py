@@ -14,7 +14,8 @@ blocks:
   slow start and end of a movement (minimum-jerk-like) stay below any useful
   threshold, yet belong to it;
 - the static sample is the first still frame after a block and its margin (the
-  paper's X^S = S_i+k), or the mean of the first ``static_sample_frames`` of them;
+  paper's X^S = S_i+k), or the mean of the first ``static_sample_frames`` of them
+  (yaw and roll averaged as angles);
   its ``pose_change`` is the largest glove-sensor change (raw units) from the frame
   ``pose_change_frames`` before it: a hand that changed shape as it came to rest
   holds a new pose, not the one its movement was made in (the decision's end-pose
@@ -37,6 +38,9 @@ import numpy as np
 
 from gesture_hri import channels
 from gesture_hri.online.motion import MotionDetector, MotionMeasure, MotionThresholds, raw_measures
+from gesture_hri.stream.conversions import circular_mean_degrees
+
+_ANGLES = [channels.YAW, channels.ROLL]  # wrapped at +-180 degrees: averaged as directions
 
 STATIC, DYNAMIC = 0, 1  # values of MotionState.state
 DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE, DYNAMIC_ABORT = 0, 1, 2, 3  # values of SegmentEvent.event
@@ -202,6 +206,8 @@ class Segmenter:
         first = -self.params.min_static_frames + self.params.margin_frames
         still = [f for _, f in list(self._recent)[first:][: self.params.static_sample_frames]]
         sample = np.mean(still, axis=0)
+        if len(still) > 1:
+            sample[_ANGLES] = circular_mean_degrees(np.asarray(still)[:, _ANGLES])
         # the frame pose_change_frames before the sample's first (the oldest kept, after a reset)
         before = self._recent[max(len(self._recent) + first - self.params.pose_change_frames, 0)][1][channels.GLOVE]
         self.counters["static_samples"] += 1

@@ -246,17 +246,18 @@ def _rows(X, idx):
 USER_ID = -1  # subject id of the user's samples among the training subjects'
 
 
-def _adapt(role: str, base_model, meta: dict, train, user_X, user_y, params: EnrollmentParams):
+def _adapt(role: str, base_model, train, user_X, user_y, params: EnrollmentParams):
     """The role's model adapted to the user's samples (a new estimator); ``train`` = (X, y, subjects)."""
     train_X, train_y, train_subjects = train
+    base_params = base_model.get_params(deep=False)  # a file's older defaults already applied (`legacy_params`)
     copies = params.sg_copies if role == "sg" else params.dg_copies
     y = np.concatenate([train_y, np.repeat(user_y, copies)])
     if role == "sg":
         X = np.concatenate([train_X, np.repeat(user_X, copies, axis=0)])
         subjects = np.concatenate([train_subjects, np.full(len(user_y) * copies, USER_ID)])
         if not params.sg_calibration:
-            return type(base_model)(**meta["params"]).fit(X, y)
-        model = type(base_model)(**{**meta["params"], "user_calibration": True}).fit(X, y, subjects)
+            return type(base_model)(**base_params).fit(X, y)
+        model = type(base_model)(**{**base_params, "user_calibration": True}).fit(X, y, subjects)
         return model.calibrate(user_X)
     X = list(train_X) + [s for s in user_X for _ in range(copies)]
     if role == "dg_online" and hasattr(base_model, "fine_tune"):
@@ -264,9 +265,9 @@ def _adapt(role: str, base_model, meta: dict, train, user_X, user_y, params: Enr
     if role == "dg_full" and isinstance(base_model, FullGestureClassifier):
         # the refit blended with the population model it started from: less forgetting (docs/recognition.md)
         weight = params.dg_full_prior_weight
-        return type(base_model)(**{**meta["params"], "prior_weight": weight}).fit(
+        return type(base_model)(**{**base_params, "prior_weight": weight}).fit(
             X, y, prior=base_model if weight > 0 else None)
-    return type(base_model)(**meta["params"]).fit(X, y)
+    return type(base_model)(**base_params).fit(X, y)
 
 
 def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np.ndarray | None, dict]:
@@ -387,7 +388,7 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
             if role != "sg":  # the DG models keep the segmented blocks (and their NG class) they were trained on;
                 # the SG model's per-subject calibration needs one subject per sample: its clean samples only
                 train = (*role_training_data(role, train[0], train[1], data.class_names, base.segmented)[:2], None)
-            model = _adapt(role, base_model, meta, train, user_X, labels_for(meta["class_names"], user_data), params)
+            model = _adapt(role, base_model, train, user_X, labels_for(meta["class_names"], user_data), params)
             per_role[role] = round(time.perf_counter() - t1, 3)
             compute_s += per_role[role]
             compute_cpu_s += time.process_time() - c1

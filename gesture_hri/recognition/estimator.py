@@ -20,6 +20,8 @@ class GestureModel(ClassifierMixin, BaseEstimator):
 
     input_kind = "static"
     online = False
+    # constructor parameters added after model files were first written: a file without one was built with this value
+    legacy_params: dict = {}
 
     def _feature_params(self) -> dict:
         raise NotImplementedError

@@ -17,6 +17,7 @@ from gesture_hri.recognition.online_pv import PVOnlineClassifier
 from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.protocol import paper_split
+from gesture_hri.recognition.static_features import PAPER_FEATURES
 from gesture_hri.recognition.static_models import STATIC_METHOD_LABELS, StaticGestureClassifier
 from gesture_hri.recognition.training import DG_AUGMENT, dynamic_training_set, make_deployable
 
@@ -29,8 +30,11 @@ SLOW_ONLINE = ("knn", "svm")
 def static_lineup(seed=0, quick=False, skip_slow=False) -> dict:
     """{label: factory} of the SG models, always with the deployed one (quick: RF, SVM, ANN; skip_slow: no GP)."""
     methods = ("rf", "svm", "ann") if quick else ("ann", "qda", "svm", "gp", "knn", "nb", "rf", "hgb", "ensemble")
-    lineup = {STATIC_METHOD_LABELS[m]: partial(StaticGestureClassifier, m, seed) for m in methods
-              if not (skip_slow and m in SLOW_STATIC)}
+    # the paper's methods on the paper's features; the deployed model also without the up direction (before / after)
+    lineup = {STATIC_METHOD_LABELS[m]: partial(StaticGestureClassifier, m, seed, features=PAPER_FEATURES)
+              for m in methods if not (skip_slow and m in SLOW_STATIC)}
+    lineup[f"{STATIC_METHOD_LABELS['et']}, glove + pitch"] = partial(StaticGestureClassifier, "et", seed,
+                                                                      features=PAPER_FEATURES)
     lineup[f"{STATIC_METHOD_LABELS['et']} (deployed)"] = partial(make_deployable, "sg", seed)
     return lineup
 

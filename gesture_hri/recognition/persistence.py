@@ -110,7 +110,7 @@ def load_model(directory, expected_feature_config=None):
     path = directory / METADATA_FILE
     cls = _model_class(meta, path)
     try:
-        current = _jsonable(cls(**meta["params"]).feature_config())
+        current = _jsonable(cls(**{**getattr(cls, "legacy_params", {}), **meta["params"]}).feature_config())
     except TypeError as exc:
         raise ModelFormatError(f"{path}: parameters do not fit {cls.__name__} ({exc})") from None
     if meta["feature_config"] != current:

@@ -1,4 +1,4 @@
-"""Static-gesture classifiers: glove + pitch features -> one of several heads.
+"""Static-gesture classifiers: glove + orientation features (`static_features`) -> one of several heads.
 
 Tree-ensemble heads (rf, et) are evaluated with `CompiledForest` at inference (same
 probabilities as scikit-learn, ~100x faster for one frame). ``augment`` adds that
@@ -21,7 +21,8 @@ from gesture_hri.recognition.augmentation import expand_static
 from gesture_hri.recognition.compiled_forest import CompiledForest
 from gesture_hri.recognition.estimator import GestureModel
 from gesture_hri.recognition.heads import rbf_svm
-from gesture_hri.recognition.static_features import StaticFeatures, UserGloveCalibration
+from gesture_hri.recognition.static_features import (DEFAULT_FEATURES, PAPER_FEATURES, StaticFeatures,
+                                                     UserGloveCalibration)
 
 STATIC_METHODS = ("ann", "qda", "svm", "gp", "knn", "nb", "rf", "et", "hgb", "ensemble")
 STATIC_METHOD_LABELS = {
@@ -65,18 +66,22 @@ def make_static_head(method: str, seed: int = 0):
 
 
 class StaticGestureClassifier(GestureModel):
-    """SG classifier: (N, 28) frames -> standardised glove + pitch -> ``method`` head."""
+    """SG classifier: (N, 28) frames -> standardised ``features`` (`static_features.FEATURE_SETS`) -> ``method``
+    head."""
 
     input_kind = "static"
+    legacy_params = {"augment": 0, "user_calibration": False, "features": PAPER_FEATURES}
 
-    def __init__(self, method: str = "rf", seed: int = 0, augment: int = 0, user_calibration: bool = False):
+    def __init__(self, method: str = "rf", seed: int = 0, augment: int = 0, user_calibration: bool = False,
+                 features: str = DEFAULT_FEATURES):
         self.method = method
         self.seed = seed
         self.augment = augment
         self.user_calibration = user_calibration
+        self.features = features
 
     def _feature_params(self):
-        params = {"features": "glove22+pitch", "scaling": "standardise"}
+        params = {"features": self.features, "scaling": "standardise"}
         if self.user_calibration:
             params["user_calibration"] = "glove standardised per user (unlabelled frames)"
         return params
@@ -90,7 +95,7 @@ class StaticGestureClassifier(GestureModel):
             frames = UserGloveCalibration.per_subject(frames, np.asarray(subjects))
         if self.augment:
             frames, y = expand_static(frames, y, self.augment, seed=self.seed)
-        self.features_ = StaticFeatures().fit(frames)
+        self.features_ = StaticFeatures(self.features).fit(frames)
         self.head_ = make_static_head(self.method, self.seed).fit(self.features_.transform(frames), y)
         self.classes_ = np.asarray(self.head_.classes_)
         is_forest = isinstance(self.head_, (RandomForestClassifier, ExtraTreesClassifier))
@@ -123,6 +128,6 @@ class StaticGestureClassifier(GestureModel):
         return state
 
     def __setstate__(self, state):
-        self.__dict__.update({"augment": 0, "user_calibration": False, **state})  # files from before these options
+        self.__dict__.update({**self.legacy_params, **state})
         if state.get("compiled_") is True:
             self.compiled_ = CompiledForest(self.head_)

@@ -32,6 +32,12 @@ def unwrap_degrees(angle, axis: int = 0):
     return np.unwrap(np.asarray(angle, dtype=float), period=360.0, axis=axis)
 
 
+def circular_mean_degrees(angle, axis: int = 0):
+    """Mean of angles (degrees) as directions, wrapped to [-180, 180): the mean of 179 and -179 is -180, not 0."""
+    a = np.radians(np.asarray(angle, dtype=float))
+    return wrap_degrees(np.degrees(np.arctan2(np.sin(a).mean(axis=axis), np.cos(a).mean(axis=axis))))
+
+
 def euler_to_quaternion(yaw, pitch, roll) -> np.ndarray:
     """Quaternion(s) (x, y, z, w) of intrinsic Z-Y-X Euler angles in degrees; broadcasts."""
     angles = np.stack(np.broadcast_arrays(yaw, pitch, roll), axis=-1).astype(float)
