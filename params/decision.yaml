@@ -52,6 +52,8 @@
 # performers 121-123 (--dg-offset 8) F1 0.933 / 0.945 / 0.949 -> 0.934 / 0.945 / 0.948, DG 246 /
 # 245 / 250 -> 243 / 240 / 246, transitions 5 / 8 / 6 -> 3 / 6 / 5 of 488: the same F1, fewer
 # transitions taken, a few DGs fewer.
+# Re-runs (2026-12-24): with min_final_frames 70 (17:03 UTC; event F1 0.877 on its streams) and with
+# the SG model on glove + pitch + the hand's up direction (18:25 UTC; F1 0.891): the same thresholds.
 decision:
   ros__parameters:
     tau_static: 0.25

@@ -31,7 +31,7 @@ def hand_up(frames) -> np.ndarray:
     return np.column_stack([-np.sin(pitch), np.cos(pitch) * np.sin(roll), np.cos(pitch) * np.cos(roll)])
 
 
-def select_static_features(frames, features: str = PAPER_FEATURES) -> np.ndarray:
+def select_static_features(frames, features: str = DEFAULT_FEATURES) -> np.ndarray:
     """(N, 28) frames -> (N, k) raw features of the set ``features``: glove g1..g22, pitch (then the up vector)."""
     frames = np.asarray(frames, dtype=np.float64)
     if frames.ndim == 1:
