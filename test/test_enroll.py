@@ -6,6 +6,7 @@ import shutil
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # noqa: E402 (before torch loads: see enroll_cmd)
 
+import joblib  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from enroll_fixtures import (EXCLUDED_STATIC, TRAIN_STATIC, make_base, make_data_dir, user_sets,  # noqa: E402
@@ -51,14 +52,35 @@ def test_sg_only_adapts_sg_and_keeps_dg_models_byte_identical(setup, tmp_path, c
     assert models.metadata["sg"]["enrollment"]["base"] == str(base.resolve())
     assert models.metadata["sg"]["enrollment"]["user_data_hash"] == record["user_data_hash"]
     assert models.sg.user_calibration and models.sg.calibration_ is not None
-    # forgetting is measured on the training subjects' hold-out and a drop of more than 1 point is a warning
-    # (these small synthetic sets have 44 hold-out samples: one is 2.3 points)
+    # forgetting is measured on the training subjects' hold-out, a drop of more than 1 point is a warning, and it
+    # stays small (these small synthetic sets have 44 hold-out samples: one is 2.3 points)
     acc = record["holdout_accuracy_training_subjects"]["sg"]
-    assert 0.0 <= acc["enrolled"] <= 1.0 and 0.0 <= acc["base"] <= 1.0
+    assert acc["base"] - acc["enrolled"] <= 0.05
     dropped = acc["base"] - acc["enrolled"] > 0.01
     assert [w.startswith("sg: accuracy on the training subjects' hold-out dropped") for w in record["warnings"]] == (
         [True] if dropped else [])
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary directory left
+
+
+def test_a_base_sg_model_from_before_feature_sets_keeps_the_papers_features(setup, tmp_path):
+    _, base, static, _ = setup
+    old = tmp_path / "old_base"
+    shutil.copytree(base, old)
+    meta_path = old / "sg" / "model.json"
+    meta = json.loads(meta_path.read_text())
+    del meta["params"]["features"]  # as written before the option existed: built on glove + pitch
+    meta["feature_config"]["features"] = "glove22+pitch"
+    meta_path.write_text(json.dumps(meta))
+    model = joblib.load(old / "sg" / "model.joblib")
+    refit = type(model)(**{**model.get_params(), "features": "glove22+pitch"}).fit(static.frames, static.labels)
+    del refit.__dict__["features"], refit.features_.__dict__["features"]
+    joblib.dump(refit, old / "sg" / "model.joblib")
+    out = tmp_path / "enrolled"
+    assert main(["enroll", "--models", str(old), "--data", str(write_user_files(tmp_path / "user", static, None)
+                                                                 / STATIC_EULER_FILE), "--out", str(out)]) == 0
+    enrolled = load_deployed(out)
+    assert enrolled.sg.features == "glove22+pitch" and enrolled.metadata["sg"]["feature_config"]["features"] == \
+        "glove22+pitch"
 
 
 def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):

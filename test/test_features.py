@@ -131,6 +131,7 @@ def test_static_features_use_training_statistics(static_set, features, width):
     raw_test = select_static_features(static_set.frames[~train], features)
     np.testing.assert_array_equal(raw_test[:, :22], static_set.frames[~train][:, 6:])
     np.testing.assert_array_equal(raw_test[:, 22], static_set.frames[~train][:, ch.PITCH])
+    np.testing.assert_array_equal(raw_test[:, 23:], hand_up(static_set.frames[~train])[:, :width - 23])
     np.testing.assert_allclose(feats.transform(static_set.frames[~train]), (raw_test - feats.mean_) / feats.scale_)
 
 

@@ -101,7 +101,7 @@ def test_static_sample_pose_change_is_the_glove_change_before_it():
         (end,) = [e for e in events if e.event == DYNAMIC_END]
         (sample,) = [e for e in events if e.event == STATIC_SAMPLE]
         first = int(end.start_stamp_ns // MS) + end.length  # the sample's first frame: the first after the block
-        np.testing.assert_allclose(sample.frame, shaped[first:first + averaged].mean(axis=0), atol=1e-6)  # yaw, roll: as angles
+        np.testing.assert_allclose(sample.frame, shaped[first:first + averaged].mean(axis=0), atol=1e-6)  # angles: as such
         before = shaped[first - params.pose_change_frames, 6:]
         assert sample.pose_change == pytest.approx(np.max(np.abs(sample.frame[6:] - before)), rel=1e-6)
         assert (sample.pose_change > change - 5.0) if change else sample.pose_change < 5.0  # 1-unit noise
@@ -119,6 +119,10 @@ def test_an_averaged_static_sample_averages_yaw_and_roll_as_angles():
     (sample,) = [e for e in events if e.event == STATIC_SAMPLE]
     assert abs(sample.frame[ch.ROLL]) == pytest.approx(180.0)  # not 0, the arithmetic mean of +-179.5
     assert sample.frame[ch.YAW] == pytest.approx(11.0)
+    turned[:, ch.YAW] += 360.0  # an unwrapped yaw (live fusion's) stays unwrapped
+    _, events = run_online(stamps, turned, params)
+    (sample,) = [e for e in events if e.event == STATIC_SAMPLE]
+    assert sample.frame[ch.YAW] == pytest.approx(371.0)
 
 
 def test_a_pause_at_the_first_still_frame_gives_the_blocks_length_before_its_end():

@@ -4,7 +4,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from gesture_hri.stream.conversions import (
-    euler_to_quaternion, ns_to_stamp, pose_to_tracker, quaternion_to_euler, stamp_to_ns, tracker_to_pose,
+    circular_mean_degrees, euler_to_quaternion, ns_to_stamp, pose_to_tracker, quaternion_to_euler, stamp_to_ns, tracker_to_pose,
     unwrap_degrees, wrap_degrees,
 )
 
@@ -61,6 +61,15 @@ def test_rejects_bad_input():
         tracker_to_pose(np.zeros(5))
     with pytest.raises(ValueError, match="non-zero"):
         quaternion_to_euler([0.0, 0.0, 0.0, 0.0])
+
+
+def test_circular_mean_of_angles_is_wrapped_and_per_axis():
+    assert circular_mean_degrees([179.0, -179.0]) == pytest.approx(-180.0)
+    assert circular_mean_degrees([350.0, 10.0]) == pytest.approx(0.0, abs=1e-12)
+    assert circular_mean_degrees([370.0, 372.0]) == pytest.approx(11.0)  # wrapped to [-180, 180)
+    np.testing.assert_allclose(circular_mean_degrees(np.array([[10.0, 170.0], [20.0, -170.0]])), [15.0, -180.0])
+    np.testing.assert_allclose(circular_mean_degrees(np.array([[10.0, 20.0], [170.0, -170.0]]), axis=1),
+                               [15.0, -180.0])
 
 
 def test_stamps():

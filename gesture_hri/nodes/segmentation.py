@@ -38,7 +38,8 @@ DESCRIPTIONS = {
     "min_dynamic_frames": "consecutive moving frames that open a dynamic block",
     "min_static_frames": "consecutive still frames that close it",
     "margin_frames": "still frames added to each side of a block",
-    "static_sample_frames": "frames averaged into the static sample (1 = the paper's first static frame)",
+    "static_sample_frames": "frames averaged into the static sample (1 = the paper's first static frame; yaw and "
+                            "roll averaged as angles)",
     "max_invalid_frames": "consecutive frames without tracker data skipped before an open block is aborted",
     "pose_change_frames": "frames before the static sample whose glove it is compared with (its pose_change: a "
                           "new hand shape needs no end-pose dwell in the decision)",
