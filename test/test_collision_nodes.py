@@ -49,8 +49,10 @@ def halted_with(robot, code, t_ns, text=""):
 
 def back_up(robot, linear, height=None):
     """Jog away (the way out is always allowed) until the arm has moved, then wait until it is still."""
-    start = robot.position()
-    assert robot.stream(linear, [0, 0, 0], BASE, 10.0, until=lambda: np.linalg.norm(robot.position() - start) > 0.05)
+    start, t0 = robot.position(), time.time_ns()
+    moved = robot.stream(linear, [0, 0, 0], BASE, 10.0, until=lambda: np.linalg.norm(robot.position() - start) > 0.05)
+    assert moved, (f"the arm did not move 5 cm along {linear} in 10 s: from {start} to {robot.position()}; servo "
+                   f"statuses since: {[ServoCode(c).name if c in set(ServoCode) else c for c in sorted(set(robot.codes_since(t0)))]}")
     assert robot.wait_halted(time.time_ns())
 
 
@@ -111,7 +113,7 @@ def test_a_contact_stop_needs_the_stop_gesture_to_move_again(graph):
     t2 = time.time_ns()
     start = robot.position()
     assert robot.stream([0.1, 0, 0], [0, 0, 0], BASE, 10.0, until=lambda: robot.position()[0] - start[0] > 0.02)
-    assert probe.wait_for(lambda: robot.states[-1][1].robot_halt == "", 5.0)
+    assert probe.wait_for(lambda: robot.states[-1][1].robot_halt == "", 5.0), robot.states[-1][1].robot_halt
     back_up(robot, [-0.1, 0, 0])
     rc, out = param_cli(nodes, "set", "iiwa_sim", "scene_collision_stop_distance", "0.06")
     assert rc == 1 and "refused" in out and "scene_collision_stop_distance (0.06) < " in out, out
