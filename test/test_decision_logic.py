@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate
-from gesture_hri.online.dynamic_block import DynamicBlockClassifier, fuse_final
+from gesture_hri.online.dynamic_block import DynamicBlockClassifier
 from gesture_hri.online.scoring import ScoredDecision, score_stream
+from gesture_hri.recognition.score_blend import geometric_blend
 from gesture_hri.stream.compose import DYNAMIC as PH_DYNAMIC, IDLE, STATIC as PH_STATIC, TRANSITION, GestureEvent
 
 SG = ["SG1", "SG2", "SG3"]
@@ -172,13 +173,13 @@ def test_a_block_classified_at_its_pause_ends_with_the_same_scores_without_class
     assert small.models.full == [] and small.end(1, 8) is None
 
 
-def test_fuse_final_is_a_normalised_weighted_geometric_mean():
+def test_final_scores_are_a_normalised_weighted_geometric_mean():
     full, online = np.array([0.7, 0.2, 0.1]), np.array([0.1, 0.0, 0.9])  # a zero is floored, not -inf
-    fused = fuse_final(full, online, 0.25)
+    fused = geometric_blend(full, online, 0.25)
     expected = full ** 0.75 * np.array([0.1, 1e-6, 0.9]) ** 0.25
     np.testing.assert_allclose(fused, expected / expected.sum())
-    np.testing.assert_allclose(fuse_final(full, online, 0.0), full)
-    np.testing.assert_allclose(fuse_final(full, online, 1.0), [0.1, 1e-6, 0.9], rtol=1e-5)
+    np.testing.assert_allclose(geometric_blend(full, online, 0.0), full)
+    np.testing.assert_allclose(geometric_blend(full, online, 1.0), [0.1, 1e-6, 0.9], rtol=1e-5)
 
 
 def test_short_range_blocks_are_not_scored():

@@ -80,9 +80,6 @@ def shipped_block_settings() -> dict:
             "motion_crop": bool(values.get("full_motion_crop", MOTION_CROP))}
 
 
-fuse_final = geometric_blend  # fuse_final(full_proba, online_proba, online_weight): a block's final scores
-
-
 class DynamicBlockClassifier:
     """Drives ``models`` (a `DeployedModels`) over the frames of dynamic blocks.
 
@@ -201,7 +198,7 @@ class DynamicBlockClassifier:
             block = block[motion_span(block, min_frames=LEAD_CROP_MIN_FRAMES)]
         proba = self.models.classify_full(block, self.lead_crops)
         if self.online_weight > 0.0:
-            proba = fuse_final(proba, self._online[n - 1], self.online_weight)
+            proba = geometric_blend(proba, self._online[n - 1], self.online_weight)
         return proba
 
     def abort(self, segment_id: int) -> None:

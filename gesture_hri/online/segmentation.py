@@ -38,7 +38,7 @@ import numpy as np
 
 from gesture_hri import channels
 from gesture_hri.online.motion import MotionDetector, MotionMeasure, MotionThresholds, raw_measures
-from gesture_hri.stream.conversions import circular_mean_degrees, wrap_degrees
+from gesture_hri.stream.conversions import circular_mean_degrees
 
 _ANGLES = [channels.YAW, channels.ROLL]  # angles a stream may wrap at +-180 degrees: averaged as directions
 
@@ -208,7 +208,7 @@ class Segmenter:
         sample = np.mean(still, axis=0)
         if len(still) > 1:  # around the first frame's angle: unwrapped (live yaw) or wrapped, as the stream has it
             ref = still[0][_ANGLES]
-            sample[_ANGLES] = ref + circular_mean_degrees(wrap_degrees(np.asarray(still)[:, _ANGLES] - ref))
+            sample[_ANGLES] = ref + circular_mean_degrees(np.asarray(still)[:, _ANGLES] - ref)
         # the frame pose_change_frames before the sample's first (the oldest kept, after a reset)
         before = self._recent[max(len(self._recent) + first - self.params.pose_change_frames, 0)][1][channels.GLOVE]
         self.counters["static_samples"] += 1

@@ -21,7 +21,11 @@ class GestureModel(ClassifierMixin, BaseEstimator):
     input_kind = "static"
     online = False
     # constructor parameters added after model files were first written: a file without one was built with this value
+    # (its metadata's params in `persistence.load_model`, its pickle here)
     legacy_params: dict = {}
+
+    def __setstate__(self, state):
+        self.__dict__.update({**self.legacy_params, **state})
 
     def _feature_params(self) -> dict:
         raise NotImplementedError

@@ -58,6 +58,7 @@ class FullGestureClassifier(GestureModel):
     """DG classifier on complete gestures (CI-FULL or PV-FULL)."""
 
     input_kind = "dynamic"
+    legacy_params = {"augment": 0, "prior_weight": 0.0}
 
     def __init__(self, features: str = "ci", method: str = "ann", n_knots: int = 20, seed: int = 0,
                  augment: int = 0, prior_weight: float = 0.0):
@@ -120,5 +121,4 @@ class FullGestureClassifier(GestureModel):
         return geometric_blend(proba, self._pipeline_proba(self.prior_, samples), self.prior_weight)
 
     def __setstate__(self, state):
-        # model files from before the augment and prior options
-        self.__dict__.update({"augment": 0, "prior_weight": 0.0, "prior_": None, **state})
+        super().__setstate__({"prior_": None, **state})  # fitted before the prior option: no prior

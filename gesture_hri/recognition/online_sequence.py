@@ -24,6 +24,8 @@ class SequenceNetClassifier(OnlineGestureModel):
     rate (peak ``lr``) instead of a constant one; gradients are clipped to norm ``clip``.
     """
 
+    legacy_params = {"augment": 0, "schedule": "constant", "clip": 0.0}
+
     def __init__(self, arch: str = "lstm", dense: int = 512, hidden: int = 256, noise_std: float = 0.4,
                  dropout: float = 0.5, epochs: int = 30, lr: float = 2e-3, batch_size: int = 32,
                  late_from: float = 0.5, late_weight: float = 2.0, augment: int = 0, schedule: str = "constant",
@@ -146,7 +148,7 @@ class SequenceNetClassifier(OnlineGestureModel):
 
     def __setstate__(self, state):
         net = state.get("net_")
-        self.__dict__.update({"augment": 0, "schedule": "constant", "clip": 0.0, **state})  # older model files
+        super().__setstate__(state)
         if isinstance(net, bytes):
             self.net_ = load_module_bytes(self._build(len(self.channels_.mean_), len(self.classes_)), net)
             self.stepper_ = make_stepper(self.net_)

@@ -128,6 +128,6 @@ class StaticGestureClassifier(GestureModel):
         return state
 
     def __setstate__(self, state):
-        self.__dict__.update({**self.legacy_params, **state})
+        super().__setstate__(state)
         if state.get("compiled_") is True:
             self.compiled_ = CompiledForest(self.head_)
