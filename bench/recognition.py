@@ -20,8 +20,8 @@ from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.uc2017 import load_static
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.recognition.evaluation import COMPLETIONS
-from gesture_hri.recognition.experiments import run_protocol
-from gesture_hri.recognition.training import DG_AUGMENT, train_deployable
+from gesture_hri.recognition.experiments import DEPLOYED_LABELS, run_protocol
+from gesture_hri.recognition.training import train_deployable
 
 PAPER_SG = {"ANN": (94.6, 87.9), "QDA": (94.9, 66.7), "RBF SVM": (95.2, 83.3), "Gaussian Process": (94.9, 69.7),
             "KNN": (93.9, 53.0), "Naive Bayes": (91.2, 69.7), "Random Forest": (95.6, 92.4)}
@@ -46,8 +46,7 @@ TARGETS = {
     "step_ms": ("one online DG step, ms (1 core)", 0.16, "max"),
     "sg_ms": ("one SG classification, ms (1 core)", 1.0, "max"),
 }
-DEPLOYED_ROWS = {"sg": "Extra Trees (deployed)", "dg_full": f"CI-FULL ANN+LR aug{DG_AUGMENT} (deployed)",
-                 "dg_online": "RAW-LSTM aug (deployed)"}
+DEPLOYED_ROWS = DEPLOYED_LABELS  # the rows the targets are read from
 
 
 def _fmt(v):

@@ -54,10 +54,18 @@
 # transitions taken, a few DGs fewer.
 # Re-runs (2026-12-24): with min_final_frames 70 (17:03 UTC; event F1 0.877 on its streams) and with
 # the SG model on glove + pitch + the hand's up direction (18:25 UTC; F1 0.891): the same thresholds.
+# tau_dynamic 0.5 -> 0.3 (2026-12-24 21:10 UTC, dg_full extra trees with sharpened votes and
+# final_online_weight 0.25, docs/recognition.md "Extra trees for dg_full"): the same full re-run
+# (--online-weight 0.25) picks 0.3, event F1 0.901 on its streams (0.879 with the extra trees at 0.5
+# final weight, unsharpened; 0.891 with the ANN + LR before); the other thresholds unchanged. On
+# bench/online.py's enrolment section (none / 1 / 2 per class): performers 121-123 (the set options
+# are chosen on) tau 0.5 -> 0.3: DG 250 / 248 / 249 -> 253 / 250 / 254 of 270, F1 0.950 / 0.953 /
+# 0.959 -> 0.951 / 0.953 / 0.961, transitions 0 -> 1 / 0 / 0 of 488; 113-115: DG 245 / 246 / 247 ->
+# 247 / 248 / 251, F1 0.942 / 0.949 / 0.958 -> 0.941 / 0.948 / 0.959, transitions 0 / 2 / 2 -> 2 / 2 / 2.
 decision:
   ros__parameters:
     tau_static: 0.25
-    tau_dynamic: 0.5
+    tau_dynamic: 0.3
     tau_pause: 0.9
     tau_early: 0.995
     early_frames: 40

@@ -4,7 +4,7 @@ dg_classifier:
     models_dir: models            # written by `gesture-hri train --out models`
     buffer_frames: 64             # recent frames kept to step a block from its first frame (> detection lag)
     min_excursion_cm: 8.0         # a block is scored only once the hand moved this far from its start
-    final_online_weight: 0.5      # weight of the online model in a block's final scores (0: full-gesture model alone)
+    final_online_weight: 0.25     # weight of the online model in a block's final scores (0: full-gesture model alone)
     full_lead_crops: [0, 15, 30, 45]  # frames left out of a block's start, one crop each: full-gesture scores = mean over crops
     full_motion_crop: false       # true: the full-gesture model scores the block's fast movement only (docs/online.md,
     #                               "Motion crop"); with it set full_lead_crops: [0], and retrain (`gesture-hri train`

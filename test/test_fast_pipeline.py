@@ -1,13 +1,18 @@
 """The full-gesture models' fast path (`fast_pipeline.pipeline_proba`) gives scikit-learn's probabilities; the
 prior blend of an enrolled full-gesture model."""
+import json
+import pickle
+
+import joblib
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from gesture_hri.data.synthetic import generate_dynamic
-from gesture_hri.recognition.fast_pipeline import pipeline_proba
+from gesture_hri.recognition.fast_pipeline import compiled_forest, pipeline_proba
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.motion_frame import set_user_rotation
+from gesture_hri.recognition.persistence import load_model
 
 
 @pytest.fixture(scope="module")
@@ -20,14 +25,21 @@ def _crops(dynamic):
     return [sample[k:] for k in (0, 5, 10)] + list(dynamic.samples[1:4])
 
 
-@pytest.mark.parametrize("features,method", [("ci", "ann+lr"), ("ci", "lr"), ("ci", "ann"), ("pv", "ann+lr")])
+@pytest.mark.parametrize("features,method", [("ci", "ann+lr"), ("ci", "lr"), ("ci", "ann"), ("pv", "ann+lr"),
+                                             ("ci", "et"), ("ci", "rf")])
 def test_fast_path_equals_scikit_learn(dynamic, features, method):
     model = FullGestureClassifier(features, method, n_knots=12).fit(dynamic.samples, dynamic.labels)
+    size = len(pickle.dumps(model))
     crops = _crops(dynamic)
     fast = pipeline_proba(model.pipeline_, crops)
     assert fast is not None and fast.shape == (len(crops), len(model.classes_))
     np.testing.assert_allclose(fast, model.pipeline_.predict_proba(crops), rtol=0, atol=1e-9)
     np.testing.assert_allclose(model.predict_proba(crops), fast, rtol=0, atol=0)
+    if method in ("et", "rf"):  # the forest compiled once, not stored in the model's pickle
+        head = model.pipeline_.steps[-1][1]
+        assert compiled_forest(head) is compiled_forest(head)
+        assert len(pickle.dumps(model)) == size
+        np.testing.assert_allclose(pickle.loads(pickle.dumps(model)).predict_proba(crops), fast, rtol=0, atol=0)
     set_user_rotation(model, Rotation.from_rotvec([0.0, 0.0, 0.6]).as_matrix())  # enrolment's motion frame
     np.testing.assert_allclose(pipeline_proba(model.pipeline_, crops), model.pipeline_.predict_proba(crops),
                                rtol=0, atol=1e-9)
@@ -47,8 +59,6 @@ def test_other_heads_and_bad_samples_take_scikit_learn_s_path(dynamic):
 
 
 def test_a_prior_blends_in_by_its_weight_and_survives_save_and_load(dynamic, tmp_path):
-    from gesture_hri.recognition.persistence import load_model
-
     X, y = dynamic.samples, dynamic.labels
     prior = FullGestureClassifier("ci", "lr", n_knots=12, seed=1).fit(X[::2], y[::2])
     blended = FullGestureClassifier("ci", "lr", n_knots=12, prior_weight=0.25).fit(X, y, prior=prior)
@@ -77,3 +87,29 @@ def test_a_prior_blends_in_by_its_weight_and_survives_save_and_load(dynamic, tmp
     with pytest.raises(ValueError, match="classes"):
         FullGestureClassifier("ci", "lr", prior_weight=0.5).fit([s for s, k in zip(X, fewer) if k], y[fewer],
                                                                 prior=prior)
+
+
+def test_proba_power_sharpens_the_scores_keeps_their_order_and_older_files_load_without_it(dynamic, tmp_path):
+    X, y = dynamic.samples, dynamic.labels
+    soft = FullGestureClassifier("ci", "et", n_knots=12).fit(X, y)
+    sharp = FullGestureClassifier("ci", "et", n_knots=12, proba_power=4.0).fit(X, y)
+    crops = _crops(dynamic)
+    p = soft.predict_proba(crops)
+    expected = p ** 4 / (p ** 4).sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(sharp.predict_proba(crops), expected, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(sharp.predict(crops), soft.predict(crops))
+    assert (sharp.predict_proba(crops).max(axis=1) >= p.max(axis=1) - 1e-12).all()
+    for bad in (0.0, -1.0, 11.0):
+        with pytest.raises(ValueError, match="proba_power"):
+            FullGestureClassifier("ci", "lr", proba_power=bad).fit(X, y)
+    # a file written before the option: its scores as they were (power 1)
+    sharp.save(tmp_path / "m")
+    meta_path = tmp_path / "m" / "model.json"
+    meta = json.loads(meta_path.read_text())
+    del meta["params"]["proba_power"]
+    meta_path.write_text(json.dumps(meta))
+    del sharp.__dict__["proba_power"]
+    joblib.dump(sharp, tmp_path / "m" / "model.joblib")
+    loaded, _ = load_model(tmp_path / "m")
+    assert loaded.proba_power == 1.0
+    np.testing.assert_allclose(loaded.predict_proba(crops), p, rtol=0, atol=1e-12)

@@ -53,7 +53,7 @@ class BlockScores:
 
 BUFFER_FRAMES = 64  # recent frames kept to step a block from its first frame (> the start event's lag)
 MIN_EXCURSION_CM = 8.0  # cm the hand must move from a block's start before it is scored
-ONLINE_WEIGHT = 0.5  # weight of the online model in a block's final scores (chosen in docs/online.md)
+ONLINE_WEIGHT = 0.25  # weight of the online model in a block's final scores (docs/recognition.md, "Extra trees for dg_full")
 LEAD_CROPS = (0, 15, 30, 45)  # frames left out of a block's start, per crop the full-gesture model scores
 MOTION_CROP = False  # the full-gesture model scores the block's motion span (`motion_span`) instead of the block
 

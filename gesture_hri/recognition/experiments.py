@@ -27,6 +27,10 @@ SLOW_STATIC = ("gp",)
 SLOW_ONLINE = ("knn", "svm")
 
 
+DEPLOYED_LABELS = {"sg": f"{STATIC_METHOD_LABELS['et']} (deployed)", "dg_full": f"CI-FULL ET aug{DG_AUGMENT} (deployed)",
+                   "dg_online": "RAW-LSTM aug (deployed)"}  # each role's deployed model's row in the tables
+
+
 def static_lineup(seed=0, quick=False, skip_slow=False) -> dict:
     """{label: factory} of the SG models, always with the deployed one (quick: RF, SVM, ANN; skip_slow: no GP)."""
     methods = ("rf", "svm", "ann") if quick else ("ann", "qda", "svm", "gp", "knn", "nb", "rf", "hgb", "ensemble")
@@ -35,7 +39,7 @@ def static_lineup(seed=0, quick=False, skip_slow=False) -> dict:
               for m in methods if not (skip_slow and m in SLOW_STATIC)}
     lineup[f"{STATIC_METHOD_LABELS['et']}, glove + pitch"] = partial(StaticGestureClassifier, "et", seed,
                                                                       features=PAPER_FEATURES)
-    lineup[f"{STATIC_METHOD_LABELS['et']} (deployed)"] = partial(make_deployable, "sg", seed)
+    lineup[DEPLOYED_LABELS["sg"]] = partial(make_deployable, "sg", seed)
     return lineup
 
 
@@ -51,7 +55,9 @@ def full_lineup(seed=0, quick=False) -> dict:
     lineup = {f"{f.upper()}-FULL {m.upper()}": partial(FullGestureClassifier, f, m, 20, seed)
               for f in feats for m in methods}
     lineup[f"CI-FULL ANN aug{DG_AUGMENT}"] = partial(FullGestureClassifier, "ci", "ann", 20, seed, DG_AUGMENT)
-    lineup[f"CI-FULL ANN+LR aug{DG_AUGMENT} (deployed)"] = partial(make_deployable, "dg_full", seed)
+    # the model deployed before the extra trees (docs/recognition.md, "Extra trees for dg_full")
+    lineup[f"CI-FULL ANN+LR aug{DG_AUGMENT}"] = partial(FullGestureClassifier, "ci", "ann+lr", 20, seed, DG_AUGMENT)
+    lineup[DEPLOYED_LABELS["dg_full"]] = partial(make_deployable, "dg_full", seed)
     return lineup
 
 
@@ -65,7 +71,7 @@ def online_lineup(seed=0, quick=False, skip_slow=False) -> dict:
         lineup["RAW-LSTM"] = partial(SequenceNetClassifier, "lstm", dense=128, hidden=128, epochs=8, seed=seed)
         lineup["RAW-CNN"] = partial(SequenceNetClassifier, "cnn", dense=128, hidden=100, noise_std=0.2,
                                     epochs=8, seed=seed)
-    lineup["RAW-LSTM aug (deployed)"] = partial(make_deployable, "dg_online", seed)
+    lineup[DEPLOYED_LABELS["dg_online"]] = partial(make_deployable, "dg_online", seed)
     return lineup
 
 

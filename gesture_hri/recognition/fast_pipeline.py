@@ -4,17 +4,21 @@ scikit-learn validates the input of every step of ``Pipeline.predict_proba`` (an
 voting ensemble): for the four crops of a live block that is over half of the call's ~0.9 ms. `pipeline_proba`
 computes the same probabilities from the fitted steps' own attributes and functions, for the step types the
 full-gesture models use (Psi, channel scaling, CI or PV features, standardisation; logistic regression, the
-torch MLP and their soft vote), and returns None for any other pipeline, which then takes scikit-learn's path.
+torch MLP, their soft vote, and tree ensembles through `CompiledForest`, built once per fitted forest and kept
+while it lives), and returns None for any other pipeline, which then takes scikit-learn's path.
 ``test/test_fast_pipeline.py`` checks both paths give the same numbers.
 """
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
-from sklearn.ensemble import VotingClassifier
+from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier, VotingClassifier
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.extmath import softmax
 
+from gesture_hri.recognition.compiled_forest import CompiledForest
 from gesture_hri.recognition.cubic_resample import CubicResample, cubic_resample
 from gesture_hri.recognition.local_frame import LocalFrame, to_local_frame
 from gesture_hri.recognition.principal_vector import PrincipalVectorFeatures, principal_vector
@@ -38,11 +42,24 @@ def _transform(step, X):
     return NotImplemented
 
 
+_COMPILED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # fitted forest -> its CompiledForest
+
+
+def compiled_forest(forest) -> CompiledForest:
+    """The `CompiledForest` of a fitted forest, built at its first call (the forest's pickle stays as it was)."""
+    compiled = _COMPILED.get(forest)
+    if compiled is None:
+        compiled = _COMPILED[forest] = CompiledForest(forest)
+    return compiled
+
+
 def _head_proba(head, X):
     """A fitted classifier's ``predict_proba(X)``, or NotImplemented."""
     kind = type(head)
     if kind is NoisyMLPClassifier:
         return head.proba_of(X)
+    if kind in (ExtraTreesClassifier, RandomForestClassifier):
+        return compiled_forest(head).predict_proba(X)
     if kind is LogisticRegression and len(head.classes_) > 2:  # multinomial: softmax of the decision function
         return softmax(X @ head.coef_.T + head.intercept_, copy=False)
     if kind is VotingClassifier and head.voting == "soft" and head.weights is None:

@@ -5,13 +5,15 @@ amplitude, rotation about the vertical axis and tilt about a horizontal one, glo
 `augmentation`). ``prior_weight`` > 0 blends a prior model's scores (``fit(..., prior=)``) into
 the model's own: enrolment refits the model on the training samples and the user's, and keeps
 the population model it started from as the prior, so that the refit's own variance costs the
-training subjects less (docs/recognition.md, "Enrolment").
+training subjects less (docs/recognition.md, "Enrolment"). ``proba_power`` raises the scores to that
+power and renormalises them: a forest's soft vote is sharpened to the confidence of the networks the
+decision thresholds and the final blend with the online model were set for (the class order is kept).
 """
 import copy
 
 import numpy as np
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
-from sklearn.ensemble import RandomForestClassifier, VotingClassifier
+from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier, VotingClassifier
 from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import KNeighborsClassifier
 from sklearn.pipeline import make_pipeline
@@ -29,7 +31,8 @@ from gesture_hri.recognition.score_blend import geometric_blend
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
 from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
-FULL_METHODS = ("ann", "lda", "knn", "rf", "svm", "lr", "ann+lr")
+FULL_METHODS = ("ann", "lda", "knn", "rf", "et", "svm", "lr", "ann+lr")
+FULL_ET_TREES, FULL_ET_MIN_LEAF = 100, 3  # the "et" head: extra trees, sqrt(n_features) features per split
 FULL_FEATURES = ("ci", "pv")
 
 
@@ -44,6 +47,9 @@ def make_full_head(method: str, features: str, seed: int = 0):
         return KNeighborsClassifier(n_neighbors=5)
     if method == "rf":
         return RandomForestClassifier(n_estimators=200, random_state=seed)
+    if method == "et":  # fitted on 2 threads; inference takes `CompiledForest` (fast_pipeline)
+        return ExtraTreesClassifier(n_estimators=FULL_ET_TREES, min_samples_leaf=FULL_ET_MIN_LEAF, random_state=seed,
+                                    n_jobs=2)
     if method == "svm":
         return rbf_svm(10.0, seed)
     if method == "lr":
@@ -58,16 +64,17 @@ class FullGestureClassifier(GestureModel):
     """DG classifier on complete gestures (CI-FULL or PV-FULL)."""
 
     input_kind = "dynamic"
-    legacy_params = {"augment": 0, "prior_weight": 0.0}
+    legacy_params = {"augment": 0, "prior_weight": 0.0, "proba_power": 1.0}
 
     def __init__(self, features: str = "ci", method: str = "ann", n_knots: int = 20, seed: int = 0,
-                 augment: int = 0, prior_weight: float = 0.0):
+                 augment: int = 0, prior_weight: float = 0.0, proba_power: float = 1.0):
         self.features = features
         self.method = method
         self.n_knots = n_knots
         self.seed = seed
         self.augment = augment
         self.prior_weight = prior_weight
+        self.proba_power = proba_power
 
     def _feature_params(self):
         if self.features == "ci":
@@ -87,6 +94,8 @@ class FullGestureClassifier(GestureModel):
         0). A blended model's predict_proba runs both pipelines (twice the cost of one)."""
         if not 0.0 <= self.prior_weight < 1.0:
             raise ValueError(f"prior_weight must be in [0, 1), got {self.prior_weight}")
+        if not 0.0 < self.proba_power <= 10.0:
+            raise ValueError(f"proba_power must be in (0, 10], got {self.proba_power}")
         if self.prior_weight > 0.0:
             if not isinstance(prior, FullGestureClassifier):
                 raise ValueError("prior_weight > 0 needs a fitted FullGestureClassifier as fit(..., prior=)")
@@ -116,9 +125,12 @@ class FullGestureClassifier(GestureModel):
         check_is_fitted(self)
         samples = list(samples)
         proba = self._pipeline_proba(self.pipeline_, samples)
-        if self.prior_ is None:
+        if self.prior_ is not None:
+            proba = geometric_blend(proba, self._pipeline_proba(self.prior_, samples), self.prior_weight)
+        if self.proba_power == 1.0:
             return proba
-        return geometric_blend(proba, self._pipeline_proba(self.prior_, samples), self.prior_weight)
+        sharpened = proba ** self.proba_power
+        return sharpened / sharpened.sum(axis=1, keepdims=True)
 
     def __setstate__(self, state):
         super().__setstate__({"prior_": None, **state})  # fitted before the prior option: no prior

@@ -30,6 +30,7 @@ HOLDOUT_FRACTION = 0.15
 # 10 epochs) on synthetic performers no benchmark uses (docs/recognition.md, "Online LSTM
 # for unseen performers").
 DG_AUGMENT = 3
+DG_FULL_PROBA_POWER = 4.0  # the extra trees' vote sharpened (docs/recognition.md, "Extra trees for dg_full")
 LSTM_AUGMENT = 2
 # The SYNTHETIC DG training set (when no DG10 file exists): performers x samples per class.
 # Performer variety is what carries over to people the models never saw: 12 performers
@@ -47,7 +48,8 @@ def make_deployable(role: str, seed: int = 0, online: str = "lstm"):
     if role == "sg":
         return StaticGestureClassifier(method="et", seed=seed)
     if role == "dg_full":
-        return FullGestureClassifier(features="ci", method="ann+lr", seed=seed, augment=DG_AUGMENT)
+        return FullGestureClassifier(features="ci", method="et", seed=seed, augment=DG_AUGMENT,
+                                     proba_power=DG_FULL_PROBA_POWER)
     if role == "dg_online":
         if online == "rocket":
             return RocketOnlineClassifier(seed=seed)
