@@ -113,3 +113,33 @@ def test_proba_power_sharpens_the_scores_keeps_their_order_and_older_files_load_
     loaded, _ = load_model(tmp_path / "m")
     assert loaded.proba_power == 1.0
     np.testing.assert_allclose(loaded.predict_proba(crops), p, rtol=0, atol=1e-12)
+
+
+def test_the_shipped_block_settings_are_the_nodes_defaults_and_another_full_model_is_named():
+    from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MOTION_CROP,
+                                                  ONLINE_WEIGHT, shipped_block_settings)
+    from gesture_hri.recognition.full_models import DEPLOYED_FULL_HEAD, full_model_mismatch
+
+    assert shipped_block_settings() == {"buffer_frames": BUFFER_FRAMES, "min_excursion_cm": MIN_EXCURSION_CM,
+                                        "online_weight": ONLINE_WEIGHT, "lead_crops": LEAD_CROPS,
+                                        "motion_crop": MOTION_CROP}
+    assert full_model_mismatch(FullGestureClassifier("ci", **DEPLOYED_FULL_HEAD)) is None
+    mismatch = full_model_mismatch(FullGestureClassifier("ci", "ann+lr"))
+    assert "method 'ann+lr' (shipped: 'et')" in mismatch and "proba_power 1.0 (shipped: 4.0)" in mismatch
+
+
+def test_enrolment_refits_a_sharpened_forest_with_the_base_as_its_unsharpened_prior(dynamic):
+    from gesture_hri.recognition.enrollment import EnrollmentParams, _adapt
+
+    X, y = dynamic.samples, dynamic.labels
+    base = FullGestureClassifier("ci", "et", n_knots=12, proba_power=4.0).fit(X[::2], y[::2])
+    params = EnrollmentParams()
+    enrolled = _adapt("dg_full", base, (X[::2], y[::2], None), X[1::2], y[1::2], params)
+    assert enrolled.proba_power == 4.0 and enrolled.prior_weight == params.dg_full_prior_weight
+    crops = _crops(dynamic)
+    own, prior = pipeline_proba(enrolled.pipeline_, crops), pipeline_proba(base.pipeline_, crops)
+    blend = np.exp((1 - params.dg_full_prior_weight) * np.log(np.clip(own, 1e-6, 1))
+                   + params.dg_full_prior_weight * np.log(np.clip(prior, 1e-6, 1)))
+    blend /= blend.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(enrolled.predict_proba(crops), blend ** 4 / (blend ** 4).sum(axis=1, keepdims=True),
+                               rtol=0, atol=1e-9)

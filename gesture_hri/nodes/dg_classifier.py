@@ -28,6 +28,7 @@ from rclpy.node import Node
 from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MOTION_CROP,
                                               ONLINE_WEIGHT, BlockScores, DynamicBlockClassifier)
 from gesture_hri.recognition.deployed import DYNAMIC_ROLES, LEAD_CROP_MIN_FRAMES, load_deployed
+from gesture_hri.recognition.full_models import full_model_mismatch
 from gesture_hri.ros import qos, wire
 from gesture_hri.ros.bad_input import DropLog, subscribe_checked
 from gesture_hri.ros.node_main import node_entry
@@ -78,6 +79,12 @@ class DGClassifier(Node):
         self.create_timer(declare(self, "report_period", 10.0, "s between counter reports in the log"), self.report)
         self._reported = None
         self.get_logger().info(f"online model {self.online_name}, full model {self.full_name} from {models_dir}")
+        mismatch = full_model_mismatch(self.models.dg_full)
+        if mismatch is not None:
+            self.get_logger().warning(
+                f"the full-gesture model in {models_dir} is not the kind the shipped final_online_weight and "
+                f"tau_dynamic were chosen for: {mismatch}; retrain (gesture-hri train) or set them for it "
+                f"(0.5 / 0.5 for the ANN + LR of before 2026-12-24: docs/recognition.md, \"Extra trees for dg_full\")")
 
     def on_frame(self, msg: HandFrame):
         frame = np.array(msg.channels, dtype=np.float64)  # a copy: the message's array is read-only

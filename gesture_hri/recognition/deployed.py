@@ -46,7 +46,8 @@ class DeployedModels:
 
     def warm_up(self, lead_crops=(0,)) -> None:
         """One call of each loaded model on a neutral hand (no state kept): the first call of a network pays its
-        lazy set-up (26 ms instead of 5 for the full-gesture model), which must not delay the first live decision."""
+        lazy set-up (26 ms instead of 5 for a network), and a forest's first call builds its `CompiledForest`,
+        which must not delay the first live decision."""
         frame = np.zeros(channels.N_CHANNELS)
         frame[channels.GLOVE] = np.mean(channels.GLOVE_RANGE)  # position and angles at the origin
         if self.sg is not None:

@@ -7,7 +7,7 @@ with extra weight (``EnrollmentParams``), and:
 - ``sg``: every subject's glove channels are standardised with that subject's own
   statistics (the user's from their enrolment frames: `UserGloveCalibration`), and the
   extra trees are refitted on training frames + the user's frames;
-- ``dg_full``: the CI ANN+LR is refitted on training samples + the user's samples, and its scores
+- ``dg_full``: the CI full-gesture model (extra trees) is refitted on training samples + the user's samples, and its scores
   blended with the base model's (``dg_full_prior_weight``: the base keeps what the refit's own
   variance would cost the training subjects);
 - ``dg_online``: the LSTM is fine-tuned a few epochs on training + the user's samples

@@ -27,7 +27,8 @@ SLOW_STATIC = ("gp",)
 SLOW_ONLINE = ("knn", "svm")
 
 
-DEPLOYED_LABELS = {"sg": f"{STATIC_METHOD_LABELS['et']} (deployed)", "dg_full": f"CI-FULL ET aug{DG_AUGMENT} (deployed)",
+DEPLOYED_LABELS = {"sg": f"{STATIC_METHOD_LABELS[make_deployable('sg').method]} (deployed)",
+                   "dg_full": f"CI-FULL {make_deployable('dg_full').method.upper()} aug{DG_AUGMENT} (deployed)",
                    "dg_online": "RAW-LSTM aug (deployed)"}  # each role's deployed model's row in the tables
 
 

@@ -58,8 +58,8 @@ def _head_proba(head, X):
     kind = type(head)
     if kind is NoisyMLPClassifier:
         return head.proba_of(X)
-    if kind in (ExtraTreesClassifier, RandomForestClassifier):
-        return compiled_forest(head).predict_proba(X)
+    if kind in (ExtraTreesClassifier, RandomForestClassifier):  # (scikit-learn's own path for NaN features)
+        return compiled_forest(head).predict_proba(X) if np.isfinite(X).all() else NotImplemented
     if kind is LogisticRegression and len(head.classes_) > 2:  # multinomial: softmax of the decision function
         return softmax(X @ head.coef_.T + head.intercept_, copy=False)
     if kind is VotingClassifier and head.voting == "soft" and head.weights is None:

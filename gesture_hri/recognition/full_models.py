@@ -6,8 +6,8 @@ amplitude, rotation about the vertical axis and tilt about a horizontal one, glo
 the model's own: enrolment refits the model on the training samples and the user's, and keeps
 the population model it started from as the prior, so that the refit's own variance costs the
 training subjects less (docs/recognition.md, "Enrolment"). ``proba_power`` raises the scores to that
-power and renormalises them: a forest's soft vote is sharpened to the confidence of the networks the
-decision thresholds and the final blend with the online model were set for (the class order is kept).
+power and renormalises them (the class order is kept): a forest's soft vote is sharpened before the final
+blend with the online model and the decision thresholds (docs/recognition.md, "Extra trees for dg_full").
 """
 import copy
 
@@ -33,6 +33,9 @@ from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
 FULL_METHODS = ("ann", "lda", "knn", "rf", "et", "svm", "lr", "ann+lr")
 FULL_ET_TREES, FULL_ET_MIN_LEAF = 100, 3  # the "et" head: extra trees, sqrt(n_features) features per split
+# the deployed model's head and its vote sharpened (docs/recognition.md, "Extra trees for dg_full"): what the
+# shipped final_online_weight and tau_dynamic were chosen for
+DEPLOYED_FULL_HEAD = {"method": "et", "proba_power": 4.0}
 FULL_FEATURES = ("ci", "pv")
 
 
@@ -58,6 +61,14 @@ def make_full_head(method: str, features: str, seed: int = 0):
         members = [(m, make_full_head(m, features, seed)) for m in ("ann", "lr")]
         return VotingClassifier(members, voting="soft")
     raise ValueError(f"unknown full-gesture method '{method}'; choose from {FULL_METHODS}")
+
+
+def full_model_mismatch(model) -> str | None:
+    """How a loaded full-gesture model's head differs from the deployed one (`DEPLOYED_FULL_HEAD`); None: it does
+    not."""
+    params = model.get_params(deep=False) if hasattr(model, "get_params") else {}
+    differs = [f"{k} {params.get(k)!r} (shipped: {v!r})" for k, v in DEPLOYED_FULL_HEAD.items() if params.get(k) != v]
+    return ", ".join(differs) or None
 
 
 class FullGestureClassifier(GestureModel):

@@ -16,7 +16,7 @@ from gesture_hri.data.synthetic_static import generate_static
 from gesture_hri.data.uc2017 import load_dynamic, load_static
 from gesture_hri.recognition.deployed import INDEX_FILE, ROLES
 from gesture_hri.recognition.evaluation import COMPLETIONS, online_probas
-from gesture_hri.recognition.full_models import FullGestureClassifier
+from gesture_hri.recognition.full_models import DEPLOYED_FULL_HEAD, FullGestureClassifier
 from gesture_hri.recognition.online_rocket import RocketOnlineClassifier
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.persistence import data_hash
@@ -30,7 +30,6 @@ HOLDOUT_FRACTION = 0.15
 # 10 epochs) on synthetic performers no benchmark uses (docs/recognition.md, "Online LSTM
 # for unseen performers").
 DG_AUGMENT = 3
-DG_FULL_PROBA_POWER = 4.0  # the extra trees' vote sharpened (docs/recognition.md, "Extra trees for dg_full")
 LSTM_AUGMENT = 2
 # The SYNTHETIC DG training set (when no DG10 file exists): performers x samples per class.
 # Performer variety is what carries over to people the models never saw: 12 performers
@@ -48,8 +47,7 @@ def make_deployable(role: str, seed: int = 0, online: str = "lstm"):
     if role == "sg":
         return StaticGestureClassifier(method="et", seed=seed)
     if role == "dg_full":
-        return FullGestureClassifier(features="ci", method="et", seed=seed, augment=DG_AUGMENT,
-                                     proba_power=DG_FULL_PROBA_POWER)
+        return FullGestureClassifier(features="ci", seed=seed, augment=DG_AUGMENT, **DEPLOYED_FULL_HEAD)
     if role == "dg_online":
         if online == "rocket":
             return RocketOnlineClassifier(seed=seed)
