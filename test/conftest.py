@@ -82,7 +82,7 @@ def static_set():
 def graph_test_models(role, seed, online):
     """The deployed SG model (the whole-graph tests decide static gestures of trained subjects) and small,
     fast DG models of the deployed kinds (their streams hold no dynamic gesture that must be recognised)."""
-    from gesture_hri.recognition.full_models import FullGestureClassifier
+    from gesture_hri.recognition.full_models import DEPLOYED_FULL_HEAD, FullGestureClassifier
     from gesture_hri.recognition.online_sequence import SequenceNetClassifier
     from gesture_hri.recognition.training import make_deployable
 
@@ -90,7 +90,7 @@ def graph_test_models(role, seed, online):
         return make_deployable("sg", seed)
     if role == "dg_online":
         return SequenceNetClassifier("lstm", dense=16, hidden=16, epochs=2, lr=3e-3, seed=seed)
-    return FullGestureClassifier("ci", "lr", seed=seed)
+    return FullGestureClassifier("ci", seed=seed, **DEPLOYED_FULL_HEAD)  # the deployed head, unaugmented
 
 
 @pytest.fixture(scope="session")
