@@ -62,7 +62,9 @@
 # are chosen on) tau 0.5 -> 0.3: DG 250 / 248 / 249 -> 253 / 250 / 254 of 270, F1 0.950 / 0.953 /
 # 0.959 -> 0.951 / 0.953 / 0.961, transitions 0 -> 1 / 0 / 0 of 488; 113-115: DG 245 / 246 / 247 ->
 # 247 / 248 / 251, F1 0.942 / 0.949 / 0.958 -> 0.941 / 0.948 / 0.959, transitions 0 / 2 / 2 -> 2 / 2 / 2.
-# 0.3 is the lowest tau_dynamic of calibrate's grid (as in the first re-fit above). Re-run it with
+# 0.3 is the lowest tau_dynamic of calibrate's grid (as in the first re-fit above); with the grid taken
+# down to 0.15 (one-off, 22:33 UTC) the F1 is the same 0.901 at 0.15 (ties keep the grid's first):
+# 0.3 is the most conservative of the equal ones. Re-run it with
 # --online-weight 0.25 (params/dg_classifier.yaml's weight since then), not the 0.5 of the command above.
 decision:
   ros__parameters:
