@@ -23,7 +23,8 @@ def register(subparsers):
     p = sub.add_parser("hz", help="print the publishing rate of a topic")
     p.add_argument("topic")
     p.add_argument("--window", type=int, default=500, help="messages in the rate window")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = never)")
+    p.add_argument("--duration", type=float, default=0.0,
+                   help="measure for this many seconds from the first message, waiting as long for it (0 = never stop)")
     p.set_defaults(func=topic_hz)
 
 
@@ -86,18 +87,31 @@ def topic_hz(args) -> int:
     def on_message(_msg):
         stamps.append(time.monotonic())
 
+    def report():
+        periods = [b - a for a, b in zip(stamps, list(stamps)[1:])]
+        mean = sum(periods) / len(periods)
+        std = (sum((p - mean) ** 2 for p in periods) / len(periods)) ** 0.5
+        print(f"average rate: {1 / mean:.3f}\n\tmin: {min(periods):.4f}s max: {max(periods):.4f}s "
+              f"std dev: {std:.5f}s window: {len(stamps)}", flush=True)
+
     with tool_node("gesture_hri_topic_hz") as node:
         if _subscribe(node, args.topic, on_message, args.duration) is None:
             return 1
-        start = time.monotonic()
-        next_report = start + 1.0
+        # the measurement starts at the first message: a subscription is matched to its publisher some time after
+        # the topic is seen (seconds on a loaded machine), which must not eat the duration
+        deadline = time.monotonic() + args.duration if args.duration else float("inf")
+        while rclpy.ok() and not stamps and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if not stamps:
+            print(f"no message on {args.topic} in {args.duration:g} s", file=sys.stderr)
+            return 1
+        start = stamps[0]
+        next_report, last_report = start + 1.0, start
         while rclpy.ok() and (not args.duration or time.monotonic() - start < args.duration):
             rclpy.spin_once(node, timeout_sec=0.05)
             if time.monotonic() >= next_report and len(stamps) > 1:
-                periods = [b - a for a, b in zip(stamps, list(stamps)[1:])]
-                mean = sum(periods) / len(periods)
-                std = (sum((p - mean) ** 2 for p in periods) / len(periods)) ** 0.5
-                print(f"average rate: {1 / mean:.3f}\n\tmin: {min(periods):.4f}s max: {max(periods):.4f}s "
-                      f"std dev: {std:.5f}s window: {len(stamps)}", flush=True)
-                next_report += 1.0
+                report()
+                last_report, next_report = time.monotonic(), next_report + 1.0
+        if len(stamps) > 1 and time.monotonic() - last_report > 0.5:  # the end of the duration's last second
+            report()
     return 0
