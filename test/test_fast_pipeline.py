@@ -9,7 +9,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from gesture_hri.data.synthetic import generate_dynamic
-from gesture_hri.recognition.fast_pipeline import compiled_forest, pipeline_proba
+from gesture_hri.recognition.compiled_forest import compiled_forest
+from gesture_hri.recognition.fast_pipeline import pipeline_proba
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.motion_frame import set_user_rotation
 from gesture_hri.recognition.persistence import load_model

@@ -5,6 +5,8 @@ validation overhead per call). `CompiledForest` copies the fitted trees into fla
 numpy arrays and walks all trees at once, one level per iteration, which gives the
 same probabilities in tens of microseconds for a single frame.
 """
+import weakref
+
 import numpy as np
 
 
@@ -61,3 +63,15 @@ class CompiledForest:
 
     def predict(self, X) -> np.ndarray:
         return self.classes_[np.argmax(self.predict_proba(X), axis=1)]
+
+
+_COMPILED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # fitted forest -> its CompiledForest
+
+
+def compiled_forest(forest) -> CompiledForest:
+    """The `CompiledForest` of a fitted forest, built at its first call and kept while the forest lives (nothing
+    is added to the forest or its pickle)."""
+    compiled = _COMPILED.get(forest)
+    if compiled is None:
+        compiled = _COMPILED[forest] = CompiledForest(forest)
+    return compiled

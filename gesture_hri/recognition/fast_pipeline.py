@@ -10,15 +10,13 @@ while it lives), and returns None for any other pipeline, which then takes sciki
 """
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier, VotingClassifier
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.extmath import softmax
 
-from gesture_hri.recognition.compiled_forest import CompiledForest
+from gesture_hri.recognition.compiled_forest import compiled_forest
 from gesture_hri.recognition.cubic_resample import CubicResample, cubic_resample
 from gesture_hri.recognition.local_frame import LocalFrame, to_local_frame
 from gesture_hri.recognition.principal_vector import PrincipalVectorFeatures, principal_vector
@@ -40,17 +38,6 @@ def _transform(step, X):
     if kind is StandardScaler and step.with_mean and step.with_std and step.scale_ is not None:
         return (np.asarray(X, dtype=np.float64) - step.mean_) / step.scale_
     return NotImplemented
-
-
-_COMPILED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # fitted forest -> its CompiledForest
-
-
-def compiled_forest(forest) -> CompiledForest:
-    """The `CompiledForest` of a fitted forest, built at its first call (the forest's pickle stays as it was)."""
-    compiled = _COMPILED.get(forest)
-    if compiled is None:
-        compiled = _COMPILED[forest] = CompiledForest(forest)
-    return compiled
 
 
 def _head_proba(head, X):

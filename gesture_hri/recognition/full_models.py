@@ -27,7 +27,7 @@ from gesture_hri.recognition.heads import rbf_svm
 from gesture_hri.recognition.estimator import GestureModel
 from gesture_hri.recognition.local_frame import LocalFrame
 from gesture_hri.recognition.principal_vector import PrincipalVectorFeatures
-from gesture_hri.recognition.score_blend import geometric_blend
+from gesture_hri.recognition.score_blend import geometric_blend, sharpen
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
 from gesture_hri.recognition.torch_nets import NoisyMLPClassifier
 
@@ -138,10 +138,7 @@ class FullGestureClassifier(GestureModel):
         proba = self._pipeline_proba(self.pipeline_, samples)
         if self.prior_ is not None:
             proba = geometric_blend(proba, self._pipeline_proba(self.prior_, samples), self.prior_weight)
-        if self.proba_power == 1.0:
-            return proba
-        sharpened = proba ** self.proba_power
-        return sharpened / sharpened.sum(axis=1, keepdims=True)
+        return proba if self.proba_power == 1.0 else sharpen(proba, self.proba_power)
 
     def __setstate__(self, state):
         super().__setstate__({"prior_": None, **state})  # fitted before the prior option: no prior
