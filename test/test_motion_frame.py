@@ -1,10 +1,13 @@
 """The user's motion frame (gesture_hri.recognition.motion_frame): fit, and how the DG models apply it."""
+from types import SimpleNamespace
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from gesture_hri import channels as ch
 from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.synthetic_static import generate_static
+from gesture_hri.recognition.enrollment import user_motion_frame
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, path_points,
                                                   rotation_deg, scaler_of, set_user_rotation)
@@ -38,9 +41,7 @@ def test_the_fit_recovers_the_rotation_a_user_performs_the_population_s_gestures
     assert rotation_deg(matrix @ tilt) < 8.0, rotation_deg(matrix @ tilt)  # undoes the tilt (up to the spread)
     assert after < 0.9 * before
     plain, before, after = fit_user_rotation(data.samples[:20], data.labels[:20], templates)
-    assert rotation_deg(plain) < 8.0 and np.isfinite(before) and after <= before
-    if after == before:  # no gain worth a rotation: none
-        assert np.array_equal(plain, np.eye(3))
+    assert rotation_deg(plain) < 8.0 and np.isfinite(before) and after <= before  # least squares: never farther
     identity, nan, _ = fit_user_rotation(data.samples[:1], data.labels[:1], templates)  # one sample: no fit
     assert np.array_equal(identity, np.eye(3)) and np.isnan(nan)
     ignored, _, _ = fit_user_rotation(user[:20], np.full(20, 11), templates)  # labels without a template
@@ -82,3 +83,24 @@ def test_a_model_with_a_user_s_motion_frame_classifies_the_user_s_gestures_as_tu
             assert np.allclose(model.predict_proba(user), plain)
         set_user_rotation(model, None)
         assert scaler_of(model).rotation_ is None
+
+
+def with_lead_in(sample, direction_cm, frames=60):
+    """``sample`` preceded by a slow, straight lead-in ending at its first frame (a session block's start)."""
+    sample = np.asarray(sample, dtype=np.float64)
+    lead = np.repeat(sample[:1], frames, axis=0)
+    lead[:, ch.POSITION] = sample[0, ch.POSITION] - np.outer(np.linspace(1.0, 0.0, frames), direction_cm)
+    return np.vstack([lead, sample])
+
+
+def test_enrolment_fits_the_motion_frame_on_the_gestures_movement_not_on_the_blocks_lead_in():
+    data = dynamic_set()
+    base = SimpleNamespace(data={"dg_full": data}, split={"dg_full": (np.arange(len(data)), np.arange(0))})
+    tilt = Rotation.from_rotvec(np.radians([10.0, -25.0, 30.0])).as_matrix()
+    rng = np.random.default_rng(3)
+    blocks = [with_lead_in(rotated(s, tilt), rng.normal(0.0, 8.0, 3)) for s in data.samples[:20]]
+    matrix, record = user_motion_frame(base, blocks, data.labels[:20])
+    assert rotation_deg(matrix @ tilt) < 10.0, rotation_deg(matrix @ tilt)  # 5 degrees fitted on the clean samples
+    assert np.allclose(record["matrix"], matrix, atol=1e-6) and record["rms_cm"] <= record["rms_cm_without"]
+    whole, _, _ = fit_user_rotation(blocks, data.labels[:20], class_templates(data.samples, data.labels))
+    assert rotation_deg(whole @ tilt) > 2 * rotation_deg(matrix @ tilt)  # the lead-ins pull the whole blocks' fit

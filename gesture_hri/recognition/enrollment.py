@@ -41,6 +41,8 @@ from gesture_hri.atomic_io import atomic_output_dir
 from gesture_hri.data.locate import DYNAMIC_FILES, STATIC_EULER_FILE, STATIC_QUATERNION_FILE
 from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017Error, file_kind, load_dynamic,
                                     load_static)
+from gesture_hri.online.motion_span import motion_span
+from gesture_hri.recognition.deployed import LEAD_CROP_MIN_FRAMES
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, rotation_deg,
                                                   set_user_rotation)
@@ -272,13 +274,18 @@ def _adapt(role: str, base_model, train, user_X, user_y, params: EnrollmentParam
 
 def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np.ndarray | None, dict]:
     """The user's motion frame (`motion_frame.fit_user_rotation`) against the base's DG training samples
-    (their clean samples, without the segmented blocks), and what to record of it."""
+    (their clean samples, without the segmented blocks), and what to record of it.
+
+    Each user sample is fitted by its fast movement (`motion_span`, as the dg_classifier's motion crop
+    cuts it): a guided session's blocks begin with the lead-in from the previous pose, whose path is
+    not the gesture's (docs/recognition.md, "Why the motion frame")."""
     data, (tr, _) = base.data["dg_full"], base.split["dg_full"]
     templates = class_templates(_rows(data.samples, tr), data.labels[tr])
-    matrix, rms_before, rms_after = fit_user_rotation(user_samples, user_labels, templates)
+    spans = [sample[motion_span(sample, min_frames=LEAD_CROP_MIN_FRAMES)] for sample in user_samples]
+    matrix, rms_before, rms_after = fit_user_rotation(spans, user_labels, templates)
     record = {"rotation_deg": round(rotation_deg(matrix), 2), "rms_cm_without": round(rms_before, 3),
               "rms_cm": round(rms_after, 3), "matrix": np.round(matrix, 6).tolist()}
-    return (None if np.array_equal(matrix, np.eye(3)) else matrix), record  # None: no rotation worth it
+    return (None if np.array_equal(matrix, np.eye(3)) else matrix), record  # None: too few samples to fit
 
 
 def training_subjects_accuracy(model, X_ho, y_ho, subjects_ho, train_X, train_subjects) -> float:

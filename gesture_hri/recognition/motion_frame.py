@@ -36,15 +36,12 @@ def class_templates(samples, labels, n_points: int = N_POINTS) -> dict:
     return {label: paths[labels == label].mean(axis=0) for label in np.unique(labels)}
 
 
-MIN_GAIN = 0.1  # the rotation is used only if it brings the user's paths this much (relative) closer
-
-
 def fit_user_rotation(samples, labels, templates: dict, n_points: int = N_POINTS) -> tuple[np.ndarray, float, float]:
     """(3x3 rotation taking the user's paths onto their classes' templates, rms distance in cm without it,
     rms with it).
 
-    Labels without a template (e.g. a non-gesture class) are ignored; fewer than two usable samples,
-    or a rotation that does not bring the paths at least ``MIN_GAIN`` closer, give the identity.
+    Labels without a template (e.g. a non-gesture class) are ignored; fewer than two usable samples give
+    the identity. The fit is least squares: with it the paths are never farther from their templates.
     """
     pairs = [(s, label) for s, label in zip(samples, labels) if label in templates]
     if len(pairs) < 2:
@@ -57,10 +54,7 @@ def fit_user_rotation(samples, labels, templates: dict, n_points: int = N_POINTS
     def rms(m):
         return float(np.sqrt(np.mean(np.sum((user @ m.T - target) ** 2, axis=1))))
 
-    before, after = rms(np.eye(3)), rms(matrix)
-    if not after <= (1.0 - MIN_GAIN) * before:
-        return np.eye(3), before, before
-    return matrix, before, after
+    return matrix, rms(np.eye(3)), rms(matrix)
 
 
 def rotation_deg(matrix) -> float:
