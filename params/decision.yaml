@@ -66,12 +66,6 @@
 # down to 0.15 (one-off, 22:33 UTC) the F1 is the same 0.901 at 0.15 (ties keep the grid's first):
 # 0.3 is the most conservative of the equal ones. Re-run it with
 # --online-weight 0.25 (params/dg_classifier.yaml's weight since then), not the 0.5 of the command above.
-# new_pose_change 20 -> 15 (2026-12-25 00:25 UTC, the models above, one-off scripts): on the calibration
-# streams 15 (and 12, 10) tie with 20 (F1 0.901; calibrate's tie-break keeps the larger); on
-# bench/online.py's enrolment streams 15 recovers static gestures held after a transition that moved the
-# hand (no false activation): performers 121-123 (the set options are chosen on) F1 0.951 / 0.961 ->
-# 0.954 / 0.963 (none / 2 per class), 113-115 0.941 / 0.966 -> 0.943 / 0.968, DG unchanged; 12 and 10 give
-# the same there, 15 is the most conservative of them.
 decision:
   ros__parameters:
     tau_static: 0.25
@@ -83,5 +77,5 @@ decision:
     early_commit: true
     pause_commit: true
     end_pose_dwell_s: 1.5
-    new_pose_change: 15.0
+    new_pose_change: 20.0
     min_final_frames: 70  # not fitted: a shorter block's full-gesture scores never decide (docs/online.md, "Returns")
