@@ -66,6 +66,11 @@
 # down to 0.15 (one-off, 22:33 UTC) the F1 is the same 0.901 at 0.15 (ties keep the grid's first):
 # 0.3 is the most conservative of the equal ones. Re-run it with
 # --online-weight 0.25 (params/dg_classifier.yaml's weight since then), not the 0.5 of the command above.
+# new_pose_change 15 (one-off, 2026-12-25 00:25 UTC, these models): it ties with 20 on the calibration
+# streams (F1 0.901) and adds F1 0.002-0.003 on bench/online.py's enrolment streams (2-3 static gestures
+# held after a transition; both performer sets, none and 2 per class, no false activation), but the end
+# poses of dynamic gestures reach 20.6 / 29.2 there / on the calibration streams (docs/online.md, "A new
+# hand shape needs no dwell"): a rejected gesture's end pose must not become a command, so 20 stays.
 decision:
   ros__parameters:
     tau_static: 0.25

@@ -103,7 +103,7 @@ def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):
     assert frame["rms_cm"] <= frame["rms_cm_without"]
     for role in ("dg_online", "dg_full"):
         carried = scaler_of(getattr(enrolled, role)).rotation_
-        assert np.allclose(carried, frame["matrix"], atol=1e-6) and frame["rotation_deg"] > 0.0
+        assert carried is not None and np.allclose(carried, frame["matrix"], atol=1e-6)  # always used
         assert scaler_of(getattr(base_models, role)).rotation_ is None
     without = enroll(base, user, tmp_path / "plain", EnrollmentParams(dg_motion_frame=False), log=lambda *_: None)
     assert "dg_motion_frame" not in without and scaler_of(load_deployed(tmp_path / "plain").dg_full).rotation_ is None

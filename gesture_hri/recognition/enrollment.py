@@ -276,9 +276,9 @@ def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np
     """The user's motion frame (`motion_frame.fit_user_rotation`) against the base's DG training samples
     (their clean samples, without the segmented blocks), and what to record of it.
 
-    Each user sample is fitted by its fast movement (`motion_span`, as the dg_classifier's motion crop
-    cuts it): a guided session's blocks begin with the lead-in from the previous pose, whose path is
-    not the gesture's (docs/recognition.md, "Why the motion frame")."""
+    Each user sample is fitted by its fast movement (`motion_span`, the cut of the dg_classifier's
+    optional motion crop): a guided session's blocks begin with the lead-in from the previous pose,
+    whose path is not the gesture's (docs/recognition.md, "Why the motion frame")."""
     data, (tr, _) = base.data["dg_full"], base.split["dg_full"]
     templates = class_templates(_rows(data.samples, tr), data.labels[tr])
     spans = [sample[motion_span(sample, min_frames=LEAD_CROP_MIN_FRAMES)] for sample in user_samples]
