@@ -106,7 +106,7 @@ def test_topic_tools_on_a_live_graph(nodes, probe, domain_id, source_bag):
     assert echo.returncode == 0, echo.stderr
     messages = [json.loads(line) for line in echo.stdout.splitlines()]
     assert len(messages) == 2 and len(messages[0]["sensors"]) == 22
-    hz = cli(domain_id, "topic", "hz", "/glove/raw", "--duration", "3")
+    hz = cli(domain_id, "topic", "hz", "/glove/raw", "--duration", "3", "--timeout", "20")
     rates = [float(line.split()[-1]) for line in hz.stdout.splitlines() if line.startswith("average rate")]
     # The tool's own measure of the driver's 100 Hz (not a performance check: wide enough for a loaded machine).
     assert rates and rates[-1] == pytest.approx(100.0, rel=0.25), hz.stdout

@@ -24,7 +24,9 @@ def register(subparsers):
     p.add_argument("topic")
     p.add_argument("--window", type=int, default=500, help="messages in the rate window")
     p.add_argument("--duration", type=float, default=0.0,
-                   help="measure for this many seconds from the first message, waiting as long for it (0 = never stop)")
+                   help="measure for this many seconds from the first message (0 = never stop)")
+    p.add_argument("--timeout", type=float, default=0.0,
+                   help="give up after this many seconds without the topic or its first message (0 = never)")
     p.set_defaults(func=topic_hz)
 
 
@@ -95,15 +97,15 @@ def topic_hz(args) -> int:
               f"std dev: {std:.5f}s window: {len(stamps)}", flush=True)
 
     with tool_node("gesture_hri_topic_hz") as node:
-        if _subscribe(node, args.topic, on_message, args.duration) is None:
+        deadline = time.monotonic() + args.timeout if args.timeout else float("inf")
+        if _subscribe(node, args.topic, on_message, args.timeout) is None:
             return 1
         # the measurement starts at the first message: a subscription is matched to its publisher some time after
         # the topic is seen (seconds on a loaded machine), which must not eat the duration
-        deadline = time.monotonic() + args.duration if args.duration else float("inf")
         while rclpy.ok() and not stamps and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         if not stamps:
-            print(f"no message on {args.topic} in {args.duration:g} s", file=sys.stderr)
+            print(f"no message on {args.topic} in {args.timeout:g} s", file=sys.stderr)
             return 1
         start = stamps[0]
         next_report, last_report = start + 1.0, start
