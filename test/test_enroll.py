@@ -17,7 +17,7 @@ from gesture_hri.data.locate import STATIC_EULER_FILE  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
 from gesture_hri.recognition.enrollment import (ENROLLMENT_FILE, EnrollmentError, EnrollmentParams,  # noqa: E402
                                                UserSamples, enroll, load_user_data)
-from gesture_hri.recognition.motion_frame import scaler_of, set_user_rotation  # noqa: E402
+from gesture_hri.recognition.motion_frame import MIN_GAIN, scaler_of, set_user_rotation  # noqa: E402
 from gesture_hri.recognition.training import training_sets  # noqa: E402
 
 
@@ -99,11 +99,15 @@ def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):
     assert enrolled.metadata["dg_online"]["enrollment"]["user_data_hash"] == user.hash()
     # the user's motion frame: recorded, and carried by both enrolled DG models (not by the base's)
     frame = record["dg_motion_frame"]
-    assert set(frame) == {"rotation_deg", "rms_cm_without", "rms_cm", "matrix"} and 0.0 <= frame["rotation_deg"] <= 180.0
-    assert frame["rms_cm"] <= frame["rms_cm_without"]
+    assert set(frame) == {"used", "rotation_deg", "rms_cm_without", "rms_cm", "matrix"}
+    assert 0.0 <= frame["rotation_deg"] <= 180.0 and frame["rms_cm"] <= frame["rms_cm_without"]
+    assert frame["used"] == (frame["rms_cm"] <= (1 - MIN_GAIN) * frame["rms_cm_without"])
     for role in ("dg_online", "dg_full"):
         carried = scaler_of(getattr(enrolled, role)).rotation_
-        assert carried is not None and np.allclose(carried, frame["matrix"], atol=1e-6)  # always used
+        if frame["used"]:
+            assert carried is not None and np.allclose(carried, frame["matrix"], atol=1e-6)
+        else:
+            assert carried is None
         assert scaler_of(getattr(base_models, role)).rotation_ is None
     without = enroll(base, user, tmp_path / "plain", EnrollmentParams(dg_motion_frame=False), log=lambda *_: None)
     assert "dg_motion_frame" not in without and scaler_of(load_deployed(tmp_path / "plain").dg_full).rotation_ is None

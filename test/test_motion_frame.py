@@ -9,8 +9,8 @@ from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.synthetic_static import generate_static
 from gesture_hri.recognition.enrollment import user_motion_frame
 from gesture_hri.recognition.full_models import FullGestureClassifier
-from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, path_points,
-                                                  rotation_deg, scaler_of, set_user_rotation)
+from gesture_hri.recognition.motion_frame import (MIN_GAIN, class_templates, fit_user_rotation, in_user_frame,
+                                                  path_points, rotation_deg, scaler_of, set_user_rotation)
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.sequence_scaler import ChannelScaler
 
@@ -100,7 +100,13 @@ def test_enrolment_fits_the_motion_frame_on_the_gestures_movement_not_on_the_blo
     rng = np.random.default_rng(3)
     blocks = [with_lead_in(rotated(s, tilt), rng.normal(0.0, 8.0, 3)) for s in data.samples[:20]]
     matrix, record = user_motion_frame(base, blocks, data.labels[:20])
-    assert rotation_deg(matrix @ tilt) < 10.0, rotation_deg(matrix @ tilt)  # 5 degrees fitted on the clean samples
+    assert record["used"] and rotation_deg(matrix @ tilt) < 10.0, rotation_deg(matrix @ tilt)  # 5 on clean samples
     assert np.allclose(record["matrix"], matrix, atol=1e-6) and record["rms_cm"] <= record["rms_cm_without"]
+    # a user who moves as the templates do (a training performer against its own): the fit takes only noise off
+    own = np.flatnonzero(data.subjects == data.subjects[0])
+    base_own = SimpleNamespace(data={"dg_full": data}, split={"dg_full": (own, np.arange(0))})
+    plain = [with_lead_in(data.samples[i], rng.normal(0.0, 8.0, 3)) for i in own[:20]]
+    none, record = user_motion_frame(base_own, plain, data.labels[own[:20]])
+    assert none is None and not record["used"] and record["rms_cm"] > (1 - MIN_GAIN) * record["rms_cm_without"]
     whole, _, _ = fit_user_rotation(blocks, data.labels[:20], class_templates(data.samples, data.labels))
     assert rotation_deg(whole @ tilt) > 2 * rotation_deg(matrix @ tilt)  # the lead-ins pull the whole blocks' fit

@@ -44,8 +44,8 @@ from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017E
 from gesture_hri.online.motion_span import motion_span
 from gesture_hri.recognition.deployed import LEAD_CROP_MIN_FRAMES
 from gesture_hri.recognition.full_models import FullGestureClassifier
-from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, rotation_deg,
-                                                  set_user_rotation)
+from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, is_significant,
+                                                  rotation_deg, set_user_rotation)
 from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
 from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, role_training_data,
                                               segmented_training_samples, training_sets, write_index)
@@ -278,14 +278,17 @@ def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np
 
     Each user sample is fitted by its fast movement (`motion_span`, the cut of the dg_classifier's
     optional motion crop): a guided session's blocks begin with the lead-in from the previous pose,
-    whose path is not the gesture's (docs/recognition.md, "Why the motion frame")."""
+    whose path is not the gesture's (docs/recognition.md, "Why the motion frame"). The rotation is None
+    (none used) with fewer than two usable samples, or when the fit takes less than
+    `motion_frame.MIN_GAIN` off the paths' distance from their templates (``used`` false: noise)."""
     data, (tr, _) = base.data["dg_full"], base.split["dg_full"]
     templates = class_templates(_rows(data.samples, tr), data.labels[tr])
     spans = [sample[motion_span(sample, min_frames=LEAD_CROP_MIN_FRAMES)] for sample in user_samples]
     matrix, rms_before, rms_after = fit_user_rotation(spans, user_labels, templates)
-    record = {"rotation_deg": round(rotation_deg(matrix), 2), "rms_cm_without": round(rms_before, 3),
+    used = is_significant(rms_before, rms_after)
+    record = {"used": used, "rotation_deg": round(rotation_deg(matrix), 2), "rms_cm_without": round(rms_before, 3),
               "rms_cm": round(rms_after, 3), "matrix": np.round(matrix, 6).tolist()}
-    return (None if np.array_equal(matrix, np.eye(3)) else matrix), record  # None: too few samples to fit
+    return (matrix if used else None), record
 
 
 def training_subjects_accuracy(model, X_ho, y_ho, subjects_ho, train_X, train_subjects) -> float:
@@ -367,8 +370,14 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
         rotation, record["dg_motion_frame"] = user_motion_frame(
             base, user.dynamic.samples, labels_for(metadata["dg_full"]["class_names"], user.dynamic))
         frame = record["dg_motion_frame"]
-        log(f"user's motion frame: rotated {frame['rotation_deg']:.1f} deg onto the training population's (paths "
-            f"{frame['rms_cm_without']:.1f} -> {frame['rms_cm']:.1f} cm rms from their classes' mean paths)")
+        paths = (f"paths {frame['rms_cm_without']:.1f} -> {frame['rms_cm']:.1f} cm rms from their classes' mean "
+                 f"paths")
+        if frame["used"]:
+            log(f"user's motion frame: rotated {frame['rotation_deg']:.1f} deg onto the training population's "
+                f"({paths})")
+        else:
+            log(f"user's motion frame: not rotated (the best rotation, {frame['rotation_deg']:.1f} deg, brings the "
+                f"{paths}: within the fit's noise)")
         motion_frame_s, motion_frame_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     with atomic_output_dir(out_dir, is_ours=is_enrolled_dir, overwrite=True, what="enrolled models directory") as tmp:
         tmp.mkdir()

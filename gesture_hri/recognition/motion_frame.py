@@ -5,7 +5,8 @@ hand's yaw, from which the local frame (Psi) takes its heading. Enrolment measur
 each enrolment sample's local-frame path, resampled to ``N_POINTS`` points in normalised time, is
 matched with the mean path of its class over the training samples (its template), and the one
 rotation that best takes all the user's points onto their templates (least squares, Kabsch:
-`scipy.spatial.transform.Rotation.align_vectors`) is the user's motion frame. The DG models then
+`scipy.spatial.transform.Rotation.align_vectors`) is the user's motion frame, where it takes more than
+the fit's noise off their distance (`is_significant`). The DG models then
 rotate the user's local-frame positions by it before scaling (`ChannelScaler.rotation_`), live and
 offline alike; the training subjects' data are not rotated.
 """
@@ -18,6 +19,11 @@ from gesture_hri import channels as ch
 from gesture_hri.recognition.local_frame import to_local_frame
 
 N_POINTS = 16  # points per path (normalised time)
+# A fitted rotation is used only when it takes at least this fraction off the paths' rms distance from their
+# templates: three free angles take 0.1-3.6 % (median 0.8 %, 32 of 36 draws under 3 %) off a training performer's
+# own samples against its own templates, where there is no rotation to find (docs/recognition.md, "Why the motion
+# frame"); the bench's users' fits take 4.6-12.4 % off, one 1.2 %.
+MIN_GAIN = 0.03
 
 
 def path_points(sample, n_points: int = N_POINTS) -> np.ndarray:
@@ -55,6 +61,11 @@ def fit_user_rotation(samples, labels, templates: dict, n_points: int = N_POINTS
         return float(np.sqrt(np.mean(np.sum((user @ m.T - target) ** 2, axis=1))))
 
     return matrix, rms(np.eye(3)), rms(matrix)
+
+
+def is_significant(rms_without: float, rms_with: float, min_gain: float = MIN_GAIN) -> bool:
+    """Whether a fit that took the paths from ``rms_without`` to ``rms_with`` (cm) found more than noise."""
+    return bool(np.isfinite(rms_without) and rms_with <= (1.0 - min_gain) * rms_without)
 
 
 def rotation_deg(matrix) -> float:
