@@ -17,7 +17,7 @@ from gesture_hri.data.locate import STATIC_EULER_FILE  # noqa: E402
 from gesture_hri.recognition.deployed import load_deployed  # noqa: E402
 from gesture_hri.recognition.enrollment import (ENROLLMENT_FILE, EnrollmentError, EnrollmentParams,  # noqa: E402
                                                UserSamples, enroll, load_user_data)
-from gesture_hri.recognition.motion_frame import MIN_GAIN, scaler_of, set_user_rotation  # noqa: E402
+from gesture_hri.recognition.motion_frame import scaler_of, set_user_rotation  # noqa: E402
 from gesture_hri.recognition.training import training_sets  # noqa: E402
 
 
@@ -99,9 +99,9 @@ def test_sg_and_dg_adapt_every_role_and_fit_the_user_better(setup, tmp_path):
     assert enrolled.metadata["dg_online"]["enrollment"]["user_data_hash"] == user.hash()
     # the user's motion frame: recorded, and carried by both enrolled DG models (not by the base's)
     frame = record["dg_motion_frame"]
-    assert set(frame) == {"used", "rotation_deg", "rms_cm_without", "rms_cm", "matrix"}
+    assert set(frame) - {"reason"} == {"used", "rotation_deg", "rms_cm_without", "rms_cm", "matrix"}
     assert 0.0 <= frame["rotation_deg"] <= 180.0 and frame["rms_cm"] <= frame["rms_cm_without"]
-    assert frame["used"] == (frame["rms_cm"] <= (1 - MIN_GAIN) * frame["rms_cm_without"])
+    assert ("reason" in frame) == (not frame["used"])
     for role in ("dg_online", "dg_full"):
         carried = scaler_of(getattr(enrolled, role)).rotation_
         if frame["used"]:
@@ -238,3 +238,11 @@ def test_debug_flag_of_gesture_hri_reaches_enroll(tmp_path, capsys, monkeypatch)
     assert main(["--debug", *args]) == 2
     err = capsys.readouterr().err
     assert "Traceback" in err and "error: " in err
+
+
+@pytest.mark.parametrize("bad", [{"sg_copies": 0}, {"dg_copies": 0}, {"lstm_epochs": 0}, {"lstm_lr": 0.0},
+                                 {"min_per_class": -1}, {"min_agreement": 1.5}, {"dg_full_prior_weight": 1.0},
+                                 {"dg_motion_frame_min_gain": -0.1}, {"dg_motion_frame_min_gain": 1.0}])
+def test_enrolment_params_out_of_range_are_refused(bad):
+    with pytest.raises(ValueError, match=next(iter(bad))):  # the message names the parameter
+        EnrollmentParams(**bad)

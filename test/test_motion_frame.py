@@ -1,4 +1,5 @@
 """The user's motion frame (gesture_hri.recognition.motion_frame): fit, and how the DG models apply it."""
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -102,11 +103,19 @@ def test_enrolment_fits_the_motion_frame_on_the_gestures_movement_not_on_the_blo
     matrix, record = user_motion_frame(base, blocks, data.labels[:20])
     assert record["used"] and rotation_deg(matrix @ tilt) < 10.0, rotation_deg(matrix @ tilt)  # 5 on clean samples
     assert np.allclose(record["matrix"], matrix, atol=1e-6) and record["rms_cm"] <= record["rms_cm_without"]
-    # a user who moves as the templates do (a training performer against its own): the fit takes only noise off
+    # a user who moves as the templates do (a training performer against its own samples' mean paths, its samples
+    # among them): the fit takes only noise off, and no rotation is used
     own = np.flatnonzero(data.subjects == data.subjects[0])
     base_own = SimpleNamespace(data={"dg_full": data}, split={"dg_full": (own, np.arange(0))})
     plain = [with_lead_in(data.samples[i], rng.normal(0.0, 8.0, 3)) for i in own[:20]]
-    none, record = user_motion_frame(base_own, plain, data.labels[own[:20]])
-    assert none is None and not record["used"] and record["rms_cm"] > (1 - MIN_GAIN) * record["rms_cm_without"]
+    rotation, record = user_motion_frame(base_own, plain, data.labels[own[:20]])
+    assert rotation is None and not record["used"] and "noise" in record["reason"]
+    assert record["rms_cm"] > (1 - MIN_GAIN) * record["rms_cm_without"]
+    used, _ = user_motion_frame(base_own, plain, data.labels[own[:20]], min_gain=0.0)  # the gate is what kept it
+    assert used is not None
+    # one sample: no fit, and a record that is valid JSON (no NaN)
+    rotation, record = user_motion_frame(base, blocks[:1], data.labels[:1])
+    assert rotation is None and not record["used"] and record["rms_cm"] is None
+    json.dumps(record, allow_nan=False)
     whole, _, _ = fit_user_rotation(blocks, data.labels[:20], class_templates(data.samples, data.labels))
     assert rotation_deg(whole @ tilt) > 2 * rotation_deg(matrix @ tilt)  # the lead-ins pull the whole blocks' fit

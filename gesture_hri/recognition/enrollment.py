@@ -44,8 +44,8 @@ from gesture_hri.data.uc2017 import (NON_GESTURE, DynamicSet, StaticSet, UC2017E
 from gesture_hri.online.motion_span import motion_span
 from gesture_hri.recognition.deployed import LEAD_CROP_MIN_FRAMES
 from gesture_hri.recognition.full_models import FullGestureClassifier
-from gesture_hri.recognition.motion_frame import (class_templates, fit_user_rotation, in_user_frame, is_significant,
-                                                  rotation_deg, set_user_rotation)
+from gesture_hri.recognition.motion_frame import (MIN_GAIN, class_templates, fit_user_rotation, in_user_frame,
+                                                  is_significant, rotation_deg, set_user_rotation)
 from gesture_hri.recognition.persistence import ModelFormatError, data_hash, load_model, read_metadata
 from gesture_hri.recognition.training import (INDEX_FILE, ROLES, holdout_metrics, holdout_split, role_training_data,
                                               segmented_training_samples, training_sets, write_index)
@@ -68,6 +68,7 @@ class EnrollmentParams:
     sg_calibration: bool = True  # standardise each subject's glove channels with their own statistics
     sg_copies: int = 20  # each user SG frame enters the extra trees this many times
     dg_motion_frame: bool = True  # rotate the user's DG paths into the training population's frame
+    dg_motion_frame_min_gain: float = MIN_GAIN  # ... where the rotation takes this much off their distance (noise)
     dg_copies: int = 5  # each user DG sample enters the DG training set this many times
     dg_full_prior_weight: float = 0.3  # the base full-gesture model's weight in the enrolled one's scores (0: none)
     lstm_epochs: int = 2  # fine-tuning epochs of the online LSTM
@@ -86,6 +87,8 @@ class EnrollmentParams:
             raise ValueError(f"lstm_lr must be > 0, got {self.lstm_lr}")
         if not 0 <= self.dg_full_prior_weight < 1:
             raise ValueError(f"dg_full_prior_weight must be in [0, 1), got {self.dg_full_prior_weight}")
+        if not 0 <= self.dg_motion_frame_min_gain < 1:
+            raise ValueError(f"dg_motion_frame_min_gain must be in [0, 1), got {self.dg_motion_frame_min_gain}")
 
 
 @dataclass
@@ -272,22 +275,30 @@ def _adapt(role: str, base_model, train, user_X, user_y, params: EnrollmentParam
     return type(base_model)(**base_params).fit(X, y)
 
 
-def user_motion_frame(base: "BaseModels", user_samples, user_labels) -> tuple[np.ndarray | None, dict]:
+def user_motion_frame(base: "BaseModels", user_samples, user_labels,
+                      min_gain: float = MIN_GAIN) -> tuple[np.ndarray | None, dict]:
     """The user's motion frame (`motion_frame.fit_user_rotation`) against the base's DG training samples
     (their clean samples, without the segmented blocks), and what to record of it.
 
     Each user sample is fitted by its fast movement (`motion_span`, the cut of the dg_classifier's
     optional motion crop): a guided session's blocks begin with the lead-in from the previous pose,
     whose path is not the gesture's (docs/recognition.md, "Why the motion frame"). The rotation is None
-    (none used) with fewer than two usable samples, or when the fit takes less than
-    `motion_frame.MIN_GAIN` off the paths' distance from their templates (``used`` false: noise)."""
+    (none used; ``used`` false and a ``reason`` in the record) with fewer than two samples of classes that
+    have a template, or when the fit takes less than ``min_gain`` off the paths' distance from their
+    templates (the fit's noise: docs/recognition.md, "The noise gate")."""
     data, (tr, _) = base.data["dg_full"], base.split["dg_full"]
     templates = class_templates(_rows(data.samples, tr), data.labels[tr])
     spans = [sample[motion_span(sample, min_frames=LEAD_CROP_MIN_FRAMES)] for sample in user_samples]
     matrix, rms_before, rms_after = fit_user_rotation(spans, user_labels, templates)
-    used = is_significant(rms_before, rms_after)
+    if not np.isfinite(rms_before):
+        return None, {"used": False, "reason": "fewer than 2 samples of classes with a template",
+                      "rotation_deg": 0.0, "rms_cm_without": None, "rms_cm": None, "matrix": np.eye(3).tolist()}
+    used = is_significant(rms_before, rms_after, min_gain)
     record = {"used": used, "rotation_deg": round(rotation_deg(matrix), 2), "rms_cm_without": round(rms_before, 3),
               "rms_cm": round(rms_after, 3), "matrix": np.round(matrix, 6).tolist()}
+    if not used:
+        record["reason"] = (f"the rotation takes {100 * (1 - rms_after / rms_before):.1f} % off the paths' distance, "
+                            f"under {100 * min_gain:g} %: the fit's noise")
     return (matrix if used else None), record
 
 
@@ -368,16 +379,14 @@ def _enroll(base_dir, user, out_dir, params, metadata, index, agreement, report,
     if user.dynamic is not None and params.dg_motion_frame:
         t0, c0 = time.perf_counter(), time.process_time()
         rotation, record["dg_motion_frame"] = user_motion_frame(
-            base, user.dynamic.samples, labels_for(metadata["dg_full"]["class_names"], user.dynamic))
+            base, user.dynamic.samples, labels_for(metadata["dg_full"]["class_names"], user.dynamic),
+            params.dg_motion_frame_min_gain)
         frame = record["dg_motion_frame"]
-        paths = (f"paths {frame['rms_cm_without']:.1f} -> {frame['rms_cm']:.1f} cm rms from their classes' mean "
-                 f"paths")
         if frame["used"]:
-            log(f"user's motion frame: rotated {frame['rotation_deg']:.1f} deg onto the training population's "
-                f"({paths})")
+            log(f"user's motion frame: rotated {frame['rotation_deg']:.1f} deg onto the training population's (paths "
+                f"{frame['rms_cm_without']:.1f} -> {frame['rms_cm']:.1f} cm rms from their classes' mean paths)")
         else:
-            log(f"user's motion frame: not rotated (the best rotation, {frame['rotation_deg']:.1f} deg, brings the "
-                f"{paths}: within the fit's noise)")
+            log(f"user's motion frame: not rotated ({frame['reason']})")
         motion_frame_s, motion_frame_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     with atomic_output_dir(out_dir, is_ours=is_enrolled_dir, overwrite=True, what="enrolled models directory") as tmp:
         tmp.mkdir()

@@ -20,9 +20,9 @@ from gesture_hri.recognition.local_frame import to_local_frame
 
 N_POINTS = 16  # points per path (normalised time)
 # A fitted rotation is used only when it takes at least this fraction off the paths' rms distance from their
-# templates: three free angles take 0.1-3.6 % (median 0.8 %, 32 of 36 draws under 3 %) off a training performer's
-# own samples against its own templates, where there is no rotation to find (docs/recognition.md, "Why the motion
-# frame"); the bench's users' fits take 4.6-12.4 % off, one 1.2 %.
+# templates (the default of `EnrollmentParams.dg_motion_frame_min_gain`): three free angles take 0.1-7.1 % (median
+# 0.8 %, 32 of 36 draws under 3 %) off a training performer's 2 samples per class against its own templates, where
+# there is no rotation to find (docs/recognition.md, "The noise gate").
 MIN_GAIN = 0.03
 
 
@@ -64,8 +64,9 @@ def fit_user_rotation(samples, labels, templates: dict, n_points: int = N_POINTS
 
 
 def is_significant(rms_without: float, rms_with: float, min_gain: float = MIN_GAIN) -> bool:
-    """Whether a fit that took the paths from ``rms_without`` to ``rms_with`` (cm) found more than noise."""
-    return bool(np.isfinite(rms_without) and rms_with <= (1.0 - min_gain) * rms_without)
+    """Whether a fit that took the paths from ``rms_without`` to ``rms_with`` (cm) found more than noise (False
+    without a fit: NaN distances)."""
+    return bool(np.isfinite(rms_without) and np.isfinite(rms_with) and rms_with <= (1.0 - min_gain) * rms_without)
 
 
 def rotation_deg(matrix) -> float:
