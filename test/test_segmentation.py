@@ -219,3 +219,33 @@ def test_shipped_parameters_segment_unseen_subjects(rest_s, floor):
     fused = fuse_stream(stream)
     score = score_segmentation(segment_frames(fused.frames, params), stream.truth.phase)
     assert score.accuracy >= floor, score
+
+
+def test_a_block_in_which_the_hand_neither_moved_nor_changed_shape_is_noise_and_gives_no_static_sample():
+    """A still hand whose sensors glitch for a few frames (a glove burst crossing the thresholds): the block is
+    aborted, no static sample follows, online and in batch alike; a movement of 1.5 cm is still a block."""
+    rng = np.random.default_rng(4)
+    frames = np.zeros((300, 28))
+    frames[:, 0], frames[:, 6:] = 90.0, 100.0
+    frames += rng.normal(0, [0.05] * 6 + [1.0] * 22, frames.shape)
+    frames[150:156, 6:] += rng.choice([-4.0, 4.0], (6, 22))  # a burst of +-4 raw units: moving, but within 12
+    stamps = np.arange(len(frames)) * MS
+    params = dataclasses.replace(PARAMS, noise_excursion_cm=0.6, noise_glove_change=12.0)
+    seg, events = run_online(stamps, frames, params)
+    kinds = [e.event for e in events]
+    assert kinds == [DYNAMIC_START, DYNAMIC_ABORT], kinds
+    assert seg.counters["noise_blocks"] == 1 and seg.counters["static_samples"] == 0
+    assert not segment_frames(frames, params).any()
+    off = dataclasses.replace(params, noise_excursion_cm=0.0, noise_glove_change=0.0)  # the filter off: a block
+    _, events = run_online(stamps, frames, off)
+    assert [e.event for e in events] == [DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE]
+    np.testing.assert_array_equal(gamma_from_events(stamps, events), segment_frames(frames, off))
+    # a small real movement (1.5 cm, hand shape unchanged) is no noise
+    moved = frames.copy()
+    moved[140:200, 0] += 1.5 * minimum_jerk(np.linspace(0, 1, 60))
+    moved[200:, 0] += 1.5
+    _, events = run_online(stamps, moved, dataclasses.replace(params, thresholds=MotionThresholds(1.0, 400.0, 60.0,
+                                                                                                   5000.0)))
+    assert DYNAMIC_END in [e.event for e in events] and STATIC_SAMPLE in [e.event for e in events]
+    with pytest.raises(ValueError, match="noise_excursion_cm"):
+        dataclasses.replace(params, noise_excursion_cm=-1.0)

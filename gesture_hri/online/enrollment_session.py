@@ -91,7 +91,8 @@ def prompt_schedule(scenario) -> tuple[list[Prompt], float]:
 
 
 def find_blocks(stamps_ns, frames, params) -> tuple[list[Block], int]:
-    """Dynamic blocks and static samples of fused frames, as the live segmentation cuts them; (blocks, aborted)."""
+    """Dynamic blocks and static samples of fused frames, as the live segmentation cuts them; (blocks, aborted:
+    blocks a tracker dropout interrupted)."""
     seg = Segmenter(params)
     stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
     opened, samples, dynamic, aborted = {}, [], [], 0
@@ -119,7 +120,8 @@ def find_blocks(stamps_ns, frames, params) -> tuple[list[Block], int]:
         later = starts[starts > start]
         end = int(later[0]) if len(later) else int(stamps_ns[-1])
         static.append(Block("static", start, end, frame[None, :]))
-    return sorted(dynamic + static, key=lambda b: b.start_ns), aborted
+    # the blocks that were the motion measures' noise are no aborted movement
+    return sorted(dynamic + static, key=lambda b: b.start_ns), aborted - seg.counters["noise_blocks"]
 
 
 def match_prompts(prompts: list[Prompt], blocks: list[Block], anchor_ns: int,

@@ -21,6 +21,13 @@ blocks:
   holds a new pose, not the one its movement was made in (the decision's end-pose
   dwell, `gesture_hri.online.decision`).
 
+A block in which the wrist moved less than ``noise_excursion_cm`` from where the block began
+and no glove sensor changed by ``noise_glove_change`` or more is the motion measures' noise (a
+still hand's sensor noise and tremor crossing the thresholds for a few frames), not a movement:
+it ends in DYNAMIC_ABORT instead of DYNAMIC_END (it must not be classified) and gives no static
+sample, so a held pose is not taken again as a new gesture (a repeated jog command while the user
+waits). Measured extents in docs/online.md, "Noise blocks".
+
 A frame without valid motion information (NaN channels: a tracker dropout) is
 skipped; more than ``max_invalid_frames`` in a row abort an open block
 (DYNAMIC_ABORT: it must not be classified) and restart the window. No static
@@ -61,6 +68,9 @@ class SegmentationParams:
     static_sample_frames: int = 1
     max_invalid_frames: int = 3
     pose_change_frames: int = 30
+    # a block is noise when the wrist moved less than this (cm) and no glove sensor changed this much (raw); 0: off
+    noise_excursion_cm: float = 0.6
+    noise_glove_change: float = 12.0
 
     def __post_init__(self):
         if self.min_dynamic_frames < 1 or self.min_static_frames < 1:
@@ -72,6 +82,9 @@ class SegmentationParams:
         if not 0 <= 2 * self.margin_frames < self.min_static_frames:
             raise ValueError(f"margin_frames must be >= 0 and below min_static_frames / 2 "
                              f"({self.min_static_frames / 2:g}), got {self.margin_frames}")
+        if not (0.0 <= self.noise_excursion_cm < 100.0 and 0.0 <= self.noise_glove_change < 256.0):
+            raise ValueError(f"noise_excursion_cm must be in [0, 100) cm and noise_glove_change in [0, 256) raw "
+                             f"units, got {self.noise_excursion_cm}, {self.noise_glove_change}")
         if not 1 <= self.static_sample_frames <= self.min_static_frames - self.margin_frames:
             raise ValueError(f"static_sample_frames must be in 1..min_static_frames - margin_frames "
                              f"({self.min_static_frames - self.margin_frames}), got {self.static_sample_frames}")
@@ -87,7 +100,7 @@ class SegmentationParams:
                              f"expected {sorted(threshold_names | other_names)}")
         try:
             thresholds = MotionThresholds(**{k: float(v) for k, v in values.items() if k in threshold_names})
-            kwargs = {k: (float(v) if k == "frame_rate_hz" else int(v)) for k, v in values.items() if k in other_names}
+            kwargs = {k: (float(v) if k in _FLOAT_FIELDS else int(v)) for k, v in values.items() if k in other_names}
             return cls(thresholds=thresholds, **kwargs)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{source}: {exc}") from None
@@ -98,8 +111,42 @@ class SegmentationParams:
         out.update(window=self.window, frame_rate_hz=self.frame_rate_hz, min_dynamic_frames=self.min_dynamic_frames,
                    min_static_frames=self.min_static_frames, margin_frames=self.margin_frames,
                    static_sample_frames=self.static_sample_frames, max_invalid_frames=self.max_invalid_frames,
-                   pose_change_frames=self.pose_change_frames)
+                   pose_change_frames=self.pose_change_frames, noise_excursion_cm=self.noise_excursion_cm,
+                   noise_glove_change=self.noise_glove_change)
         return out
+
+    def is_noise(self, extent: "BlockExtent") -> bool:
+        """Whether a block of this extent is the motion measures' noise, not a movement."""
+        return extent.excursion_cm < self.noise_excursion_cm and extent.glove_change < self.noise_glove_change
+
+
+_FLOAT_FIELDS = ("frame_rate_hz", "noise_excursion_cm", "noise_glove_change")
+
+
+class BlockExtent:
+    """How far a block's frames reach: the wrist's largest distance from its first frame (cm) and the largest
+    range of one glove sensor (raw), added to frame by frame."""
+
+    def __init__(self):
+        self.excursion_cm, self.glove_change = 0.0, 0.0
+        self._origin = self._low = self._high = None
+
+    def add(self, frame) -> None:
+        position, glove = frame[channels.POSITION], frame[channels.GLOVE]
+        if self._origin is None:
+            self._origin, self._low, self._high = position.copy(), glove.copy(), glove.copy()
+            return
+        self.excursion_cm = max(self.excursion_cm, float(np.linalg.norm(position - self._origin)))
+        np.minimum(self._low, glove, out=self._low)
+        np.maximum(self._high, glove, out=self._high)
+        self.glove_change = float(np.max(self._high - self._low))
+
+    @classmethod
+    def of(cls, frames) -> "BlockExtent":
+        extent = cls()
+        for frame in np.asarray(frames, dtype=np.float64):
+            extent.add(frame)
+        return extent
 
 
 @dataclass(frozen=True)
@@ -151,11 +198,14 @@ class Segmenter:
         self._still_run = 0
         self._block_start_ns = 0
         self._block_length = 0
+        self._extent = BlockExtent()  # of the block's frames so far (the still run's wait in _pending)
+        self._pending: list[np.ndarray] = []  # the current still run's frames of an open block
         self.segment_id = 0
         self._invalid_run = 0
         self._armed = True  # False after a dropout until the hand has been still
         self._moved_disarmed = False
-        self.counters = {"frames": 0, "invalid_frames": 0, "blocks": 0, "aborted_blocks": 0, "static_samples": 0}
+        self.counters = {"frames": 0, "invalid_frames": 0, "blocks": 0, "aborted_blocks": 0, "noise_blocks": 0,
+                         "static_samples": 0}
 
     def process(self, stamp_ns: int, frame) -> FrameResult:
         """Segment one frame; an invalid frame (wrong size, NaN anywhere) aborts an open block."""
@@ -176,6 +226,11 @@ class Segmenter:
         events, pause = [], None
         if self.state == DYNAMIC:
             self._block_length += 1
+            self._pending.append(centre)
+            if moving:  # the still frames before it belong to the block
+                for pending in self._pending:
+                    self._extent.add(pending)
+                self._pending.clear()
             if self._still_run == 1:
                 pause = SegmentEventData(DYNAMIC_PAUSE, int(stamp_ns), self.segment_id, self._block_start_ns,
                                          self._block_length - 1 + self.params.margin_frames)
@@ -192,13 +247,23 @@ class Segmenter:
             n = min(self.params.min_dynamic_frames + self.params.margin_frames, len(self._recent))
             self._block_start_ns = self._recent[-n][0]
             self._block_length = n
+            self._extent, self._pending = BlockExtent.of([f for _, f in list(self._recent)[-n:]]), []
             events.append(SegmentEventData(DYNAMIC_START, int(stamp_ns), self.segment_id, self._block_start_ns, n))
         elif self.state == DYNAMIC and self._still_run >= self.params.min_static_frames:
             self.state = STATIC
             m, margin = self.params.min_static_frames, self.params.margin_frames
             length = self._block_length - m + margin
-            events.append(SegmentEventData(DYNAMIC_END, int(stamp_ns), self.segment_id, self._block_start_ns, length))
-            events.append(self._static_sample(stamp_ns, length))
+            for pending in self._pending[:margin]:  # the block's trailing margin
+                self._extent.add(pending)
+            self._pending.clear()
+            if self.params.is_noise(self._extent):
+                self.counters["noise_blocks"] += 1
+                events.append(SegmentEventData(DYNAMIC_ABORT, int(stamp_ns), self.segment_id, self._block_start_ns,
+                                               length))
+            else:
+                events.append(SegmentEventData(DYNAMIC_END, int(stamp_ns), self.segment_id, self._block_start_ns,
+                                               length))
+                events.append(self._static_sample(stamp_ns, length))
         return FrameResult(centre_ns, self.state, measure, events, pause if self.state == DYNAMIC else None)
 
     def _static_sample(self, stamp_ns: int, length: int) -> SegmentEventData:
@@ -278,7 +343,17 @@ def segment_frames(frames: np.ndarray, params: SegmentationParams) -> np.ndarray
     gamma = np.zeros(len(frames), dtype=bool)
     for start, stop in valid_runs(valid):
         measures = raw_measures(frames[start:stop], params.window, params.frame_rate_hz)
-        gamma[start:stop] = moving_flags(measures, params.thresholds.as_array(), params)
+        gamma[start:stop] = without_noise_blocks(moving_flags(measures, params.thresholds.as_array(), params),
+                                                 frames[start:stop], params)
+    return gamma
+
+
+def without_noise_blocks(gamma: np.ndarray, frames: np.ndarray, params: SegmentationParams) -> np.ndarray:
+    """Γ with the blocks that are noise (`SegmentationParams.is_noise`) cleared, as `Segmenter` aborts them."""
+    gamma = np.array(gamma, dtype=bool, copy=True)
+    for start, stop in valid_runs(gamma):
+        if params.is_noise(BlockExtent.of(frames[start:stop])):
+            gamma[start:stop] = False
     return gamma
 
 
