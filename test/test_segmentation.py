@@ -14,7 +14,8 @@ from gesture_hri.online.motion import MotionDetector, MotionThresholds, raw_meas
 from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import read_node_parameters
 from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START,
-                                             STATIC_SAMPLE, SegmentationParams, Segmenter, segment_frames)
+                                             STATIC_SAMPLE, BlockExtent, SegmentationParams, Segmenter,
+                                             segment_frames)
 from gesture_hri.ros.graph import REPO
 from gesture_hri.stream.compose import compose, minimum_jerk
 
@@ -228,12 +229,16 @@ def test_a_block_in_which_the_hand_neither_moved_nor_changed_shape_is_noise_and_
     frames = np.zeros((300, 28))
     frames[:, 0], frames[:, 6:] = 90.0, 100.0
     frames += rng.normal(0, [0.05] * 6 + [1.0] * 22, frames.shape)
-    frames[150:156, 6:] += rng.choice([-4.0, 4.0], (6, 22))  # a burst of +-4 raw units: moving, but within 12
+    frames[150:156, 6:] += rng.choice([-3.0, 3.0], (6, 22))  # a burst of +-3 raw units: moving, but within 12
     stamps = np.arange(len(frames)) * MS
-    params = dataclasses.replace(PARAMS, noise_excursion_cm=0.6, noise_glove_change=12.0)
+    params = dataclasses.replace(PARAMS, thresholds=MotionThresholds(2.0, 400.0, 40.0, 5000.0),
+                                 noise_excursion_cm=0.6, noise_glove_change=12.0)
     seg, events = run_online(stamps, frames, params)
     kinds = [e.event for e in events]
     assert kinds == [DYNAMIC_START, DYNAMIC_ABORT], kinds
+    first = int(np.searchsorted(stamps, events[0].start_stamp_ns))
+    extent = BlockExtent.of(frames[first:first + events[1].length])
+    assert extent.excursion_cm < 0.4 and extent.glove_change < 10.0  # well inside the limits (0.6 / 12)
     assert seg.counters["noise_blocks"] == 1 and seg.counters["static_samples"] == 0
     assert not segment_frames(frames, params).any()
     off = dataclasses.replace(params, noise_excursion_cm=0.0, noise_glove_change=0.0)  # the filter off: a block

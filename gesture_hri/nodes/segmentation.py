@@ -46,9 +46,9 @@ DESCRIPTIONS = {
                           "new hand shape needs no end-pose dwell in the decision)",
     "noise_excursion_cm": "cm; a block is the motion measures' noise (DYNAMIC_ABORT, no static sample) when the "
                           "wrist moved less than this from its start and no glove sensor by noise_glove_change "
-                          "(0: off)",
+                          "(either 0.0: off)",
     "noise_glove_change": "raw; the glove change (largest range of one sensor over the block) below which a block "
-                          "that also stayed within noise_excursion_cm is noise (0: off)",
+                          "that also stayed within noise_excursion_cm is noise (either 0.0: off)",
 }
 
 

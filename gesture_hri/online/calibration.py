@@ -3,7 +3,9 @@
 As in the paper, motion thresholds are fitted on calibration data with ground
 truth: composed streams whose per-frame phase says whether the hand moves
 (DYNAMIC and TRANSITION frames) or not (STATIC and IDLE). The fitness is the
-frame-level accuracy of Γ (`segment_frames`) against that truth. The optimiser is
+frame-level accuracy of Γ (`segment_frames`, without its noise-block filter: the thresholds are fitted
+on the moving flags and the debounce alone; noise blocks are rare and a few frames long) against that
+truth. The optimiser is
 ``scipy.optimize.differential_evolution`` (an evolutionary algorithm: mutation,
 crossover and selection over a population), over the log of the four thresholds
 and the three integer lengths (debounce and margin).

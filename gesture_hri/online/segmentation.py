@@ -68,7 +68,8 @@ class SegmentationParams:
     static_sample_frames: int = 1
     max_invalid_frames: int = 3
     pose_change_frames: int = 30
-    # a block is noise when the wrist moved less than this (cm) and no glove sensor changed this much (raw); 0: off
+    # a block is noise when the wrist moved less than this (cm) and no glove sensor changed this much (raw); either
+    # 0: off
     noise_excursion_cm: float = 0.6
     noise_glove_change: float = 12.0
 

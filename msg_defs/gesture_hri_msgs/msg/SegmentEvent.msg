@@ -1,6 +1,8 @@
 # Start or end of a dynamic block, or a static sample (first frame after a
 # dynamic-to-static transition). DYNAMIC_ABORT: the open block ended without
-# valid motion data (e.g. a tracker dropout); it must not be classified.
+# valid motion data (e.g. a tracker dropout), or it was the motion measures'
+# noise (the hand neither moved nor changed shape; no static sample follows);
+# it must not be classified.
 # DYNAMIC_PAUSE: the open block's motion stopped; the block ends with `length`
 # frames unless it moves again before DYNAMIC_END (a hint: the DG classifier
 # classifies ahead, so the end's scores are ready when it comes; no decision).
