@@ -5,7 +5,8 @@ import pytest
 from gesture_hri.data.uc2017 import NON_GESTURE
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams
 from gesture_hri.online.decision_stage import DecisionStage
-from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START, STATIC_SAMPLE
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_NOISE, DYNAMIC_PAUSE, DYNAMIC_START,
+                                             STATIC_SAMPLE)
 
 SG = ("SG1", "SG2", "SG3")
 DG = ("DG1", "DG2", NON_GESTURE)
@@ -375,3 +376,23 @@ def test_the_offline_pipeline_decides_a_dg_at_its_pause_and_a_replay_gives_the_s
     at_end = [d for d in replay_decisions(record, DecisionParams(**{**params, "pause_commit": False}))
               if d.kind == DYNAMIC]
     assert [d.stamp_ns for d in at_end] == [ends[0].stamp_ns]
+
+
+def test_a_noise_block_takes_nothing_away_from_the_sample_that_waits_out_its_dwell():
+    """After a rejected block the held pose waits out the dwell; a block that opens and turns out to be the motion
+    measures' noise (DYNAMIC_NOISE) leaves it waiting and it is taken; a real block (DYNAMIC_END) does not."""
+    s, _ = stage()
+    assert block(s, 1, 0, final=[0.5, 0.3, 0.2]) == []  # rejected
+    assert s.scores(STATIC, 1, SG1, SG, 800 * MS) == [] and s.pending == 1  # waits out the dwell
+    assert hold(s, 800, 1200) == []
+    assert s.segment_event(DYNAMIC_START, 2) == [] and s.pending == 0  # set aside while block 2 is open
+    assert s.segment_event(DYNAMIC_NOISE, 2) == [] and s.pending == 1  # noise: it stands again
+    d = hold(s, 1200, 2000)
+    assert labels(d) == ["SG1"] and d[0].stamp_ns == 1800 * MS  # the dwell from its own stamp
+    s2, _ = stage()
+    block(s2, 1, 0, final=[0.5, 0.3, 0.2])
+    s2.scores(STATIC, 1, SG1, SG, 800 * MS)
+    hold(s2, 800, 1200)
+    s2.segment_event(DYNAMIC_START, 2)
+    s2.segment_event(DYNAMIC_END, 2)  # a real movement: the pose before it is gone
+    assert hold(s2, 1200, 2500) == [] and s2.pending == 0

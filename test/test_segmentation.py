@@ -13,7 +13,7 @@ from gesture_hri.online.calibration import calibrate_segmentation, score_segment
 from gesture_hri.online.motion import MotionDetector, MotionThresholds, raw_measures
 from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import read_node_parameters
-from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START,
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_NOISE, DYNAMIC_PAUSE, DYNAMIC_START,
                                              STATIC_SAMPLE, BlockExtent, SegmentationParams, Segmenter,
                                              segment_frames)
 from gesture_hri.ros.graph import REPO
@@ -235,7 +235,7 @@ def test_a_block_in_which_the_hand_neither_moved_nor_changed_shape_is_noise_and_
                                  noise_excursion_cm=0.6, noise_glove_change=12.0)
     seg, events = run_online(stamps, frames, params)
     kinds = [e.event for e in events]
-    assert kinds == [DYNAMIC_START, DYNAMIC_ABORT], kinds
+    assert kinds == [DYNAMIC_START, DYNAMIC_NOISE], kinds
     first = int(np.searchsorted(stamps, events[0].start_stamp_ns))
     extent = BlockExtent.of(frames[first:first + events[1].length])
     assert extent.excursion_cm < 0.4 and extent.glove_change < 10.0  # well inside the limits (0.6 / 12)

@@ -13,7 +13,7 @@ less than ``min_excursion_cm`` gets a final with no scores and no model name, so
 decision node knows its outcome at once); on DYNAMIC_PAUSE (the block's motion stopped)
 the block as it would end there is classified and published (pause=true, stamped like
 the event: the decision may take them there), and its DYNAMIC_END with that length
-publishes those scores at once (the same numbers); on DYNAMIC_ABORT the block is dropped. Logic:
+publishes those scores at once (the same numbers); on DYNAMIC_ABORT or DYNAMIC_NOISE the block is dropped. Logic:
 :class:`gesture_hri.online.dynamic_block.DynamicBlockClassifier`. Bad frames (wrong
 size, NaN glove, stamps out of order or in the future), events of unknown kind and messages that do
 not deserialize are dropped, counted by cause and logged (throttled per cause).
@@ -115,6 +115,9 @@ class DGClassifier(Node):
         elif msg.event == SegmentEvent.DYNAMIC_ABORT:
             self.core.abort(msg.segment_id)
             self.get_logger().info(f"block {msg.segment_id} aborted: not classified")
+        elif msg.event == SegmentEvent.DYNAMIC_NOISE:
+            self.core.abort(msg.segment_id)
+            self.get_logger().debug(f"block {msg.segment_id} was the motion measures' noise: not classified")
         elif msg.event != SegmentEvent.STATIC_SAMPLE:
             self.drops.drop("unknown_event", f"segment event of unknown kind {msg.event} (segment {msg.segment_id})")
 

@@ -3,8 +3,9 @@
 Subscribes ``/hand/frame`` (HandFrame, sensor QoS); publishes ``/motion/state``
 (MotionState, sensor QoS, one per frame) and ``/segment/events`` (SegmentEvent,
 reliable): DYNAMIC_START / DYNAMIC_END of each dynamic block, STATIC_SAMPLE,
-DYNAMIC_ABORT when a tracker dropout (NaN channels) interrupts a block or a block was the
-motion measures' noise (the hand neither moved nor changed shape: no static sample follows), and
+DYNAMIC_ABORT when a tracker dropout (NaN channels) interrupts a block, DYNAMIC_NOISE when a
+block was the motion measures' noise (the hand neither moved nor changed shape: no static sample
+follows), and
 DYNAMIC_PAUSE when an open block's motion stops (the hint that lets dg_classifier
 classify the block before its end is confirmed). The logic
 is :class:`gesture_hri.online.segmentation.Segmenter`; parameters in
@@ -44,7 +45,7 @@ DESCRIPTIONS = {
     "max_invalid_frames": "consecutive frames without tracker data skipped before an open block is aborted",
     "pose_change_frames": "frames before the static sample whose glove it is compared with (its pose_change: a "
                           "new hand shape needs no end-pose dwell in the decision)",
-    "noise_excursion_cm": "cm; a block is the motion measures' noise (DYNAMIC_ABORT, no static sample) when the "
+    "noise_excursion_cm": "cm; a block is the motion measures' noise (DYNAMIC_NOISE, no static sample) when the "
                           "wrist moved less than this from its start and no glove sensor by noise_glove_change "
                           "(either 0.0: off)",
     "noise_glove_change": "raw; the glove change (largest range of one sensor over the block) below which a block "
@@ -60,7 +61,6 @@ class Segmentation(Node):
                   for name, default in defaults.items()}
         self.report_period = declare(self, "report_period", 10.0, "s between counter reports in the log")
         self.core = Segmenter(SegmentationParams.from_dict(values, "segmentation node parameters"))
-        self.noise_blocks = 0  # the core's noise_blocks counter when last logged
         self.state_pub = self.create_publisher(MotionState, "motion/state", qos.SENSOR)
         self.state_wire = wire.Wire(MotionState)  # one per frame: sent serialized
         self.event_pub = self.create_publisher(SegmentEvent, "segment/events", qos.RELIABLE)
@@ -104,11 +104,7 @@ class Segmentation(Node):
                 length=int(event.length),
                 frame=np.zeros(0) if event.frame is None else np.asarray(event.frame, dtype=np.float64),
                 pose_change=float(event.pose_change)))
-            if event.event == SegmentEvent.DYNAMIC_ABORT and self.core.counters["noise_blocks"] > self.noise_blocks:
-                self.noise_blocks = self.core.counters["noise_blocks"]
-                self.get_logger().debug(f"block {event.segment_id} dropped: the motion measures' noise (the hand "
-                                        f"neither moved nor changed shape)")
-            elif event.event == SegmentEvent.DYNAMIC_ABORT:
+            if event.event == SegmentEvent.DYNAMIC_ABORT:
                 self.get_logger().warning(
                     f"block {event.segment_id} aborted after {event.length} frames: no valid motion data "
                     f"(tracker stale or NaN); counters {self.counters()}")

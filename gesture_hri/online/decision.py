@@ -149,6 +149,7 @@ class MotionGate:
     def __init__(self):
         self.last_started = 0
         self.last_closed = 0
+        self._before_last = 0  # last_started before the last start (`forget`)
 
     def event(self, started: bool, segment_id: int) -> bool:
         """A block start (``started``) or end / abort of ``segment_id``; True if the ids restarted."""
@@ -157,10 +158,18 @@ class MotionGate:
             restarted = segment_id <= self.last_started
             if restarted:
                 self.last_closed = 0
+            self._before_last = 0 if restarted else self.last_started
             self.last_started = segment_id
             return restarted
         self.last_closed = max(self.last_closed, segment_id)
         return False
+
+    def forget(self, segment_id: int) -> None:
+        """Block ``segment_id`` (the last started) was noise: the static samples before it agree with the motion
+        again."""
+        if self.last_started == int(segment_id):
+            self.last_started = self._before_last
+        self.last_closed = max(self.last_closed, int(segment_id))
 
     def static_ok(self, segment_id: int) -> bool:
         return self.last_started <= int(segment_id)

@@ -35,7 +35,8 @@ import numpy as np
 
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE, SG_CLASS_NAMES
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate, ScoreInput
-from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_PAUSE, DYNAMIC_START, STATIC_SAMPLE
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_NOISE, DYNAMIC_PAUSE, DYNAMIC_START,
+                                             STATIC_SAMPLE)
 
 STATIC_LABELS = SG_CLASS_NAMES
 DYNAMIC_LABELS = DG_CLASS_NAMES + (NON_GESTURE,)
@@ -62,6 +63,7 @@ class DecisionStage:
         self._jump: list[int] = []  # consecutive ticks far from the clock
         self._waiting: dict[int, tuple[ScoreInput, float]] = {}  # segment -> (static sample, wall-clock deadline)
         self._dwelling: dict[int, ScoreInput] = {}  # segment -> static sample waiting out the dwell
+        self._set_aside: tuple[int, dict, dict] | None = None  # (block, waiting, dwelling) its start dropped
 
     @property
     def params(self) -> DecisionParams:
@@ -85,14 +87,30 @@ class DecisionStage:
                 self.report("restart", f"segment ids restarted at {segment_id} (segmentation restarted?)")
                 self.reset()
                 self.gate.event(True, segment_id)
-            # the hand moved on: samples before this block can no longer be decided
+            # the hand moved on: samples before this block can no longer be decided (set aside until the block
+            # turns out to be more than noise)
+            self._set_aside = (segment_id, {k: w for k, w in self._waiting.items() if not self.gate.static_ok(k)},
+                               {k: s for k, s in self._dwelling.items() if not self.gate.static_ok(k)})
             self._waiting = {k: w for k, w in self._waiting.items() if self.gate.static_ok(k)}
             self._dwelling = {k: s for k, s in self._dwelling.items() if self.gate.static_ok(k)}
         elif event in (DYNAMIC_END, DYNAMIC_ABORT):
             self.gate.event(False, segment_id)
+            self._set_aside = None
             if event == DYNAMIC_ABORT:
                 self.rule.abort(segment_id)
                 return self._settle(segment_id)
+        elif event == DYNAMIC_NOISE:  # the block never was: what its start set aside stands again
+            self.gate.forget(segment_id)
+            self.rule.abort(segment_id)
+            decisions = []
+            if self._set_aside is not None and self._set_aside[0] == segment_id:
+                self._waiting.update(self._set_aside[1])
+                self._dwelling.update(self._set_aside[2])
+                for k in self._set_aside[1]:  # their blocks' outcomes may have come meanwhile
+                    if self.rule.dynamic_settled(k):
+                        decisions += self._settle(k)
+            self._set_aside = None
+            return decisions + (self.tick(self.clock_ns) if self._dwelling else [])
         elif event == STATIC_SAMPLE:
             self.rule.static_sample(segment_id, pose_change)
             dwelling = self._dwelling.get(segment_id)
@@ -218,6 +236,7 @@ class DecisionStage:
         self.clock_ns, self._jump = 0, []
         self._waiting.clear()
         self._dwelling.clear()
+        self._set_aside = None
 
     @property
     def pending(self) -> int:

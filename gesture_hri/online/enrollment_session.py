@@ -24,7 +24,8 @@ from gesture_hri import channels
 from gesture_hri.data.synthetic import load_gesture_config
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE, SG_CLASS_NAMES, DynamicSet, StaticSet
 from gesture_hri.online.dynamic_block import MIN_EXCURSION_CM
-from gesture_hri.online.segmentation import DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE, Segmenter
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_NOISE, DYNAMIC_START, STATIC_SAMPLE,
+                                             Segmenter)
 
 NS = 1_000_000_000
 MATCH_TOLERANCE_S = 1.5  # a block further than this from where its prompt is expected does not match
@@ -103,6 +104,8 @@ def find_blocks(stamps_ns, frames, params) -> tuple[list[Block], int]:
             elif ev.event == DYNAMIC_ABORT:
                 opened.pop(ev.segment_id, None)
                 aborted += 1
+            elif ev.event == DYNAMIC_NOISE:  # no movement: nothing to match
+                opened.pop(ev.segment_id, None)
             elif ev.event == DYNAMIC_END and ev.segment_id in opened:
                 first = int(np.searchsorted(stamps_ns, opened.pop(ev.segment_id)))
                 block = frames[first:first + ev.length]
@@ -120,8 +123,7 @@ def find_blocks(stamps_ns, frames, params) -> tuple[list[Block], int]:
         later = starts[starts > start]
         end = int(later[0]) if len(later) else int(stamps_ns[-1])
         static.append(Block("static", start, end, frame[None, :]))
-    # the blocks that were the motion measures' noise are no aborted movement
-    return sorted(dynamic + static, key=lambda b: b.start_ns), aborted - seg.counters["noise_blocks"]
+    return sorted(dynamic + static, key=lambda b: b.start_ns), aborted
 
 
 def match_prompts(prompts: list[Prompt], blocks: list[Block], anchor_ns: int,

@@ -15,7 +15,7 @@ from gesture_hri.online.decision import DYNAMIC as KIND_DYNAMIC, STATIC as KIND_
 from gesture_hri.online.decision_stage import DecisionStage
 from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, LEAD_CROPS, MIN_EXCURSION_CM, MOTION_CROP, ONLINE_WEIGHT,
                                             DynamicBlockClassifier)
-from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_START, STATIC_SAMPLE,
+from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_NOISE, DYNAMIC_START, STATIC_SAMPLE,
                                              SegmentationParams, Segmenter)
 
 
@@ -91,7 +91,7 @@ class OnlineRecognizer:
                 give(KIND_DYNAMIC, event.segment_id, proba, names_d, event.length if final is None
                      else final.elapsed_frames, True)
                 scores = None
-            elif event.event == DYNAMIC_ABORT:
+            elif event.event in (DYNAMIC_ABORT, DYNAMIC_NOISE):
                 self.dynamic.abort(event.segment_id)
                 scores = None
             elif event.event == STATIC_SAMPLE:

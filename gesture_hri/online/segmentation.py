@@ -24,9 +24,9 @@ blocks:
 A block in which the wrist moved less than ``noise_excursion_cm`` from where the block began
 and no glove sensor changed by ``noise_glove_change`` or more is the motion measures' noise (a
 still hand's sensor noise and tremor crossing the thresholds for a few frames), not a movement:
-it ends in DYNAMIC_ABORT instead of DYNAMIC_END (it must not be classified) and gives no static
-sample, so a held pose is not taken again as a new gesture (a repeated jog command while the user
-waits). Measured extents in docs/online.md, "Noise blocks".
+it ends in DYNAMIC_NOISE instead of DYNAMIC_END (it must not be classified; what came before it
+stands) and gives no static sample, so a held pose is not taken again as a new gesture (a repeated
+jog command while the user waits). Measured extents in docs/online.md, "Noise blocks".
 
 A frame without valid motion information (NaN channels: a tracker dropout) is
 skipped; more than ``max_invalid_frames`` in a row abort an open block
@@ -52,7 +52,8 @@ _ANGLES = [channels.YAW, channels.ROLL]  # angles a stream may wrap at +-180 deg
 STATIC, DYNAMIC = 0, 1  # values of MotionState.state
 DYNAMIC_START, DYNAMIC_END, STATIC_SAMPLE, DYNAMIC_ABORT = 0, 1, 2, 3  # values of SegmentEvent.event
 DYNAMIC_PAUSE = 4  # SegmentEvent.event of FrameResult.pause: a hint, not one of FrameResult.events
-EVENT_NAMES = ("DYNAMIC_START", "DYNAMIC_END", "STATIC_SAMPLE", "DYNAMIC_ABORT", "DYNAMIC_PAUSE")
+DYNAMIC_NOISE = 5  # the open block was the motion measures' noise (see the module docstring)
+EVENT_NAMES = ("DYNAMIC_START", "DYNAMIC_END", "STATIC_SAMPLE", "DYNAMIC_ABORT", "DYNAMIC_PAUSE", "DYNAMIC_NOISE")
 
 
 @dataclass(frozen=True)
@@ -259,7 +260,7 @@ class Segmenter:
             self._pending.clear()
             if self.params.is_noise(self._extent):
                 self.counters["noise_blocks"] += 1
-                events.append(SegmentEventData(DYNAMIC_ABORT, int(stamp_ns), self.segment_id, self._block_start_ns,
+                events.append(SegmentEventData(DYNAMIC_NOISE, int(stamp_ns), self.segment_id, self._block_start_ns,
                                                length))
             else:
                 events.append(SegmentEventData(DYNAMIC_END, int(stamp_ns), self.segment_id, self._block_start_ns,

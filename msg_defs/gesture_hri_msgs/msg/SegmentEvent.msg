@@ -1,8 +1,9 @@
 # Start or end of a dynamic block, or a static sample (first frame after a
 # dynamic-to-static transition). DYNAMIC_ABORT: the open block ended without
-# valid motion data (e.g. a tracker dropout), or it was the motion measures'
-# noise (the hand neither moved nor changed shape; no static sample follows);
-# it must not be classified.
+# valid motion data (e.g. a tracker dropout); it must not be classified.
+# DYNAMIC_NOISE: the open block was the motion measures' noise (the hand neither
+# moved nor changed shape): it must not be classified, no static sample follows,
+# and what came before it stands as if it had never opened.
 # DYNAMIC_PAUSE: the open block's motion stopped; the block ends with `length`
 # frames unless it moves again before DYNAMIC_END (a hint: the DG classifier
 # classifies ahead, so the end's scores are ready when it comes; no decision).
@@ -11,6 +12,7 @@ uint8 DYNAMIC_END = 1
 uint8 STATIC_SAMPLE = 2
 uint8 DYNAMIC_ABORT = 3
 uint8 DYNAMIC_PAUSE = 4
+uint8 DYNAMIC_NOISE = 5
 # Stamp of the frame that produced the event.
 std_msgs/Header header
 uint8 event
