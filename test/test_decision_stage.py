@@ -396,3 +396,28 @@ def test_a_noise_block_takes_nothing_away_from_the_sample_that_waits_out_its_dwe
     s2.segment_event(DYNAMIC_START, 2)
     s2.segment_event(DYNAMIC_END, 2)  # a real movement: the pose before it is gone
     assert hold(s2, 1200, 2500) == [] and s2.pending == 0
+
+
+def test_after_a_noise_block_waiting_and_late_samples_are_taken_and_a_restart_is_still_seen():
+    s, notices = stage()
+    assert block(s, 1, 0, final=None) == []  # unscored: its sample needs no dwell
+    s.segment_event(DYNAMIC_START, 2)  # a noise block opens before sample 1's scores come
+    assert s.scores(STATIC, 1, SG1, SG, 800 * MS) == []  # set aside with it
+    assert labels(s.segment_event(DYNAMIC_NOISE, 2)) == ["SG1"]  # put back: decided
+    # a noise block as the first block after a start, then the segmentation restarts: seen as a restart
+    s2, notices2 = stage()
+    s2.segment_event(DYNAMIC_START, 1)
+    s2.segment_event(DYNAMIC_NOISE, 1)
+    s2.segment_event(DYNAMIC_START, 1)
+    assert notices2 and notices2[-1][0] == "restart"
+    s2.segment_event(DYNAMIC_END, 1)
+    assert labels(s2.scores(DYNAMIC, 1, [0.9, 0.05, 0.05], DG, 1000 * MS, 80, True)) == ["DG1"]
+    # a rest after a dropout (a static sample with the noise block's id) ends the sample the noise block left
+    s3, _ = stage()
+    block(s3, 1, 0, final=[0.5, 0.3, 0.2])  # rejected: its sample dwells
+    s3.scores(STATIC, 1, SG1, SG, 800 * MS)
+    s3.segment_event(DYNAMIC_START, 2)
+    s3.segment_event(DYNAMIC_NOISE, 2)
+    assert s3.pending == 1
+    s3.segment_event(STATIC_SAMPLE, 2, 0.0, 1500 * MS)  # the hand moved during a dropout and came to rest
+    assert s3.pending == 0 and hold(s3, 800, 2000) == []

@@ -1,8 +1,8 @@
 """Decision node: thresholded gesture decisions (the paper's rule, with early commit of dynamic gestures).
 
 Subscribes ``gesture/static_scores`` and ``gesture/dynamic_scores``
-(GestureScores, reliable), ``segment/events`` (reliable: block starts, ends and
-aborts give the rule's motion check) and ``motion/state`` (sensor QoS: its stamps
+(GestureScores, reliable), ``segment/events`` (reliable: block starts, ends,
+aborts and noise blocks give the rule's motion check) and ``motion/state`` (sensor QoS: its stamps
 are the stream's clock for the end-pose dwell, so a bag replayed at any rate
 decides as at real time); publishes ``gesture/decision`` (GestureDecision,
 reliable) stamped with the frame that triggered it. A thin adapter of

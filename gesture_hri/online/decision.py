@@ -149,17 +149,18 @@ class MotionGate:
     def __init__(self):
         self.last_started = 0
         self.last_closed = 0
+        self._highest = 0  # the highest id started: a start at or below it is a restart (`forget` keeps it)
         self._before_last = 0  # last_started before the last start (`forget`)
 
     def event(self, started: bool, segment_id: int) -> bool:
         """A block start (``started``) or end / abort of ``segment_id``; True if the ids restarted."""
         segment_id = int(segment_id)
         if started:
-            restarted = segment_id <= self.last_started
+            restarted = segment_id <= self._highest
             if restarted:
                 self.last_closed = 0
             self._before_last = 0 if restarted else self.last_started
-            self.last_started = segment_id
+            self.last_started = self._highest = segment_id
             return restarted
         self.last_closed = max(self.last_closed, segment_id)
         return False

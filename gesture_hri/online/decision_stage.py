@@ -3,7 +3,7 @@
 One implementation for the decision node and the offline pipeline (`OnlineRecognizer`),
 so offline scores are the live behaviour. Inputs, in any order the topics deliver them:
 
-- `segment_event`: block starts, ends and aborts (the motion check, `MotionGate`);
+- `segment_event`: block starts, ends, aborts and noise blocks (the motion check, `MotionGate`);
 - `scores`: one classifier output (static sample or dynamic block), checked first:
   an invalid one (names and scores of different lengths, empty, NaN or out of
   [0, 1], duplicate or unknown class names, unknown kind) is dropped and counted
@@ -21,7 +21,8 @@ is down (the sample then gets the dwell: the block may have been a gesture).
 
 The dwell: a sample that needs it (`DecisionRule.needs_dwell`) is decided once the
 stream clock is ``end_pose_dwell_s`` past its stamp, and dropped if a new block
-starts first (the hand moved on). Its STATIC_SAMPLE event's ``pose_change`` says
+starts first (the hand moved on; put back if that block ends as the motion measures'
+noise, DYNAMIC_NOISE, with the scores that came while it was open). Its STATIC_SAMPLE event's ``pose_change`` says
 whether it is a new hand shape (no dwell after a rejected block); live the event
 comes before the sample's scores, and a sample whose scores came first is decided
 when it does.
@@ -63,7 +64,9 @@ class DecisionStage:
         self._jump: list[int] = []  # consecutive ticks far from the clock
         self._waiting: dict[int, tuple[ScoreInput, float]] = {}  # segment -> (static sample, wall-clock deadline)
         self._dwelling: dict[int, ScoreInput] = {}  # segment -> static sample waiting out the dwell
-        self._set_aside: tuple[int, dict, dict] | None = None  # (block, waiting, dwelling) its start dropped
+        # (block, waiting, dwelling, static scores) that the open block's start set aside, or that came while it
+        # was open: put back if it ends as noise (DYNAMIC_NOISE)
+        self._set_aside: tuple[int, dict, dict, list] | None = None
 
     @property
     def params(self) -> DecisionParams:
@@ -90,7 +93,7 @@ class DecisionStage:
             # the hand moved on: samples before this block can no longer be decided (set aside until the block
             # turns out to be more than noise)
             self._set_aside = (segment_id, {k: w for k, w in self._waiting.items() if not self.gate.static_ok(k)},
-                               {k: s for k, s in self._dwelling.items() if not self.gate.static_ok(k)})
+                               {k: s for k, s in self._dwelling.items() if not self.gate.static_ok(k)}, [])
             self._waiting = {k: w for k, w in self._waiting.items() if self.gate.static_ok(k)}
             self._dwelling = {k: s for k, s in self._dwelling.items() if self.gate.static_ok(k)}
         elif event in (DYNAMIC_END, DYNAMIC_ABORT):
@@ -102,17 +105,21 @@ class DecisionStage:
         elif event == DYNAMIC_NOISE:  # the block never was: what its start set aside stands again
             self.gate.forget(segment_id)
             self.rule.abort(segment_id)
-            decisions = []
-            if self._set_aside is not None and self._set_aside[0] == segment_id:
-                self._waiting.update(self._set_aside[1])
-                self._dwelling.update(self._set_aside[2])
-                for k in self._set_aside[1]:  # their blocks' outcomes may have come meanwhile
+            decisions, set_aside, self._set_aside = [], self._set_aside, None
+            if set_aside is not None and set_aside[0] == segment_id:
+                self._waiting.update(set_aside[1])
+                self._dwelling.update(set_aside[2])
+                for k in set_aside[1]:  # their blocks' outcomes may have come meanwhile
                     if self.rule.dynamic_settled(k):
                         decisions += self._settle(k)
-            self._set_aside = None
+                for score in set_aside[3]:
+                    decisions += self.apply(score)
             return decisions + (self.tick(self.clock_ns) if self._dwelling else [])
         elif event == STATIC_SAMPLE:
             self.rule.static_sample(segment_id, pose_change)
+            # samples before it that a noise block left waiting: the hand moved since (a rest after a dropout)
+            self._waiting = {k: w for k, w in self._waiting.items() if k >= segment_id}
+            self._dwelling = {k: s for k, s in self._dwelling.items() if k >= segment_id}
             dwelling = self._dwelling.get(segment_id)
             if dwelling is not None and stamp_ns is not None and dwelling.stamp_ns != int(stamp_ns):
                 del self._dwelling[segment_id]  # an earlier rest of this segment: the hand moved on from it
@@ -143,6 +150,9 @@ class DecisionStage:
             if self.rule.dynamic_settled(k):
                 decisions += self._settle(k)
             return decisions
+        if self._set_aside is not None and k < self._set_aside[0]:  # came while a later block is open
+            self._set_aside[3].append(score)
+            return []
         if k >= 1 and self.gate.last_started == k and not self.rule.dynamic_settled(k):
             deadline = math.inf if now is None else now + self.settle_timeout_s
             self._waiting[k] = (score, deadline)  # it ends block k: wait for that block's outcome
