@@ -21,11 +21,11 @@ is down (the sample then gets the dwell: the block may have been a gesture).
 
 The dwell: a sample that needs it (`DecisionRule.needs_dwell`) is decided once the
 stream clock is ``end_pose_dwell_s`` past its stamp, and dropped if a new block
-starts first (the hand moved on; put back if that block ends as the motion measures'
-noise, DYNAMIC_NOISE, with the scores that came while it was open). Its STATIC_SAMPLE event's ``pose_change`` says
-whether it is a new hand shape (no dwell after a rejected block); live the event
-comes before the sample's scores, and a sample whose scores came first is decided
-when it does.
+starts first (the hand moved on; put back, with the scores that came while it was
+open, if that block ends as the motion measures' noise: DYNAMIC_NOISE). Its
+STATIC_SAMPLE event's ``pose_change`` says whether it is a new hand shape (no dwell
+after a rejected block); live the event comes before the sample's scores, and a
+sample whose scores came first is decided when it does.
 """
 from __future__ import annotations
 
