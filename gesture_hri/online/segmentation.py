@@ -145,9 +145,13 @@ class BlockExtent:
 
     @classmethod
     def of(cls, frames) -> "BlockExtent":
-        extent = cls()
-        for frame in np.asarray(frames, dtype=np.float64):
-            extent.add(frame)
+        """The extent of ``frames`` (n, 28) at once (what `add` gives frame by frame)."""
+        frames, extent = np.asarray(frames, dtype=np.float64), cls()
+        if len(frames):
+            position, glove = frames[:, channels.POSITION], frames[:, channels.GLOVE]
+            extent._origin, extent._low, extent._high = position[0].copy(), glove.min(axis=0), glove.max(axis=0)
+            extent.excursion_cm = float(np.max(np.linalg.norm(position - position[0], axis=1)))
+            extent.glove_change = float(np.max(extent._high - extent._low))
         return extent
 
 
