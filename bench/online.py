@@ -63,6 +63,7 @@ from gesture_hri.recognition.enrollment import (EnrollmentError, EnrollmentParam
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, SG_CLASS_NAMES, DynamicSet, StaticSet, load_static  # noqa: E402
 from gesture_hri.online.enrollment_session import SessionError  # noqa: E402
 from gesture_hri.online.offline import scenario_variant  # noqa: E402
+from gesture_hri.online.scoring import stratified_interval  # noqa: E402
 from gesture_hri.recognition.training import (dynamic_training_set, make_deployable, role_training_data,  # noqa: E402
                                               segmented_training_samples, train_deployable, write_index,
                                               INDEX_FILE)
@@ -185,18 +186,21 @@ def run(args, work: Path) -> int:
               f"false activations {r['false_activations']}, confusion off-diagonal: "
               + ", ".join(f"{k} x{v}" for k, v in r["confusion"].items() if k.split('->')[0] != k.split('->')[1]))
     pool = pooled(offline)
+    spread = intervals([offline])
     earliness = [r["earliness_median"] for r in offline if r["early_commits"]]
     early_ok = [r["early_correct_fraction"] for r in offline if r["early_commits"]]
     rows = [("segmentation accuracy", f"{100 * pool['segmentation']:.2f} % (over {100 * pool['over']:.2f} %, "
                                       f"under {100 * pool['under']:.2f} %)"),
-            ("event F1", f"{pool['f1']:.3f} (precision {pool['precision']:.3f}, recall {pool['recall']:.3f})"),
+            ("event F1", f"{pool['f1']:.3f} (precision {pool['precision']:.3f}, recall {pool['recall']:.3f}; "
+                         f"95 % interval over the streams {spread['f1'][0]:.3f} - {spread['f1'][1]:.3f})"),
             ("false activations", f"{pool['fa']} in {pool['idle_min']:.1f} min = "
                                   f"{10 * pool['fa'] / max(pool['idle_min'], 1e-9):.2f} / 10 min"),
             ("earliness", f"median {100 * np.median(earliness):.0f} % over {pool['early']} early commits"
              if earliness else "no early commits"),
             ("early commits correct", f"{100 * np.mean(early_ok):.0f} %" if early_ok else "-"),
             ("DG decided correctly",
-             f"{pool['dg_ok']} of {pool['dg']} = {100 * pool['dg_ok'] / max(pool['dg'], 1):.1f} %"),
+             f"{pool['dg_ok']} of {pool['dg']} = {100 * pool['dg_ok'] / max(pool['dg'], 1):.1f} % (95 % interval "
+             f"{100 * spread['dg'][0]:.1f} - {100 * spread['dg'][1]:.1f} %)"),
             ("transitions accepted", f"{pool['ng_accepted']} of {pool['ng']} non-gesture blocks = "
                                      f"{100 * pool['ng_accepted'] / max(pool['ng'], 1):.1f} %")]
     if not args.no_live:
@@ -207,7 +211,7 @@ def run(args, work: Path) -> int:
     print(f"\n{'metric':<24}{'target':<18}measured")
     for name, value in rows:
         print(f"{name:<24}{TARGETS[name]:<18}{value}")
-    results["streams"] = {"pooled": pool, "streams": offline, "rows": dict(rows)}
+    results["streams"] = {"pooled": pool, "interval_95": spread, "streams": offline, "rows": dict(rows)}
     write_json(args.json, results)
     return 0
 
@@ -301,7 +305,7 @@ def enrolment_section(args, work: Path) -> dict:
     base = Path(args.enrol_base) if args.enrol_base else train_base(work / "base", args.users, not args.no_segmented)
     ks = sorted(set(args.per_class))
     seg = REPO / "params/segmentation.yaml"
-    streams = {0: [], **{k: [] for k in ks}}  # condition -> score-stream results of every user's streams
+    streams = {0: [], **{k: [] for k in ks}}  # condition -> per user, the score-stream results of its streams
     users = []
     for user, dg_user in pairs:
         st = static_all.subset(static_all.subjects == user)
@@ -330,7 +334,7 @@ def enrolment_section(args, work: Path) -> dict:
                 # (as `enroll --allow-missing-classes`), and the bench says which
                 enrolled = enroll(base, user_samples, models, EnrollmentParams(min_per_class=0), log=lambda *_: None)
             scores = [score(b, models, offline=True) for b in bags]
-            streams[k] += scores
+            streams[k].append(scores)
             entry = {"user": user, "per_sample": measure(load_deployed(models), rest_s, rest_d),
                      "pooled": pooled(scores)}
             if enrolled is not None:
@@ -352,14 +356,27 @@ def enrolment_section(args, work: Path) -> dict:
             "summary": summary, "users": users}
 
 
-def enrolment_summary(scores, entries) -> dict:
-    """One condition pooled over the users' streams (event metrics) and averaged over users (the rest)."""
+def intervals(groups) -> dict:
+    """95 % bootstrap intervals of the pooled event F1, DG fraction and transitions accepted over ``groups`` of
+    streams (each group resampled on its own: `stratified_interval`)."""
+    def fraction(ok, n):
+        return lambda results: (lambda p: p[ok] / max(p[n], 1))(pooled(results))
+
+    return {"f1": stratified_interval(groups, lambda results: pooled(results)["f1"]),
+            "dg": stratified_interval(groups, fraction("dg_ok", "dg")),
+            "ng": stratified_interval(groups, fraction("ng_accepted", "ng"))}
+
+
+def enrolment_summary(groups, entries) -> dict:
+    """One condition pooled over the users' streams (``groups``: per user, its streams' results; event metrics,
+    with bootstrap intervals over each user's streams) and averaged over users (the rest)."""
+    scores = [r for g in groups for r in g]
     pool = pooled(scores)
     confusion = Counter()
     for r in scores:
         confusion.update({k: v for k, v in r["confusion"].items() if k.split("->")[0] != k.split("->")[1]})
     out = {**pool, "fa_per_10min": 10 * pool["fa"] / max(pool["idle_min"], 1e-9),
-           "top_confusions": confusion.most_common(8),
+           "top_confusions": confusion.most_common(8), "interval_95": intervals(groups),
            "sg_other_samples": float(np.mean([e["per_sample"]["sg"] for e in entries])),
            "dg_full_other_samples": float(np.mean([e["per_sample"]["dg_full"] for e in entries]))}
     if "compute_s" in entries[0]:
@@ -381,25 +398,34 @@ def print_enrolment(summary, pairs, base, args) -> None:
     def pct(a, b):
         return f"{100 * a / b:.1f} % ({a}/{b})" if b else "-"
 
-    rows = {
-        "event F1": lambda s: f"{s['f1']:.3f} (P {s['precision']:.3f}, R {s['recall']:.3f})",
-        "DG decided correctly": lambda s: pct(s["dg_ok"], s["dg"]),
-        "false activations": lambda s: f"{s['fa']} = {s['fa_per_10min']:.2f} / 10 min",
-        "transitions accepted": lambda s: pct(s["ng_accepted"], s["ng"]),
-        "SG, user's other samples": lambda s: f"{100 * s['sg_other_samples']:.1f} %",
-        "adaptation compute": lambda s: (f"{s['compute_s_max']:.1f} s (CPU {s['compute_cpu_s_max']:.1f}; "
-                                         f"+{s['rederive_s_max']:.0f} s data)" if "compute_s_max" in s else "-"),
-        "forgetting (max drop)": lambda s: (" ".join(f"{SHORT[r]} {100 * h['max_drop']:+.1f}"
-                                                     for r, h in s["holdout"].items()) + " pt"
-                                            if "holdout" in s else "-"),
-    }
+    def span(low_high, scale, fmt):
+        return " - ".join(fmt.format(scale * v) for v in low_high)
+
+    interval = "  95 % interval"  # the row under a metric: its bootstrap interval
+    rows = [
+        ("event F1", lambda s: f"{s['f1']:.3f} (P {s['precision']:.3f}, R {s['recall']:.3f})"),
+        (interval, lambda s: span(s["interval_95"]["f1"], 1, "{:.3f}")),
+        ("DG decided correctly", lambda s: pct(s["dg_ok"], s["dg"])),
+        (interval, lambda s: span(s["interval_95"]["dg"], 100, "{:.1f} %")),
+        ("false activations", lambda s: f"{s['fa']} = {s['fa_per_10min']:.2f} / 10 min"),
+        ("transitions accepted", lambda s: pct(s["ng_accepted"], s["ng"])),
+        (interval, lambda s: span(s["interval_95"]["ng"], 100, "{:.1f} %")),
+        ("SG, user's other samples", lambda s: f"{100 * s['sg_other_samples']:.1f} %"),
+        ("adaptation compute", lambda s: (f"{s['compute_s_max']:.1f} s (CPU {s['compute_cpu_s_max']:.1f}; "
+                                          f"+{s['rederive_s_max']:.0f} s data)" if "compute_s_max" in s else "-")),
+        ("forgetting (max drop)", lambda s: (" ".join(f"{SHORT[r]} {100 * h['max_drop']:+.1f}"
+                                                      for r, h in s["holdout"].items()) + " pt"
+                                             if "holdout" in s else "-")),
+    ]
     names = {k: ("no enrolment" if k == 0 else f"{k} per class") for k in summary}
     print(f"\nENROLMENT: users (UC2017 static / SYNTHETIC DG) {pairs}, {len(args.seeds)} stream(s) each "
           f"(scenario {args.scenario}, seeds {args.seeds}); one base without all of them: {base}; enrolment data: "
           f"guided sessions (mode b, enroll --bag --prompts), one per sample per class")
     print(f"{'metric':<26}{'target':<34}" + "".join(f"{names[k]:<34}" for k in summary))
-    for name, fmt in rows.items():
-        print(f"{name:<26}{ENROL_TARGETS[name]:<34}" + "".join(f"{fmt(s):<34}" for s in summary.values()))
+    print("(95 % intervals: percentile bootstrap over each user's streams, the users and their models fixed: the "
+          "spread of the streams' gestures, not of other users)")
+    for name, fmt in rows:
+        print(f"{name:<26}{ENROL_TARGETS.get(name, ''):<34}" + "".join(f"{fmt(s):<34}" for s in summary.values()))
     for k, s in summary.items():
         print(f"top confusions, {names[k]}: " + (", ".join(f"{c} x{n}" for c, n in s["top_confusions"]) or "none"))
         if "holdout" in s:

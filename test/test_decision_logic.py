@@ -4,7 +4,7 @@ import pytest
 
 from gesture_hri.online.decision import DYNAMIC, STATIC, DecisionParams, DecisionRule, MotionGate
 from gesture_hri.online.dynamic_block import DynamicBlockClassifier
-from gesture_hri.online.scoring import ScoredDecision, score_stream
+from gesture_hri.online.scoring import ScoredDecision, score_stream, stratified_interval
 from gesture_hri.recognition.score_blend import geometric_blend
 from gesture_hri.stream.compose import DYNAMIC as PH_DYNAMIC, IDLE, STATIC as PH_STATIC, TRANSITION, GestureEvent
 
@@ -251,6 +251,32 @@ def test_decision_after_gesture_end_within_tolerance_counts():
     score = score_stream([late], _events(), *_truth(), tolerance_s=0.5)
     assert score.true_positives == 1 and score.after_end_s == [pytest.approx(0.3)]
     assert score_stream([late], _events(), *_truth(), tolerance_s=0.2).false_activations == 1
+
+
+def test_stratified_interval_resamples_each_group_on_its_own_and_is_seeded():
+    """The pooled statistic's bootstrap interval: each group keeps its size in every resample, a group of one
+    item is fixed, identical items give a point, and the same seed gives the same interval."""
+    def pooled_fraction(items):  # items: (correct, events) per stream, pooled as the bench pools streams
+        return sum(c for c, _ in items) / sum(n for _, n in items)
+
+    groups = [[(9, 10), (10, 10), (8, 10)], [(5, 10), (7, 10)]]
+    low, high = stratified_interval(groups, pooled_fraction)
+    assert low < pooled_fraction([x for g in groups for x in g]) < high
+    assert 34 / 50 <= low and high <= 44 / 50  # sizes kept: all (8, 10) + all (5, 10) .. all (10, 10) + all (7, 10)
+    assert stratified_interval(groups, pooled_fraction) == (low, high)
+    narrow = stratified_interval(groups, pooled_fraction, confidence=0.5)
+    assert low <= narrow[0] <= narrow[1] <= high
+    seen = []
+    stratified_interval([[(1, 1), (0, 1), (1, 1)], [(0, 1)]], lambda items: seen.append(len(items)) or 0.0,
+                        n_resamples=50)
+    assert set(seen) == {4}  # three drawn from the first group, the fixed one of the second
+    assert stratified_interval([[(3, 4)], [(1, 4)]], pooled_fraction) == (0.5, 0.5)
+    assert stratified_interval([[(3, 4), (3, 4)], [(3, 4)]], pooled_fraction) == (0.75, 0.75)
+    for bad in ([], [[(1, 1)], []]):
+        with pytest.raises(ValueError, match="at least one item"):
+            stratified_interval(bad, pooled_fraction)
+    with pytest.raises(ValueError, match="confidence"):
+        stratified_interval(groups, pooled_fraction, confidence=1.0)
 
 
 def test_late_dynamic_decision_inside_the_next_static_hold_goes_to_the_dynamic_gesture():

@@ -31,6 +31,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import stats
 
 from gesture_hri.data.uc2017 import NON_GESTURE
 from gesture_hri.stream.compose import DYNAMIC, IDLE, TRANSITION
@@ -242,3 +243,33 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
         score.non_gesture_blocks = len(non_gesture)
         score.non_gesture_accepted = sum(sid in decided for sid in non_gesture)
     return score
+
+
+def stratified_interval(groups, statistic, confidence: float = 0.95, n_resamples: int = 2000,
+                        seed: int = 0) -> tuple[float, float]:
+    """(low, high) percentile-bootstrap interval of ``statistic(items)`` over the items of ``groups``.
+
+    Each group (e.g. one user's streams) is resampled with replacement on its own, so every
+    resample keeps the groups' sizes; ``statistic`` gets the resampled items as one list (e.g.
+    pooled counts over streams). What varies is which streams were drawn: the users and models
+    are held fixed, so the interval is the spread of the streams' gestures, not of new users.
+    Seeded: the same groups give the same interval.
+    """
+    groups = [list(g) for g in groups]
+    if not groups or any(len(g) == 0 for g in groups):
+        raise ValueError("stratified_interval: every group needs at least one item")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"stratified_interval: confidence {confidence} is not in (0, 1)")
+    varied = [g for g in groups if len(g) > 1]  # a group of one item is the same in every resample
+    fixed = [item for g in groups if len(g) == 1 for item in g]
+    if not varied:
+        value = float(statistic(fixed))
+        return value, value
+
+    def pooled_statistic(*drawn):
+        return statistic(fixed + [g[int(i)] for g, ix in zip(varied, drawn) for i in ix])
+
+    result = stats.bootstrap([np.arange(len(g)) for g in varied], pooled_statistic, vectorized=False,
+                             n_resamples=n_resamples, confidence_level=confidence, method="percentile",
+                             random_state=seed)
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
