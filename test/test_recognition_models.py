@@ -11,7 +11,7 @@ from gesture_hri import channels as ch
 from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.recognition.augmentation import (AugmentationRanges, add_epenthesis, augment_dynamic_sample,
                                                   augment_static_frames, expand_dynamic, expand_static)
-from gesture_hri.recognition.compiled_forest import CompiledForest
+from gesture_hri.recognition.compiled_forest import _COMPILED, CompiledForest
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.persistence import load_model
@@ -84,12 +84,18 @@ def test_compiled_forest_equals_sklearn_predict_proba(static_set, forest):
 def test_static_extra_trees_uses_compiled_forest_and_survives_save_load(static_set, tmp_path):
     model = StaticGestureClassifier("et", seed=0).fit(static_set.frames[::3], static_set.labels[::3])
     frames = static_set.frames[1::7]
-    assert model.compiled_ is not None
     expected = model.head_.predict_proba(model.features_.transform(frames))
     np.testing.assert_allclose(model.predict_proba(frames), expected, atol=1e-12)
+    assert model.head_ in _COMPILED  # the side cache of `compiled_forest`, as the full-gesture forests
     model.save(tmp_path / "sg", class_names=static_set.class_names)
     loaded, _ = load_model(tmp_path / "sg")
+    assert loaded.head_ not in _COMPILED and "compiled_" not in vars(loaded)  # nothing compiled in the file
     np.testing.assert_allclose(loaded.predict_proba(frames), expected, atol=1e-12)
+    legacy = dict(vars(model), compiled_=True)  # the state files kept before 2026-12-25
+    old = StaticGestureClassifier.__new__(StaticGestureClassifier)
+    old.__setstate__(legacy)
+    assert "compiled_" not in vars(old)
+    np.testing.assert_allclose(old.predict_proba(frames), expected, atol=1e-12)
 
 
 def test_user_calibration_needs_subjects_and_a_calibration(static_set):

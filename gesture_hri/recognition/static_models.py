@@ -1,7 +1,8 @@
 """Static-gesture classifiers: glove + orientation features (`static_features`) -> one of several heads.
 
 Tree-ensemble heads (rf, et) are evaluated with `CompiledForest` at inference (same
-probabilities as scikit-learn, ~100x faster for one frame). ``augment`` adds that
+probabilities as scikit-learn, ~100x faster for one frame; `compiled_forest`, as the
+full-gesture models: built at the first call, not stored in the model's file). ``augment`` adds that
 many glove-fit-augmented copies of the training frames (`augmentation`).
 ``user_calibration=True`` standardises each user's glove channels with statistics
 of that user's own unlabelled frames: per training subject in `fit` (``subjects``
@@ -18,7 +19,7 @@ from sklearn.neighbors import KNeighborsClassifier
 from sklearn.utils.validation import check_is_fitted
 
 from gesture_hri.recognition.augmentation import expand_static
-from gesture_hri.recognition.compiled_forest import CompiledForest
+from gesture_hri.recognition.compiled_forest import compiled_forest
 from gesture_hri.recognition.estimator import GestureModel
 from gesture_hri.recognition.heads import rbf_svm
 from gesture_hri.recognition.static_features import (DEFAULT_FEATURES, PAPER_FEATURES, StaticFeatures,
@@ -98,8 +99,6 @@ class StaticGestureClassifier(GestureModel):
         self.features_ = StaticFeatures(self.features).fit(frames)
         self.head_ = make_static_head(self.method, self.seed).fit(self.features_.transform(frames), y)
         self.classes_ = np.asarray(self.head_.classes_)
-        is_forest = isinstance(self.head_, (RandomForestClassifier, ExtraTreesClassifier))
-        self.compiled_ = CompiledForest(self.head_) if is_forest else None
         self.calibration_ = None
         return self
 
@@ -118,16 +117,11 @@ class StaticGestureClassifier(GestureModel):
                 raise RuntimeError("user_calibration=True: call calibrate(frames of the current user) first")
             frames = self.calibration_.transform(frames)
         X = self.features_.transform(frames)
-        fast = getattr(self, "compiled_", None)
-        return fast.predict_proba(X) if fast is not None else self.head_.predict_proba(X)
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        if state.get("compiled_") is not None:
-            state["compiled_"] = True  # rebuilt from head_ on load: keeps the file half the size
-        return state
+        if isinstance(self.head_, (RandomForestClassifier, ExtraTreesClassifier)):
+            return compiled_forest(self.head_).predict_proba(X)
+        return self.head_.predict_proba(X)
 
     def __setstate__(self, state):
+        state = dict(state)
+        state.pop("compiled_", None)  # files written before 2026-12-25 carry a marker of the compiled forest
         super().__setstate__(state)
-        if state.get("compiled_") is True:
-            self.compiled_ = CompiledForest(self.head_)
