@@ -221,7 +221,9 @@ def test_stream_scoring_matches_decisions_gesture_by_gesture():
     assert score.f1 == pytest.approx(2 * 0.4 * (2 / 3) / (0.4 + 2 / 3))
     assert score.false_activations == 1
     assert score.idle_transition_s == pytest.approx(3.97, abs=0.02)
-    assert score.confusion[("SG2", "SG3")] == 1 and score.confusion[("SG2", "none")] == 1
+    assert score.confusion[("SG2", "SG3")] == 1 and ("SG2", "none") not in score.confusion  # decided, wrongly
+    unanswered = score_stream(decisions[:4], _events(), *_truth(), tolerance_s=0.3)
+    assert unanswered.confusion[("SG2", "none")] == 1  # no decision in its span
     assert score.earliness == [pytest.approx(0.5)] and score.early_correct == score.early_commits == 1
     summary = score.summary()
     assert summary["latency_ms_p50"] == pytest.approx(5.0)

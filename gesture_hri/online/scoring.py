@@ -8,7 +8,8 @@ at a gesture's end (for a dynamic gesture followed directly by a transition, the
 block ends only with the transition). For each gesture, the first decision with the
 right label is a true positive; any other decision is a false positive — inside a
 gesture's span it is a confusion, outside every span (idle, transitions) a
-*false activation*. Earliness of a dynamic decision is the fraction of the
+*false activation*. In the confusion counts a gesture missed with no decision in its
+span is (label, "none"); one decided wrong is (label, that decision) only. Earliness of a dynamic decision is the fraction of the
 gesture elapsed at its triggering frame.
 
 A static gesture *held from the stream's start* (nothing but idle frames before it:
@@ -36,7 +37,7 @@ from scipy import stats
 from gesture_hri.data.uc2017 import NON_GESTURE
 from gesture_hri.stream.compose import DYNAMIC, IDLE, TRANSITION
 
-NONE = "none"  # confusion label: no decision for a gesture
+NONE = "none"  # confusion label: no decision at all for a gesture (one decided wrong is counted as that confusion)
 DG_COVERAGE = 0.5  # a block covering at least this fraction of a dynamic gesture's frames is that gesture
 NG_COVERAGE = 0.2  # a block covering less than this of every dynamic gesture is a non-gesture
 _JITTER_SLACK_NS = 5_000_000  # half a glove period: a jittered sensor frame of a gesture may precede its start
@@ -232,7 +233,7 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
             score.events -= 1
             score.held_from_start += 1
             continue
-        if not ok:
+        if not ok and not touched[i]:  # missed without a decision; a wrong one is in the confusion already
             score.confusion[(event.label, NONE)] += 1
         if event.kind == "dynamic":
             score.dynamic_events += 1
