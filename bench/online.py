@@ -192,7 +192,7 @@ def run(args, work: Path) -> int:
     rows = [("segmentation accuracy", f"{100 * pool['segmentation']:.2f} % (over {100 * pool['over']:.2f} %, "
                                       f"under {100 * pool['under']:.2f} %)"),
             ("event F1", f"{pool['f1']:.3f} (precision {pool['precision']:.3f}, recall {pool['recall']:.3f}; "
-                         f"95 % interval over the streams {spread['f1'][0]:.3f} - {spread['f1'][1]:.3f})"),
+                         f"95 % interval over the streams {span(spread['f1'])})"),
             ("false activations", f"{pool['fa']} in {pool['idle_min']:.1f} min = "
                                   f"{10 * pool['fa'] / max(pool['idle_min'], 1e-9):.2f} / 10 min"),
             ("earliness", f"median {100 * np.median(earliness):.0f} % over {pool['early']} early commits"
@@ -200,9 +200,10 @@ def run(args, work: Path) -> int:
             ("early commits correct", f"{100 * np.mean(early_ok):.0f} %" if early_ok else "-"),
             ("DG decided correctly",
              f"{pool['dg_ok']} of {pool['dg']} = {100 * pool['dg_ok'] / max(pool['dg'], 1):.1f} % (95 % interval "
-             f"{100 * spread['dg'][0]:.1f} - {100 * spread['dg'][1]:.1f} %)"),
+             f"{span(spread['dg'], 100, '{:.1f} %', pool['dg'] - pool['dg_ok'])})"),
             ("transitions accepted", f"{pool['ng_accepted']} of {pool['ng']} non-gesture blocks = "
-                                     f"{100 * pool['ng_accepted'] / max(pool['ng'], 1):.1f} %")]
+                                     f"{100 * pool['ng_accepted'] / max(pool['ng'], 1):.1f} % (95 % interval "
+                                     f"{span(spread['ng'], 100, '{:.1f} %', pool['ng_accepted'])})")]
     if not args.no_live:
         live = score(bags[0], models, offline=False, domain_id=args.domain_id)
         rows += [("latency p99", f"{live['latency_ms_p99']:.1f} ms (p50 {live['latency_ms_p50']:.1f} ms), live, "
@@ -358,13 +359,24 @@ def enrolment_section(args, work: Path) -> dict:
 
 def intervals(groups) -> dict:
     """95 % bootstrap intervals of the pooled event F1, DG fraction and transitions accepted over ``groups`` of
-    streams (each group resampled on its own: `stratified_interval`)."""
-    def fraction(ok, n):
-        return lambda results: (lambda p: p[ok] / max(p[n], 1))(pooled(results))
+    streams (each group resampled on its own: `stratified_interval`; nan with one stream per group)."""
+    def fraction(ok: str, n: str):
+        def statistic(results):
+            pool = pooled(results)
+            return pool[ok] / max(pool[n], 1)
+        return statistic
 
     return {"f1": stratified_interval(groups, lambda results: pooled(results)["f1"]),
             "dg": stratified_interval(groups, fraction("dg_ok", "dg")),
             "ng": stratified_interval(groups, fraction("ng_accepted", "ng"))}
+
+
+def span(low_high, scale: float = 1.0, fmt: str = "{:.3f}", observed: int | None = None) -> str:
+    """An interval as text; "-" where it says nothing: one stream per group (nan), or a count of 0 observed
+    (every resample 0 too: the rule of three bounds such a rate at about 3 / n, not at 0)."""
+    if np.isnan(low_high).any() or observed == 0:
+        return "-"
+    return " - ".join(fmt.format(scale * v) for v in low_high)
 
 
 def enrolment_summary(groups, entries) -> dict:
@@ -398,18 +410,15 @@ def print_enrolment(summary, pairs, base, args) -> None:
     def pct(a, b):
         return f"{100 * a / b:.1f} % ({a}/{b})" if b else "-"
 
-    def span(low_high, scale, fmt):
-        return " - ".join(fmt.format(scale * v) for v in low_high)
-
     interval = "  95 % interval"  # the row under a metric: its bootstrap interval
     rows = [
         ("event F1", lambda s: f"{s['f1']:.3f} (P {s['precision']:.3f}, R {s['recall']:.3f})"),
-        (interval, lambda s: span(s["interval_95"]["f1"], 1, "{:.3f}")),
+        (interval, lambda s: span(s["interval_95"]["f1"])),
         ("DG decided correctly", lambda s: pct(s["dg_ok"], s["dg"])),
-        (interval, lambda s: span(s["interval_95"]["dg"], 100, "{:.1f} %")),
+        (interval, lambda s: span(s["interval_95"]["dg"], 100, "{:.1f} %", s["dg"] - s["dg_ok"])),
         ("false activations", lambda s: f"{s['fa']} = {s['fa_per_10min']:.2f} / 10 min"),
         ("transitions accepted", lambda s: pct(s["ng_accepted"], s["ng"])),
-        (interval, lambda s: span(s["interval_95"]["ng"], 100, "{:.1f} %")),
+        (interval, lambda s: span(s["interval_95"]["ng"], 100, "{:.1f} %", s["ng_accepted"])),
         ("SG, user's other samples", lambda s: f"{100 * s['sg_other_samples']:.1f} %"),
         ("adaptation compute", lambda s: (f"{s['compute_s_max']:.1f} s (CPU {s['compute_cpu_s_max']:.1f}; "
                                           f"+{s['rederive_s_max']:.0f} s data)" if "compute_s_max" in s else "-")),
@@ -422,10 +431,10 @@ def print_enrolment(summary, pairs, base, args) -> None:
           f"(scenario {args.scenario}, seeds {args.seeds}); one base without all of them: {base}; enrolment data: "
           f"guided sessions (mode b, enroll --bag --prompts), one per sample per class")
     print(f"{'metric':<26}{'target':<34}" + "".join(f"{names[k]:<34}" for k in summary))
-    print("(95 % intervals: percentile bootstrap over each user's streams, the users and their models fixed: the "
-          "spread of the streams' gestures, not of other users)")
     for name, fmt in rows:
         print(f"{name:<26}{ENROL_TARGETS.get(name, ''):<34}" + "".join(f"{fmt(s):<34}" for s in summary.values()))
+    print("95 % intervals: percentile bootstrap over each user's streams, the users and their models fixed (the "
+          "spread of the streams' gestures, not of other users); - where nothing varies")
     for k, s in summary.items():
         print(f"top confusions, {names[k]}: " + (", ".join(f"{c} x{n}" for c, n in s["top_confusions"]) or "none"))
         if "holdout" in s:

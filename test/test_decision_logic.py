@@ -257,7 +257,8 @@ def test_decision_after_gesture_end_within_tolerance_counts():
 
 def test_stratified_interval_resamples_each_group_on_its_own_and_is_seeded():
     """The pooled statistic's bootstrap interval: each group keeps its size in every resample, a group of one
-    item is fixed, identical items give a point, and the same seed gives the same interval."""
+    item is fixed (none to resample: nan), identical items give a point, and the same seed gives the same
+    interval."""
     def pooled_fraction(items):  # items: (correct, events) per stream, pooled as the bench pools streams
         return sum(c for c, _ in items) / sum(n for _, n in items)
 
@@ -268,11 +269,14 @@ def test_stratified_interval_resamples_each_group_on_its_own_and_is_seeded():
     assert stratified_interval(groups, pooled_fraction) == (low, high)
     narrow = stratified_interval(groups, pooled_fraction, confidence=0.5)
     assert low <= narrow[0] <= narrow[1] <= high
-    seen = []
-    stratified_interval([[(1, 1), (0, 1), (1, 1)], [(0, 1)]], lambda items: seen.append(len(items)) or 0.0,
-                        n_resamples=50)
-    assert set(seen) == {4}  # three drawn from the first group, the fixed one of the second
-    assert stratified_interval([[(3, 4)], [(1, 4)]], pooled_fraction) == (0.5, 0.5)
+    marker = (7, 7)  # the one item of the second group: in every resample exactly once
+
+    def counting(items):
+        assert len(items) == 4 and items.count(marker) == 1
+        return pooled_fraction(items)
+
+    stratified_interval([[(1, 1), (0, 1), (1, 1)], [marker]], counting, n_resamples=50)
+    assert np.isnan(stratified_interval([[(3, 4)], [(1, 4)]], pooled_fraction)).all()  # nothing to resample
     assert stratified_interval([[(3, 4), (3, 4)], [(3, 4)]], pooled_fraction) == (0.75, 0.75)
     for bad in ([], [[(1, 1)], []]):
         with pytest.raises(ValueError, match="at least one item"):

@@ -11,7 +11,8 @@ from gesture_hri import channels as ch
 from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.recognition.augmentation import (AugmentationRanges, add_epenthesis, augment_dynamic_sample,
                                                   augment_static_frames, expand_dynamic, expand_static)
-from gesture_hri.recognition.compiled_forest import _COMPILED, CompiledForest
+from gesture_hri.recognition import static_models
+from gesture_hri.recognition.compiled_forest import CompiledForest, compiled_forest
 from gesture_hri.recognition.full_models import FullGestureClassifier
 from gesture_hri.recognition.online_sequence import SequenceNetClassifier
 from gesture_hri.recognition.persistence import load_model
@@ -81,15 +82,18 @@ def test_compiled_forest_equals_sklearn_predict_proba(static_set, forest):
         CompiledForest(RandomForestClassifier())
 
 
-def test_static_extra_trees_uses_compiled_forest_and_survives_save_load(static_set, tmp_path):
+def test_static_extra_trees_uses_compiled_forest_and_survives_save_load(static_set, tmp_path, monkeypatch):
     model = StaticGestureClassifier("et", seed=0).fit(static_set.frames[::3], static_set.labels[::3])
     frames = static_set.frames[1::7]
     expected = model.head_.predict_proba(model.features_.transform(frames))
+    asked = []  # the forests evaluated through `compiled_forest` (its side cache, as the full-gesture forests)
+    monkeypatch.setattr(static_models, "compiled_forest",
+                        lambda forest: asked.append(forest) or compiled_forest(forest))
     np.testing.assert_allclose(model.predict_proba(frames), expected, atol=1e-12)
-    assert model.head_ in _COMPILED  # the side cache of `compiled_forest`, as the full-gesture forests
+    assert asked == [model.head_]
     model.save(tmp_path / "sg", class_names=static_set.class_names)
     loaded, _ = load_model(tmp_path / "sg")
-    assert loaded.head_ not in _COMPILED and "compiled_" not in vars(loaded)  # nothing compiled in the file
+    assert "compiled_" not in vars(loaded)  # nothing compiled in the file
     np.testing.assert_allclose(loaded.predict_proba(frames), expected, atol=1e-12)
     legacy = dict(vars(model), compiled_=True)  # the state files kept before 2026-12-25
     old = StaticGestureClassifier.__new__(StaticGestureClassifier)

@@ -8,9 +8,9 @@ at a gesture's end (for a dynamic gesture followed directly by a transition, the
 block ends only with the transition). For each gesture, the first decision with the
 right label is a true positive; any other decision is a false positive — inside a
 gesture's span it is a confusion, outside every span (idle, transitions) a
-*false activation*. In the confusion counts a gesture missed with no decision in its
-span is (label, "none"); one decided wrong is (label, that decision) only. Earliness of a dynamic decision is the fraction of the
-gesture elapsed at its triggering frame.
+*false activation*. In the confusion counts a gesture with no decision in its span
+is (label, "none"); one decided wrong is (label, that decision) only. Earliness of a
+dynamic decision is the fraction of the gesture elapsed at its triggering frame.
 
 A static gesture *held from the stream's start* (nothing but idle frames before it:
 a composed stream that opens in the first gesture's pose) has no movement into it,
@@ -37,7 +37,7 @@ from scipy import stats
 from gesture_hri.data.uc2017 import NON_GESTURE
 from gesture_hri.stream.compose import DYNAMIC, IDLE, TRANSITION
 
-NONE = "none"  # confusion label: no decision at all for a gesture (one decided wrong is counted as that confusion)
+NONE = "none"  # confusion label: no gesture (a false activation's true label) or no decision (a missed gesture's)
 DG_COVERAGE = 0.5  # a block covering at least this fraction of a dynamic gesture's frames is that gesture
 NG_COVERAGE = 0.2  # a block covering less than this of every dynamic gesture is a non-gesture
 _JITTER_SLACK_NS = 5_000_000  # half a glove period: a jittered sensor frame of a gesture may precede its start
@@ -233,7 +233,7 @@ def score_stream(decisions, events, truth_stamps_ns, phase, tolerance_s: float =
             score.events -= 1
             score.held_from_start += 1
             continue
-        if not ok and not touched[i]:  # missed without a decision; a wrong one is in the confusion already
+        if not touched[i]:  # no decision in its span (one decided wrong is in the confusion already)
             score.confusion[(event.label, NONE)] += 1
         if event.kind == "dynamic":
             score.dynamic_events += 1
@@ -253,8 +253,9 @@ def stratified_interval(groups, statistic, confidence: float = 0.95, n_resamples
     Each group (e.g. one user's streams) is resampled with replacement on its own, so every
     resample keeps the groups' sizes; ``statistic`` gets the resampled items as one list (e.g.
     pooled counts over streams). What varies is which streams were drawn: the users and models
-    are held fixed, so the interval is the spread of the streams' gestures, not of new users.
-    Seeded: the same groups give the same interval.
+    are held fixed, so the interval is the spread of the streams' gestures, not of new users
+    (and with a few items per group a percentile interval is somewhat too narrow). Seeded: the
+    same groups give the same interval. (nan, nan) when no group has two items to resample.
     """
     groups = [list(g) for g in groups]
     if not groups or any(len(g) == 0 for g in groups):
@@ -264,8 +265,7 @@ def stratified_interval(groups, statistic, confidence: float = 0.95, n_resamples
     varied = [g for g in groups if len(g) > 1]  # a group of one item is the same in every resample
     fixed = [item for g in groups if len(g) == 1 for item in g]
     if not varied:
-        value = float(statistic(fixed))
-        return value, value
+        return float("nan"), float("nan")
 
     def pooled_statistic(*drawn):
         return statistic(fixed + [g[int(i)] for g, ix in zip(varied, drawn) for i in ix])
