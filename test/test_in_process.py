@@ -129,7 +129,8 @@ def run_group(probe, intra_process: str, executor: str = "events", extra_env=Non
             proc.kill()
     assert proc.returncode == 0, err[-3000:]
     result = json.loads(out.splitlines()[-1])
-    probe.wait_for(lambda: sum(1 for _, m in outside_relay if m.data.startswith("r:a")) >= N_OWN - 1, 10)
+    probe.wait_for(lambda: sum(1 for _, m in outside_relay if m.data.startswith("r:a")) >= N_OWN - 1
+                   and sum(1 for _, m in outside_chat if m.data.startswith("a")) >= N_OWN - 1, 10)
     return result, err, [m.data for _, m in outside_chat], [m.data for _, m in outside_relay]
 
 
@@ -148,8 +149,10 @@ def check_delivery(result, outside_chat, outside_relay, causal_order: bool = Tru
     assert len(relay) == len(set(relay))
     assert [d for t, d in log if t == "state"] == ["ready"]  # the latched message, once, to a later subscriber
     assert not [d for t, d in log if t == "volatile state"]
-    # the outside process still gets the group's messages over DDS
-    assert [d for d in outside_chat if d.startswith("a")][:N_OWN] == [f"a{k}" for k in range(N_OWN)]
+    # the outside process still gets the group's messages over DDS, each once and in order (the last one may be
+    # on its way when the sink stops the group: the group's writer is gone before it is delivered)
+    got = [d for d in outside_chat if d.startswith("a")]
+    assert got == [f"a{k}" for k in range(len(got))] and len(got) >= N_OWN - 1
     assert {f"r:a{k}" for k in range(N_OWN - 1)} <= set(outside_relay)
 
 
