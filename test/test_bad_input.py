@@ -72,6 +72,14 @@ def test_class_names_that_do_not_match_the_estimator_are_refused(models_dir, tmp
         load_deployed(bad)
 
 
+def test_class_names_that_are_no_gesture_labels_are_refused(models_dir, tmp_path):
+    """A model whose classes the decision stage does not know would give no command at all: refused at load."""
+    names = json.loads((models_dir / "sg" / "model.json").read_text())["class_names"]
+    bad = _copy_with(models_dir, tmp_path, "sg", class_names=[f"X{k}" for k in range(len(names))])
+    with pytest.raises(ModelFormatError, match=r"models/sg: class names \['X0', 'X1', .*not static gesture"):
+        load_deployed(bad)
+
+
 def test_metadata_classes_that_differ_from_the_estimator_are_refused(models_dir, tmp_path):
     bad = _copy_with(models_dir, tmp_path, "dg_full", classes=list(range(1, 10)))
     with pytest.raises(ModelFormatError, match=r"dg_full/model.json: metadata classes .* differ from the estimator"):
@@ -135,6 +143,18 @@ def test_node_with_a_bad_parameter_exits_with_one_line(node, ros_args, message, 
     assert lines[0].startswith(f"{node}: error: ") and message in lines[0]
 
 
+@pytest.mark.ros
+def test_node_given_a_parameter_it_does_not_have_refuses_to_run(tmp_path, domain_id):
+    """rclpy ignores an override the node never declares: a misspelled name would run with the default."""
+    params = tmp_path / "decision.yaml"
+    params.write_text("decision:\n  ros__parameters:\n    tau_statc: 0.5\n")
+    for ros_args in (("--params-file", str(params)), ("-p", "tau_statc:=0.5")):
+        proc = run_node("decision", *ros_args, domain_id=domain_id)
+        errors = [line for line in (proc.stdout + proc.stderr).splitlines() if "error" in line]
+        assert proc.returncode == 1 and len(errors) == 1, proc.stdout + proc.stderr
+        assert errors[0].startswith("decision: error: no parameter 'tau_statc' (did you mean 'tau_static'?)")
+
+
 # -- CLI: every sub-command gives one line -----------------------------------------------------------------
 
 def _one_error_line(capsys, command):
@@ -143,6 +163,24 @@ def _one_error_line(capsys, command):
     (line,) = err.splitlines()
     assert line.startswith(f"gesture-hri {command}: error: ")
     return line
+
+
+def test_calibrate_refuses_an_output_it_must_not_replace_before_the_search(tmp_path, capsys, monkeypatch):
+    """A file that is no parameter file of the node, the scenario it reads, or a missing directory: one line,
+    before any stream is composed; nothing written."""
+    monkeypatch.delenv(DEBUG_ENV, raising=False)
+    notes, scenario = tmp_path / "notes.yaml", tmp_path / "scenario.yaml"
+    notes.write_text("my: notes\n")
+    scenario.write_text("name: mine\n")
+    for out, message in ((notes, "is not a parameter file of the segmentation node"),
+                         (scenario, "is an input of this run"),
+                         (tmp_path / "no_dir" / "seg.yaml", "no directory")):
+        assert main(["calibrate", "--scenario", str(scenario), "--out", str(out)]) == 1
+        assert message in _one_error_line(capsys, "calibrate")
+    assert notes.read_text() == "my: notes\n" and scenario.read_text() == "name: mine\n"
+    with pytest.raises(SystemExit):
+        main(["calibrate", "--maxiter", "0"])
+    assert "must be >= 1" in capsys.readouterr().err
 
 
 def test_train_on_a_corrupt_data_file_gives_one_line(tmp_path, capsys, monkeypatch):

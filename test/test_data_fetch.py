@@ -70,10 +70,13 @@ def test_fetch_success_verifies_and_is_atomic(server, shared_euler, tmp_path):
     root, base, requests = server
     shutil.copy(shared_euler, root / "dataset" / EULER)
     dest = tmp_path / "cache"
+    dest.mkdir()
+    (dest / f"{EULER}.part").write_text("a file of the user's")  # not the download's: left alone
     [(path, verified)] = fetch([EULER], dest, base)
     assert verified and path == dest / EULER
     assert sha256_of(path) == fetch_mod.MANIFEST[EULER].sha256
-    assert sorted(p.name for p in dest.iterdir()) == [EULER]  # no .part left behind
+    assert sorted(p.name for p in dest.iterdir()) == [EULER, f"{EULER}.part"]  # no temporary left behind
+    assert (dest / f"{EULER}.part").read_text() == "a file of the user's"
     assert requests == [f"/dataset/{EULER}"]
     fetch([EULER], dest, base)  # a verified copy is not downloaded again
     assert len(requests) == 1

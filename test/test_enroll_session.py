@@ -151,6 +151,16 @@ def test_prompt_schedule_that_does_not_fit_the_bag_is_an_error_with_the_report(s
     assert not out.exists()
     report = json.loads((tmp_path / "enrolled-enrollment_report.json").read_text())
     assert report["schedule_s"] > 100 and report["recording_s"] < 10
+    mine = tmp_path / "mine-enrollment_report.json"  # a file of the report's name that is not one: left alone
+    mine.write_text("my notes")
+    assert main(["enroll", "--models", str(base), "--bag", str(tmp_path / "short"), "--prompts", "enrollment",
+                 "--out", str(tmp_path / "mine")]) == 2
+    err = capsys.readouterr().err
+    assert "do not belong together" in err and "is no enrolment report" in err and mine.read_text() == "my notes"
+    assert main(["enroll", "--models", str(base), "--bag", str(tmp_path / "short"), "--prompts", "enrollment",
+                 "--out", str(tmp_path / "no_such_dir" / "enrolled")]) == 2  # refused before the bag is read
+    err = capsys.readouterr().err
+    assert "no_such_dir: no such directory" in err and "do not belong together" not in err
 
 
 def test_session_where_half_the_prompts_were_not_performed_is_an_error(session, tmp_path, capsys):

@@ -185,3 +185,19 @@ def test_cli_generate_and_info(static_set, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "SYNTHETIC" in text and "samples: 20" in text and "101: 20" in text
     assert cli_main(["data", "info", str(tmp_path / "missing.h5")]) == 1
+    capsys.readouterr()
+
+
+def test_cli_generate_replaces_only_its_own_file(static_set, tmp_path, capsys):
+    """An existing --out is refused; --overwrite replaces a synthetic DG10 file, never another file."""
+    out, notes = tmp_path / "dg.h5", tmp_path / "notes.txt"
+    args = ["--subjects", "1", "--reps", "1", "--seed", "4"]
+    assert cli_main(["data", "generate", "--out", str(out), *args]) == 0
+    before = out.read_bytes()
+    assert cli_main(["data", "generate", "--out", str(out), *args, "--seed", "5"]) == 1
+    assert "exists already" in capsys.readouterr().err and out.read_bytes() == before
+    assert cli_main(["data", "generate", "--out", str(out), *args, "--seed", "5", "--overwrite"]) == 0
+    assert out.read_bytes() != before and load_dynamic(out).synthetic
+    notes.write_text("mine")
+    assert cli_main(["data", "generate", "--out", str(notes), *args, "--overwrite"]) == 1
+    assert "not a synthetic DG10 file" in capsys.readouterr().err and notes.read_text() == "mine"

@@ -1,10 +1,12 @@
 """`gesture-hri calibrate`: fit the segmentation thresholds (genetic algorithm) or, with ``--decision``,
 the decision thresholds (grid search on recorded classifier outputs) on composed streams."""
 import time
+from pathlib import Path
 
+from gesture_hri.cli.arg_types import positive_int
 from gesture_hri.online.calibration import calibrate_segmentation
 from gesture_hri.online.offline import fuse_stream, scenario_variant
-from gesture_hri.online.params_file import write_node_parameters
+from gesture_hri.online.params_file import check_parameters_out, write_node_parameters
 from gesture_hri.online.segmentation import SegmentationParams
 from gesture_hri.stream.compose import compose
 
@@ -20,8 +22,9 @@ def register(subparsers):
                    help="static-data subjects of the calibration streams (default: the scenario's)")
     p.add_argument("--data", default=None, help="UC2017 data directory (default: data discovery)")
     p.add_argument("--window", type=int, default=SegmentationParams().window, help="motion window (odd frames)")
-    p.add_argument("--maxiter", type=int, default=60, help="generations of the evolutionary search")
-    p.add_argument("--popsize", type=int, default=12, help="population size factor (x number of parameters)")
+    p.add_argument("--maxiter", type=positive_int, default=60, help="generations of the evolutionary search")
+    p.add_argument("--popsize", type=positive_int, default=12,
+                   help="population size factor (x number of parameters)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search")
     p.add_argument("--out", default=None,
                    help="parameter file to write (default: params/segmentation.yaml, or params/decision.yaml)")
@@ -43,10 +46,17 @@ def register(subparsers):
     p.set_defaults(func=run)
 
 
+def scenario_inputs(args) -> list[Path]:
+    """The scenario files among ``--scenario`` (the others are names of shipped scenarios)."""
+    return [Path(s) for s in args.scenario if Path(s).is_file()]
+
+
 def run(args) -> int:
     if args.decision:
         return run_decision(args)
     args.out = args.out or "params/segmentation.yaml"
+    check_parameters_out(args.out, "segmentation", scenario_inputs(args))
+    start = SegmentationParams(window=args.window)  # a bad window refused before the streams are composed
     streams, names = [], []
     for scenario in args.scenario:
         for seed in args.seeds:
@@ -65,7 +75,7 @@ def run(args) -> int:
         if generation[0] % 10 == 0:
             print(f"  generation {generation[0]}: best frame accuracy {100 * accuracy:.2f} %")
 
-    params, score = calibrate_segmentation(streams, SegmentationParams(window=args.window), seed=args.seed,
+    params, score = calibrate_segmentation(streams, start, seed=args.seed,
                                            maxiter=args.maxiter, popsize=args.popsize, progress=progress)
     print(f"done in {time.perf_counter() - t0:.1f} s: frame accuracy {100 * score.accuracy:.2f} % "
           f"(over-segmentation {100 * score.over_segmentation:.2f} %, "
@@ -83,7 +93,6 @@ def run(args) -> int:
     return 0
 
 
-
 def run_decision(args) -> int:
     """Fit the decision thresholds on cross-fitted classifier outputs; write params/decision.yaml."""
     from gesture_hri.data.locate import find_data_dir, static_file
@@ -95,6 +104,10 @@ def run_decision(args) -> int:
     from gesture_hri.recognition.training import make_deployable
 
     out = args.out or "params/decision.yaml"
+    check_parameters_out(out, "decision", [*scenario_inputs(args), args.segmentation])
+    if not 0.0 < args.min_early_precision <= 1.0:
+        raise SystemExit(f"calibrate --decision: --min-early-precision must be in (0, 1], got "
+                         f"{args.min_early_precision}")
     subjects = list(args.subjects or [1, 2, 3, 4, 5])
     if len(subjects) < 3 or len(args.dg_subjects) < 2:
         raise SystemExit("calibrate --decision: needs at least 3 --subjects and 2 --dg-subjects")

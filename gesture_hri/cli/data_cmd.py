@@ -66,6 +66,23 @@ def _fetch(args) -> int:
     return 0
 
 
+def check_generated_out(path: Path, overwrite: bool) -> None:
+    """Refuse an ``--out`` that exists, unless ``overwrite`` and it is a synthetic DG10 file written by us."""
+    from gesture_hri.data.uc2017 import UC2017Error, load_dynamic
+
+    if not (path.exists() or path.is_symlink()):
+        return
+    if not overwrite:
+        raise UC2017Error(f"{path}: exists already (--overwrite replaces a synthetic file written by data generate)")
+    try:
+        ours = path.is_file() and not path.is_symlink() and load_dynamic(path).synthetic
+    except (UC2017Error, OSError, ValueError):
+        ours = False
+    if not ours:
+        raise UC2017Error(f"{path}: exists and is not a synthetic DG10 file written by gesture_hri; not replacing "
+                          f"it: remove it or choose another path")
+
+
 def _generate(args) -> int:
     from gesture_hri.data.locate import DataNotFoundError
     from gesture_hri.data.sources import static_data
@@ -73,6 +90,7 @@ def _generate(args) -> int:
     from gesture_hri.data.uc2017 import UC2017Error, save_dynamic
 
     try:
+        check_generated_out(args.out, args.overwrite)
         config = load_gesture_config(args.config)
         static_set = static_data(args.data)  # hand shapes: real SG frames, else the synthetic static set
         ds = generate_dynamic(args.subjects, args.reps, args.seed, config, static_set, args.first_subject_id)
@@ -108,6 +126,8 @@ def register(subparsers) -> None:
 
     gen = sub.add_parser("generate", help="write a SYNTHETIC DG10-layout file (params/dg10_gestures.yaml)")
     gen.add_argument("--out", required=True, type=Path, help="output .h5 file")
+    gen.add_argument("--overwrite", action="store_true",
+                     help="replace --out if it is a synthetic file written by data generate")
     gen.add_argument("--subjects", type=int, default=6, help="synthetic subjects (default 6)")
     gen.add_argument("--reps", type=int, default=22, help="repetitions per class and subject (default 22)")
     gen.add_argument("--seed", type=int, default=0)

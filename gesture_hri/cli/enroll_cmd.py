@@ -5,6 +5,7 @@ import sys
 import time
 from pathlib import Path
 
+from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.errors import debug_enabled
 from gesture_hri.online.params_file import shipped_params_file
 from gesture_hri.stream.topics import GLOVE_TOPIC, TRACKER_TOPIC
@@ -36,12 +37,13 @@ def run(args) -> int:
     # before torch loads: OpenMP threads that spin while waiting slow training 10x on a busy 2-core machine
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from gesture_hri.online.enrollment_session import SessionError
-    from gesture_hri.recognition.enrollment import EnrollmentError, EnrollmentParams
+    from gesture_hri.recognition.enrollment import EnrollmentError, EnrollmentParams, check_out_dir
 
     report = None
     try:
         if (args.bag or args.live) and not args.prompts:
             raise EnrollmentError("--bag and --live need --prompts SCENARIO (the prompt schedule)")
+        check_out_dir(Path(args.out), Path(args.models), args.overwrite)  # before a session is recorded or cut
         params = EnrollmentParams(min_per_class=0) if args.allow_missing_classes else EnrollmentParams()
         if args.data:
             from gesture_hri.recognition.enrollment import load_user_data
@@ -120,8 +122,22 @@ def session_user(bag, prompts, segmentation):
 
 
 def write_failure_report(out, report) -> None:
+    """The quality report of a session that was refused, beside ``OUT`` (atomically; a file of that name that is
+    no such report is left alone); a report that cannot be written costs one line, not the session's error."""
     path = Path(f"{out}-enrollment_report.json")
-    path.write_text(json.dumps(report, indent=2) + "\n")
+    try:
+        if path.exists() or path.is_symlink():
+            try:
+                previous = json.loads(path.read_text())
+            except (OSError, ValueError):
+                previous = None
+            if not (isinstance(previous, dict) and "prompts" in previous and "matched" in previous):
+                print(f"quality report not written: {path} exists and is no enrolment report", file=sys.stderr)
+                return
+        write_text_atomic(path, json.dumps(report, indent=2) + "\n")
+    except OSError as exc:
+        print(f"quality report not written: {exc}", file=sys.stderr)
+        return
     print(f"quality report written to {path}", file=sys.stderr)
 
 

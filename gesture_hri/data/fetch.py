@@ -1,12 +1,14 @@
 """Download the public UC2017 release into the user cache, checking SHA-256 per file.
 
-Files are streamed to ``<name>.part``, checked against the manifest, and only then
-renamed into place, so an interrupted or corrupted download never looks complete.
+Files are streamed to a temporary ``.<name>.<random>.part`` of their own (never a file of
+the user's), checked against the manifest, and only then renamed into place, so an
+interrupted or corrupted download never looks complete.
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 import urllib.error
 import urllib.request
 from dataclasses import dataclass
@@ -121,7 +123,9 @@ def fetch_file(entry: ManifestEntry, dest: Path, base: str, allow_unverified=Fal
     if target.is_file() and not force and entry.sha256 and sha256_of(target) == entry.sha256:
         return target, True
     dest.mkdir(parents=True, exist_ok=True)
-    part = dest / (entry.name + ".part")
+    fd, name = tempfile.mkstemp(prefix=f".{entry.name}.", suffix=".part", dir=dest)
+    os.close(fd)
+    part = Path(name)
     url = f"{base}/{entry.path}"
     try:
         digest, size = _download(url, part, timeout)

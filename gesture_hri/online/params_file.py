@@ -7,6 +7,7 @@ from pathlib import Path
 
 import yaml
 
+from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.data.locate import REPO_ROOT
 
 
@@ -40,10 +41,27 @@ def read_node_parameters(path, node: str) -> dict:
     return params
 
 
+def check_parameters_out(path, node: str, inputs=()) -> None:
+    """Raise ValueError unless ``path`` can take ``node``'s parameter file: its directory exists, it is none of
+    the ``inputs`` (files the run reads), and it is absent or a parameter file of ``node`` already (which a
+    re-run replaces): checked before a long run, not after it."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ValueError(f"{path}: no directory {path.parent} to write the parameter file into")
+    for other in inputs:
+        if Path(other).exists() and path.exists() and path.resolve() == Path(other).resolve():
+            raise ValueError(f"{path}: is an input of this run; choose another output file")
+    if path.exists() or path.is_symlink():
+        try:
+            read_node_parameters(path, node)
+        except ValueError:
+            raise ValueError(f"{path}: exists and is not a parameter file of the {node} node; not replacing it: "
+                             f"remove it or choose another path") from None
+
+
 def write_node_parameters(path, node: str, params: dict, header: str = "") -> Path:
-    """Write ``params`` as the ``ros__parameters`` of ``node``, after ``header`` comment lines."""
+    """Write ``params`` as the ``ros__parameters`` of ``node``, after ``header`` comment lines (atomically)."""
     path = Path(path)
     comments = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
     body = yaml.safe_dump({node: {"ros__parameters": params}}, sort_keys=False, default_flow_style=False)
-    path.write_text(comments + body)
-    return path
+    return write_text_atomic(path, comments + body)

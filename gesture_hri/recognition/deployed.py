@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from gesture_hri import channels
+from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE, SG_CLASS_NAMES
 from gesture_hri.recognition.persistence import ModelFormatError, load_model
 
 ROLES = ("sg", "dg_online", "dg_full")
@@ -65,8 +66,9 @@ def load_deployed(models_dir, roles=ROLES) -> DeployedModels:
     ``DYNAMIC_ROLES``): each model's imports and memory are its own.
 
     Raises ModelFormatError naming the file on a missing or corrupt file, a model of
-    the wrong kind for its role, class names that do not match the estimator, or
-    online and full DG models with different classes.
+    the wrong kind for its role, class names that do not match the estimator or are no
+    labels of its kind (SG1..SG24; DG1..DG10, NG), or online and full DG models with
+    different classes.
     """
     unknown = [r for r in roles if r not in ROLES]
     if unknown or not roles:
@@ -90,6 +92,11 @@ def load_deployed(models_dir, roles=ROLES) -> DeployedModels:
             raise ModelFormatError(f"{models_dir / index[role]}: a {type(model).__name__} cannot serve as '{role}'")
         if "class_names" not in meta:
             raise ModelFormatError(f"{models_dir / index[role]}: metadata has no class_names")
+        known = SG_CLASS_NAMES if kind == "static" else (*DG_CLASS_NAMES, NON_GESTURE)
+        strange = [name for name in meta["class_names"] if name not in known]
+        if strange:  # the decision stage would drop every such label (unknown_label): no command from them
+            raise ModelFormatError(f"{models_dir / index[role]}: class names {strange[:5]} are not {kind} gesture "
+                                   f"labels ({known[0]}..{known[-1]})")
         models[role], metadata[role] = model, meta
     online_names, full_names = (metadata.get(r, {}).get("class_names") for r in ("dg_online", "dg_full"))
     if online_names is not None and full_names is not None and online_names != full_names:

@@ -25,6 +25,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from gesture_hri.errors import report_user_error, user_errors
+from gesture_hri.ros.params import check_overrides
 from gesture_hri.ros.parent_watch import start_parent_watch
 
 EXECUTORS = ("events", "single")
@@ -127,6 +128,7 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         for node_class in node_classes:
             constructing = node_class
             nodes.append(node_class())
+            check_overrides(nodes[-1])  # a misspelled parameter must not run with the default
             # A later constructor may call a service of an earlier node (task_manager reads iiwa_sim's
             # parameters with rclpy.spin_until_future_complete, i.e. the global executor): serve it there.
             staging.add_node(nodes[-1])

@@ -48,3 +48,27 @@ def parameter_values(node, changes=()) -> dict:
     values = {name: p.value for name, p in node.get_parameters_by_prefix("").items()}
     values.update({p.name: p.value for p in changes})
     return values
+
+
+# Overrides every rclpy node may be given (use_sim_time is declared by rclpy itself; QoS overrides are read by
+# publishers and subscriptions, not declared as parameters).
+_ANY_NODE = ("use_sim_time",)
+_ANY_NODE_PREFIXES = ("qos_overrides.",)
+
+
+def check_overrides(node) -> None:
+    """Raise ValueError naming any parameter given to ``node`` (``--params-file``, ``-p``) that it did not
+    declare: rclpy ignores such an override, so a misspelled name would run with the default."""
+    given = getattr(node, "_parameter_overrides", {})  # rclpy's: what the node was given for itself
+    unknown = sorted(name for name in given if name not in _ANY_NODE and not name.startswith(_ANY_NODE_PREFIXES)
+                     and not node.has_parameter(name))
+    if not unknown:
+        return
+    import difflib
+
+    declared = sorted(node.get_parameters_by_prefix("").keys())
+    hints = []
+    for name in unknown:
+        close = difflib.get_close_matches(name, declared, n=1)
+        hints.append(f"'{name}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+    raise ValueError(f"no parameter {', '.join(hints)} on this node; its parameters: {', '.join(declared)}")
