@@ -223,8 +223,22 @@ def test_score_stream_from_another_directory_finds_the_shipped_parameters(models
                            "--models", str(models_dir), "--offline", "--json"],
                           cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    result = json.loads(proc.stdout)
-    assert result["mode"] == "offline" and result["frames_in"] == 200
+
+    def refuse(constant):
+        raise AssertionError(f"score-stream --json printed {constant}, which is no JSON")
+
+    result = json.loads(proc.stdout, parse_constant=refuse)  # strict: no NaN (no early commits here: null)
+    assert result["mode"] == "offline" and result["frames_in"] == 200 and result["earliness_median"] is None
+
+
+def test_score_stream_refuses_a_bag_without_ground_truth(tmp_path, capsys, monkeypatch):
+    from gesture_hri.cli import score_stream_cmd
+
+    monkeypatch.delenv(DEBUG_ENV, raising=False)
+    recording = {"topics": {"/glove/raw": {}, "/tracker/pose": {}}}  # what `bag record` of the sensors holds
+    monkeypatch.setattr(score_stream_cmd, "bag_info", lambda path: recording)
+    assert main(["score-stream", "--bag", str(tmp_path / "recording"), "--offline"]) == 1
+    assert "no /ground_truth in the bag" in _one_error_line(capsys, "score-stream")
 
 
 # -- recognition nodes: bad messages dropped, counted, logged; the stream goes on --------------------------

@@ -128,6 +128,15 @@ def test_evaluate_json_on_generated_dynamic_file(models_dir, static_set, tmp_pat
     assert set(result["models"]) == {"dg_online", "dg_full"}
     assert set(result["models"]["dg_online"]["accuracy_at_completion"]) == {"0.25", "0.5", "0.75", "1.0"}
     assert result["models"]["dg_full"]["n_samples"] == 20
+    import shutil  # the models deployed.json names are the ones scored, wherever they lie
+
+    moved = tmp_path / "moved"
+    shutil.copytree(models_dir[0], moved)
+    (moved / "dg_full").rename(moved / "dg_full_v2")
+    index = json.loads((moved / "deployed.json").read_text())
+    (moved / "deployed.json").write_text(json.dumps({**index, "dg_full": "dg_full_v2"}))
+    assert main(["evaluate", "--models", str(moved), "--data", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["models"]["dg_full"]["n_samples"] == 20
 
 
 def test_evaluate_bad_file_is_clear(models_dir, tmp_path, capsys):

@@ -11,8 +11,9 @@ from pathlib import Path
 import torch
 
 from gesture_hri.data.uc2017 import UC2017Error, file_kind, load_dynamic, load_static
+from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.recognition.evaluation import score_report
-from gesture_hri.recognition.persistence import ModelFormatError, load_model
+from gesture_hri.recognition.persistence import ModelFormatError
 
 
 def register(subparsers):
@@ -36,8 +37,9 @@ def score_models(models_dir, data_file) -> dict:
     roles = ("sg",) if kind == "static" else ("dg_online", "dg_full")
     result = {"file": str(data_file), "layout": kind, "synthetic": bool(getattr(data, "synthetic", False)),
               "models": {}}
+    deployed = load_deployed(models_dir, roles)  # the models deployed.json names, checked as the nodes check them
     for role in roles:
-        model, meta = load_model(Path(models_dir) / role)
+        model, meta = getattr(deployed, role), deployed.metadata[role]
         result["models"][role] = {"model": meta["model_class"],
                                   **score_report(model, data, meta.get("class_names", data.class_names))}
     return result

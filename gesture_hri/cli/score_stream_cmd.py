@@ -9,12 +9,14 @@ precision / recall / F1, confusion, false activations, earliness, latency, frame
 drops and the frame-level segmentation accuracy.
 """
 import json
+import math
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from gesture_hri.cli.arg_types import non_negative_float
 from gesture_hri.fusion import DEFAULT_POLICY, POLICIES
 from gesture_hri.online.calibration import score_segmentation
 from gesture_hri.online.decision import DecisionParams
@@ -23,7 +25,9 @@ from gesture_hri.online.params_file import read_node_parameters, shipped_params_
 from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import ScoredDecision, score_stream, stream_blocks
 from gesture_hri.online.segmentation import SegmentationParams, segment_frames
+from gesture_hri.stream.bag import bag_info
 from gesture_hri.stream.stream_bag import read_stream_bag
+from gesture_hri.stream.topics import GROUND_TRUTH_TOPIC
 
 
 def register(subparsers):
@@ -37,7 +41,8 @@ def register(subparsers):
     p.add_argument("--domain-id", type=int, default=57, help="ROS_DOMAIN_ID of the live run (default 57)")
     p.add_argument("--fusion-policy", choices=POLICIES, default=DEFAULT_POLICY,
                    help=f"fusion's policy parameter (default {DEFAULT_POLICY}; docs/pipeline.md)")
-    p.add_argument("--tolerance", type=float, default=1.0, help="s after a gesture's end a decision still matches")
+    p.add_argument("--tolerance", type=non_negative_float, default=1.0,
+                   help="s after a gesture's end a decision still matches")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=run)
 
@@ -45,6 +50,9 @@ def register(subparsers):
 def run(args) -> int:
     args.segmentation = args.segmentation or shipped_params_file("segmentation.yaml")
     args.decision = args.decision or shipped_params_file("decision.yaml")
+    if GROUND_TRUTH_TOPIC not in bag_info(args.bag)["topics"]:
+        raise ValueError(f"{args.bag}: no {GROUND_TRUTH_TOPIC} in the bag; score-stream scores a bag with ground "
+                         f"truth (gesture-hri compose), not a recording")
     stream = read_stream_bag(args.bag)
     seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
     dec = decision_params(args.decision)
@@ -59,8 +67,19 @@ def run(args) -> int:
         decisions, extra = live_decisions(args, stream)
     score = score_stream(decisions, stream.events, stream.glove_stamps, stream.truth.phase, args.tolerance, blocks)
     results.update(score.summary(), **extra)
-    print(json.dumps(results, indent=1) if args.json else format_results(results))
+    print(json.dumps(json_safe(results), indent=1, allow_nan=False) if args.json else format_results(results))
     return 0
+
+
+def json_safe(value):
+    """``value`` with NaN / inf numbers as None (null): strict JSON, e.g. a latency percentile of no decisions."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def decision_params(path) -> DecisionParams:
@@ -108,8 +127,11 @@ def live_decisions(args, stream):
         procs.start("dg_classifier", "dg_classifier", params={"models_dir": models})
         procs.start("decision", "decision", "--params-file", str(Path(args.decision).resolve()))
         for topic in ("/gesture/decision", "/gesture/static_scores", "/gesture/dynamic_scores", "/motion/state"):
-            if not probe.wait_for_publishers(topic, timeout=60):
-                raise RuntimeError(f"no publisher on {topic}; node logs in {logs}")
+            probe.wait_for(lambda: probe.node.count_publishers(topic) >= 1 or procs.dead() is not None, 60)
+            if procs.dead() is not None:  # e.g. a classifier refusing its models: its own line, at once
+                raise ValueError(f"{procs.dead()} (node logs in {logs})")
+            if probe.node.count_publishers(topic) < 1:
+                raise ValueError(f"no publisher on {topic} after 60 s; node logs in {logs}")
         start_at = time.time() + 3.0
         drivers = {"bag": str(Path(args.bag).resolve()), "start_at": start_at}
         procs.start("glove_driver", "glove_driver", params=drivers)
@@ -117,7 +139,8 @@ def live_decisions(args, stream):
         n = len(stream.glove_stamps)
         probe.wait_for(lambda: len(states) >= n, timeout=start_at + stream.duration_s + 10 - time.time())
         time.sleep(1.0)
-        procs.assert_alive()
+        if procs.dead() is not None:
+            raise ValueError(f"{procs.dead()} during the replay (node logs in {logs})")
         offset = int(start_at * 1e9) - min(int(stream.glove_stamps[0]), int(stream.tracker_stamps[0]))
         out = [ScoredDecision(to_ns(m.header.stamp) - offset, m.label, m.early, (t - to_ns(m.header.stamp)) * 1e-9)
                for t, m in decisions]

@@ -96,6 +96,14 @@ class NodeProcesses:
         for name, (proc, _) in self.procs.items():
             assert proc.poll() is None, f"node {name} died (rc={proc.returncode}):\n{self.log(name)[-3000:]}"
 
+    def dead(self) -> str | None:
+        """None while every process runs; else one line: the first that exited, its status and last log line."""
+        for name, (proc, _) in self.procs.items():
+            if proc.poll() is not None:
+                lines = [line for line in self.log(name).splitlines() if line.strip()]
+                return f"node {name} exited (status {proc.returncode})" + (f": {lines[-1]}" if lines else "")
+        return None
+
     def stop(self, name: str, timeout: float = 10.0) -> int:
         proc, log = self.procs[name]
         if proc.poll() is None:
