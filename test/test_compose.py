@@ -284,6 +284,7 @@ def test_cli_compose_overwrite_replaces_only_a_bag_it_wrote(tmp_path, capsys):
     (lambda s: s.update(transition={"duration_s": -0.5}), r"transition.duration_s: must be >= 0"),
     (lambda s: s.update(glove={"rate_hz": 100, "jitter_ms": 6}), r"glove.jitter_ms: 6.0 ms must be below half"),
     (lambda s: s.update(tracker={"rate_hz": 0}), r"tracker.rate_hz: must be > 0"),
+    (lambda s: s.update(start={"time_s": 1e10}), r"start.time_s: must be <= 2000000000"),
     (lambda s: s.update(sequence=[{"idle": 1}]), r"sequence: holds no static or dynamic gesture"),
     (lambda s: s["sequence"].append({"repeat": 10**6, "items": [{"dynamic": "DG1"}]}),
      r"sequence\[1\]\.repeat: 1000000 x 1 items is more than the limit of 20000"),

@@ -57,11 +57,15 @@ def test_tau_static_set_at_run_time_takes_effect(nodes, probe, domain_id):
     assert [m.segment_id for _, m in decisions if m.segment_id < 100] == [3]
 
     refused = param(domain_id, "set", "decision", "tau_static", "1.5")
-    assert refused.returncode == 1 and "refused" in refused.stdout, refused.stdout
+    assert refused.returncode == 1 and "refused" in refused.stderr, refused.stderr
     assert float(param(domain_id, "get", "decision", "tau_static").stdout.strip()) == pytest.approx(0.95)
     as_double = param(domain_id, "set", "decision", "tau_static", "1")  # YAML int for a double parameter
-    assert as_double.returncode == 0, as_double.stdout
+    assert as_double.returncode == 0, as_double.stderr
     assert float(param(domain_id, "get", "decision", "tau_static").stdout.strip()) == pytest.approx(1.0)
     missing = param(domain_id, "get", "no_such_node", "tau_static", timeout=2.0)  # (waits the whole timeout)
-    assert missing.returncode == 1 and "not available" in missing.stdout
+    assert missing.returncode == 1 and "not available" in missing.stderr
+    for bad in (("set", "decision", "tau_static", "[1,"), ("get", "bad name!", "x")):  # one line, no traceback
+        proc = param(domain_id, *bad, timeout=2.0)
+        assert proc.returncode == 1 and proc.stderr.startswith("gesture-hri param: error: "), proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     nodes.assert_alive()

@@ -142,6 +142,11 @@ def bag_play(args) -> int:
     except BagError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    missing = sorted(set(args.topics or ()) - set(info["topics"]))
+    if missing:
+        print(f"error: {args.bag}: no topic {', '.join(missing)} in the bag (it holds {', '.join(info['topics'])})",
+              file=sys.stderr)
+        return 1
     topics = {t: e["type"] for t, e in info["topics"].items() if not args.topics or t in args.topics}
     # Reliable publishers match both reliable and best-effort subscribers.
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -155,15 +160,22 @@ def bag_play(args) -> int:
         played = 0
         try:
             for message in read_messages(args.bag, topics=list(topics), deserialize=False):
-                if not sleep_until(clock.due_ns(message.timestamp)):
+                # Ctrl-C or TERM (rclpy's handlers shut the context down): stop between messages, at any rate
+                if not sleep_until(clock.due_ns(message.timestamp), stop=lambda: not rclpy.ok()):
                     break
-                publishers[message.topic].publish(message.data)
+                try:
+                    publishers[message.topic].publish(message.data)
+                except Exception:  # noqa: BLE001 - the context shut down between the check and the publish
+                    if rclpy.ok():
+                        raise
+                    break
                 played += 1
         except KeyboardInterrupt:
             pass
         except BagError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
-        time.sleep(0.5)  # let reliable transports deliver the tail
+        if rclpy.ok():
+            time.sleep(0.5)  # let reliable transports deliver the tail
         print(f"played {played} messages", file=sys.stderr)
     return 0

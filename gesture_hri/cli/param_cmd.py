@@ -6,11 +6,15 @@ parsed as YAML (``0.9``, ``5``, ``true``, ``text``); an integer given for a
 double parameter is taken as that double (``-1`` sets -1.0); a refused value
 prints the node's reason and exits 1.
 """
+import sys
+
 import rclpy
 import yaml
+from rclpy.exceptions import NameValidationException
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 
+from gesture_hri.cli.arg_types import positive_float
 from gesture_hri.ros.tool_node import tool_node
 
 _FIELDS = {
@@ -37,7 +41,8 @@ def register(subparsers):
     set_.add_argument("name")
     set_.add_argument("value", help="new value, parsed as YAML (0.9, 5, true, text)")
     for parser in (get, set_):
-        parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node's service")
+        parser.add_argument("--timeout", type=positive_float, default=10.0,
+                            help="seconds to wait for the node's service")
         parser.set_defaults(func=run)
 
 
@@ -104,21 +109,24 @@ def run(args) -> int:
                                  GetParameters.Request(names=[args.name]), args.timeout)
                 value = from_parameter_value(response.values[0]) if response.values else None
                 if value is None:
-                    print(f"{node_name}: parameter '{args.name}' not set")
+                    print(f"{node_name}: parameter '{args.name}' not set", file=sys.stderr)
                     return 1
                 print(value)
                 return 0
-            value = yaml.safe_load(args.value)
+            try:
+                value = yaml.safe_load(args.value)
+            except yaml.YAMLError as exc:
+                raise ValueError(f"value {args.value!r} is not YAML ({' '.join(str(exc).split())})") from None
             response = _call(node, GetParameters, f"{node_name}/get_parameters",
                              GetParameters.Request(names=[args.name]), args.timeout)
             value = to_parameter_value(_as_declared_type(value, response.values[0] if response.values else None))
             request = SetParameters.Request(parameters=[Parameter(name=args.name, value=value)])
             result = _call(node, SetParameters, f"{node_name}/set_parameters", request, args.timeout).results[0]
             if not result.successful:
-                print(f"{node_name}: setting '{args.name}' refused: {result.reason}")
+                print(f"{node_name}: setting '{args.name}' refused: {result.reason}", file=sys.stderr)
                 return 1
             print(f"{node_name}: {args.name} = {from_parameter_value(value)}")
             return 0
-    except (RuntimeError, ValueError) as exc:
-        print(f"gesture-hri param: {exc}")
+    except (RuntimeError, ValueError, NameValidationException) as exc:  # (a node or parameter name rclpy refuses)
+        print(f"gesture-hri param: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 1

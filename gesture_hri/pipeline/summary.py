@@ -81,9 +81,13 @@ class RunRecord:
 
     @classmethod
     def load(cls, path) -> "RunRecord":
-        data = json.loads(Path(path).read_text())
-        data["decisions"] = [DecisionRecord(**d) for d in data["decisions"]]
-        return cls(**data)
+        """The record at ``path``; ValueError naming the file when it is no run record (corrupt, or not ours)."""
+        try:
+            data = json.loads(Path(path).read_text())
+            data["decisions"] = [DecisionRecord(**d) for d in data["decisions"]]
+            return cls(**data)
+        except (json.JSONDecodeError, UnicodeDecodeError, TypeError, KeyError) as exc:
+            raise ValueError(f"{path}: not a run record of the monitor ({type(exc).__name__}: {exc})") from None
 
 
 def truth_events(record: RunRecord) -> list[GestureEvent]:

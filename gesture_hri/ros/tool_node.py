@@ -3,6 +3,7 @@ import contextlib
 import time
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 
 from gesture_hri.ros.node_main import loopback_default
 
@@ -15,6 +16,8 @@ def tool_node(name: str):
     node = rclpy.create_node(name, start_parameter_services=False)
     try:
         yield node
+    except ExternalShutdownException:  # TERM / Ctrl-C while spinning (rclpy's handlers): a request to stop
+        pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -15,6 +15,8 @@ import yaml
 
 from gesture_hri import channels
 
+MAX_START_TIME_S = 2.0e9  # builtin_interfaces/Time.sec is int32: room for the stream after its start
+
 N_STATIC_CLASSES = 24
 N_DYNAMIC_CLASSES = 10
 
@@ -278,7 +280,11 @@ class _Parser:
             self.fail("start.position_cm", f"expected [x, y, z], got {position!r}")
         position = tuple(self.number(v, f"start.position_cm[{k}]", -np.inf) for k, v in enumerate(position))
         yaw = self.number(start.get("yaw_deg", 0.0), "start.yaw_deg", -np.inf)
-        start_time_ns = int(round(self.number(start.get("time_s", 1_700_000_000), "start.time_s") * 1e9))
+        start_time_s = self.number(start.get("time_s", 1_700_000_000), "start.time_s")
+        if start_time_s > MAX_START_TIME_S:
+            self.fail("start.time_s", f"must be <= {MAX_START_TIME_S:.0f} (a stamp's seconds are a 32-bit integer "
+                                      f"in ROS messages), got {start_time_s}")
+        start_time_ns = int(round(start_time_s * 1e9))
         quantize = data.get("quantize_glove", True)
         if not isinstance(quantize, bool):
             self.fail("quantize_glove", f"expected true or false, got {quantize!r}")
