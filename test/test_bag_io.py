@@ -358,3 +358,12 @@ def test_bag_record_killed_with_sigkill_keeps_every_flushed_message(probe, domai
     assert info["custom_data"]["gesture_hri.writer"] == "gesture-hri bag record"
     values = [m.message.sensors[0] for m in read_messages(out)]
     assert values == [float(k) for k in range(n)]
+
+
+def test_bag_play_of_a_topic_the_bag_does_not_hold_is_one_line(good_bag, capsys):
+    """Refused before anything is published (an unknown topic used to play every topic, then fail)."""
+    from gesture_hri.cli.main import main
+
+    assert main(["bag", "play", str(good_bag), "--topics", "/glove/raw", "/nonexistent"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {good_bag}: no topic /nonexistent in the bag (it holds /glove/raw)"]

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from gesture_hri.cli.arg_types import positive_float, positive_int
+
 
 def _counts(values: np.ndarray) -> str:
     ids, counts = np.unique(values, return_counts=True)
@@ -121,15 +123,15 @@ def register(subparsers) -> None:
     fetch.add_argument("--allow-unverified", action="store_true",
                        help="accept files without a matching hash if they load as UC2017 files")
     fetch.add_argument("--force", action="store_true", help="download even if a verified copy exists")
-    fetch.add_argument("--timeout", type=float, default=30.0, help="network timeout per request (s)")
+    fetch.add_argument("--timeout", type=positive_float, default=30.0, help="network timeout per request (s)")
     fetch.set_defaults(func=_fetch)
 
     gen = sub.add_parser("generate", help="write a SYNTHETIC DG10-layout file (params/dg10_gestures.yaml)")
     gen.add_argument("--out", required=True, type=Path, help="output .h5 file")
     gen.add_argument("--overwrite", action="store_true",
                      help="replace --out if it is a synthetic file written by data generate")
-    gen.add_argument("--subjects", type=int, default=6, help="synthetic subjects (default 6)")
-    gen.add_argument("--reps", type=int, default=22, help="repetitions per class and subject (default 22)")
+    gen.add_argument("--subjects", type=positive_int, default=6, help="synthetic subjects (default 6)")
+    gen.add_argument("--reps", type=positive_int, default=22, help="repetitions per class and subject (default 22)")
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--first-subject-id", type=int, default=101)
     gen.add_argument("--config", help="gesture definitions YAML (default: params/dg10_gestures.yaml)")

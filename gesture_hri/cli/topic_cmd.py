@@ -6,26 +6,29 @@ import time
 
 import yaml
 
+from gesture_hri.cli.arg_types import non_negative_float, positive_int
+
 
 def register(subparsers):
     parser = subparsers.add_parser("topic", help="list, echo or measure topics of the live graph")
     sub = parser.add_subparsers(dest="topic_command", required=True)
     p = sub.add_parser("list", help="list topics and their types")
     p.add_argument("-t", "--show-types", action="store_true")
-    p.add_argument("--wait", type=float, default=2.0, help="seconds of discovery before listing")
+    p.add_argument("--wait", type=non_negative_float, default=2.0, help="seconds of discovery before listing")
     p.set_defaults(func=topic_list)
     p = sub.add_parser("echo", help="print messages of a topic")
     p.add_argument("topic")
     p.add_argument("-n", "--count", type=int, default=0, help="stop after N messages (0 = until Ctrl-C)")
     p.add_argument("--json", action="store_true", help="one JSON object per line instead of YAML")
-    p.add_argument("--timeout", type=float, default=0.0, help="give up after this many seconds (0 = never)")
+    p.add_argument("--timeout", type=non_negative_float, default=0.0,
+                   help="give up after this many seconds (0 = never)")
     p.set_defaults(func=topic_echo)
     p = sub.add_parser("hz", help="print the publishing rate of a topic")
     p.add_argument("topic")
-    p.add_argument("--window", type=int, default=500, help="messages in the rate window")
-    p.add_argument("--duration", type=float, default=0.0,
+    p.add_argument("--window", type=positive_int, default=500, help="messages in the rate window")
+    p.add_argument("--duration", type=non_negative_float, default=0.0,
                    help="measure for this many seconds from the first message (0 = never stop)")
-    p.add_argument("--timeout", type=float, default=0.0,
+    p.add_argument("--timeout", type=non_negative_float, default=0.0,
                    help="give up after this many seconds without the topic or its first message (0 = never)")
     p.set_defaults(func=topic_hz)
 
