@@ -144,6 +144,38 @@ def test_node_with_a_bad_parameter_exits_with_one_line(node, ros_args, message, 
 
 
 @pytest.mark.ros
+def test_in_a_group_a_parameter_one_node_has_is_that_node_s(domain_id):
+    """A plain -p (or a /** section) reaches every node of a group: refused only if no node declares it."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from gesture_hri.ros.params import check_overrides
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        def node(name, declares, given):
+            made = rclpy.create_node(name, context=context, start_parameter_services=False,
+                                     parameter_overrides=[Parameter(n, value=True if n == "use_sim_time" else 1.0)
+                                                          for n in given])
+            for n in declares:
+                made.declare_parameter(n, 0.0)
+            return made
+
+        group = [node("a", ["stale_timeout"], ["stale_timeout", "use_sim_time"]), node("b", ["window"],
+                                                                                      ["stale_timeout"])]
+        check_overrides(group)  # stale_timeout is a's: b may be given it too
+        group.append(node("c", ["window"], ["windw"]))
+        with pytest.raises(ValueError, match=r"no parameter 'windw' \(did you mean 'window'\?\)") as caught:
+            check_overrides(group)
+        assert caught.value.node is group[2]
+        for made in group:
+            made.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.ros
 def test_node_given_a_parameter_it_does_not_have_refuses_to_run(tmp_path, domain_id):
     """rclpy ignores an override the node never declares: a misspelled name would run with the default."""
     params = tmp_path / "decision.yaml"
@@ -172,12 +204,17 @@ def test_calibrate_refuses_an_output_it_must_not_replace_before_the_search(tmp_p
     notes, scenario = tmp_path / "notes.yaml", tmp_path / "scenario.yaml"
     notes.write_text("my: notes\n")
     scenario.write_text("name: mine\n")
+    shared = tmp_path / "shared.yaml"  # the segmentation's parameters and another node's: the other would be lost
+    shared.write_text("segmentation:\n  ros__parameters: {window: 15}\nfusion:\n  ros__parameters: {}\n")
     for out, message in ((notes, "is not a parameter file of the segmentation node"),
+                         (shared, "is not a parameter file of the segmentation node alone"),
+                         (tmp_path, "is not a parameter file of the segmentation node"),
                          (scenario, "is an input of this run"),
                          (tmp_path / "no_dir" / "seg.yaml", "no directory")):
         assert main(["calibrate", "--scenario", str(scenario), "--out", str(out)]) == 1
         assert message in _one_error_line(capsys, "calibrate")
     assert notes.read_text() == "my: notes\n" and scenario.read_text() == "name: mine\n"
+    assert "fusion" in shared.read_text()
     with pytest.raises(SystemExit):
         main(["calibrate", "--maxiter", "0"])
     assert "must be >= 1" in capsys.readouterr().err

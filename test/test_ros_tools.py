@@ -1,5 +1,6 @@
 """Integration: `gesture-hri bag record|play|info` and `topic list|echo|hz` against a live graph."""
 import json
+import signal
 import subprocess
 import sys
 
@@ -111,6 +112,21 @@ def test_topic_tools_on_a_live_graph(nodes, probe, domain_id, source_bag):
     # The tool's own measure of the driver's 100 Hz (not a performance check: wide enough for a loaded machine).
     assert rates and rates[-1] == pytest.approx(100.0, rel=0.25), hz.stdout
     nodes.assert_alive()
+
+
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])
+def test_a_tool_stopped_while_it_waits_exits_130_without_a_traceback(probe, domain_id, stop):
+    """TERM or Ctrl-C while `topic echo` waits for a topic (rclpy's handlers shut its context down): the command
+    stops there, quietly, as after Ctrl-C anywhere else (exit status 130), and nothing after the wait runs."""
+    echo = cli_background(domain_id, "topic", "echo", "/never_published", "--timeout", "60")
+    try:
+        assert probe.wait_for(lambda: "gesture_hri_topic_echo" in probe.node.get_node_names(), timeout=30)
+        echo.send_signal(stop)
+        out, err = echo.communicate(timeout=30)
+    finally:
+        if echo.poll() is None:
+            echo.kill()
+    assert echo.returncode == 130 and "Traceback" not in err and not out, err
 
 
 def test_bag_info_and_errors(source_bag, tmp_path):

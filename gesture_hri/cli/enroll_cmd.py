@@ -27,7 +27,8 @@ def register(subparsers):
     p.add_argument("--record", help="--live: bag to record the session to (default: OUT-session)")
     p.add_argument("--segmentation", default=None,
                    help="segmentation parameter file (default: the shipped params/segmentation.yaml)")
-    p.add_argument("--sensor-timeout", type=positive_float, default=30.0, help="--live: s to wait for the sensor topics")
+    p.add_argument("--sensor-timeout", type=positive_float, default=30.0,
+                   help="--live: s to wait for the sensor topics")
     p.add_argument("--allow-missing-classes", action="store_true",
                    help="adapt even when some classes of a kind have no sample (default: refuse)")
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it is an enrolled models directory")

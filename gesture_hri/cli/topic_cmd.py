@@ -6,7 +6,7 @@ import time
 
 import yaml
 
-from gesture_hri.cli.arg_types import non_negative_float, positive_int
+from gesture_hri.cli.arg_types import int_at_least, non_negative_float, non_negative_int
 
 
 def register(subparsers):
@@ -18,14 +18,15 @@ def register(subparsers):
     p.set_defaults(func=topic_list)
     p = sub.add_parser("echo", help="print messages of a topic")
     p.add_argument("topic")
-    p.add_argument("-n", "--count", type=int, default=0, help="stop after N messages (0 = until Ctrl-C)")
+    p.add_argument("-n", "--count", type=non_negative_int, default=0,
+                   help="stop after N messages (0 = until Ctrl-C)")
     p.add_argument("--json", action="store_true", help="one JSON object per line instead of YAML")
     p.add_argument("--timeout", type=non_negative_float, default=0.0,
                    help="give up after this many seconds (0 = never)")
     p.set_defaults(func=topic_echo)
     p = sub.add_parser("hz", help="print the publishing rate of a topic")
     p.add_argument("topic")
-    p.add_argument("--window", type=positive_int, default=500, help="messages in the rate window")
+    p.add_argument("--window", type=int_at_least(2), default=500, help="messages in the rate window (>= 2)")
     p.add_argument("--duration", type=non_negative_float, default=0.0,
                    help="measure for this many seconds from the first message (0 = never stop)")
     p.add_argument("--timeout", type=non_negative_float, default=0.0,

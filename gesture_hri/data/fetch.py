@@ -126,6 +126,9 @@ def fetch_file(entry: ManifestEntry, dest: Path, base: str, allow_unverified=Fal
     fd, name = tempfile.mkstemp(prefix=f".{entry.name}.", suffix=".part", dir=dest)
     os.close(fd)
     part = Path(name)
+    umask = os.umask(0)
+    os.umask(umask)
+    part.chmod(0o666 & ~umask)  # as a file opened for writing would be (mkstemp's are 0600)
     url = f"{base}/{entry.path}"
     try:
         digest, size = _download(url, part, timeout)

@@ -54,9 +54,12 @@ def check_parameters_out(path, node: str, inputs=()) -> None:
     if path.exists() or path.is_symlink():
         try:
             read_node_parameters(path, node)
-        except ValueError:
-            raise ValueError(f"{path}: exists and is not a parameter file of the {node} node; not replacing it: "
-                             f"remove it or choose another path") from None
+            only_this_node = set(yaml.safe_load(path.read_text())) == {node}
+        except (ValueError, OSError):
+            only_this_node = False
+        if not only_this_node:  # (a file with other nodes' sections too would lose them)
+            raise ValueError(f"{path}: exists and is not a parameter file of the {node} node alone; not replacing "
+                             f"it: remove it or choose another path")
 
 
 def write_node_parameters(path, node: str, params: dict, header: str = "") -> Path:

@@ -128,11 +128,11 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         for node_class in node_classes:
             constructing = node_class
             nodes.append(node_class())
-            check_overrides(nodes[-1])  # a misspelled parameter must not run with the default
             # A later constructor may call a service of an earlier node (task_manager reads iiwa_sim's
             # parameters with rclpy.spin_until_future_complete, i.e. the global executor): serve it there.
             staging.add_node(nodes[-1])
         constructing = None
+        check_overrides(nodes)  # a misspelled parameter must not run with the default
         for node in nodes:
             staging.remove_node(node)
         if profile is not None:  # the participant has read it (rmw creates it with the first node)

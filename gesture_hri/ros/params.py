@@ -56,19 +56,25 @@ _ANY_NODE = ("use_sim_time",)
 _ANY_NODE_PREFIXES = ("qos_overrides.",)
 
 
-def check_overrides(node) -> None:
-    """Raise ValueError naming any parameter given to ``node`` (``--params-file``, ``-p``) that it did not
-    declare: rclpy ignores such an override, so a misspelled name would run with the default."""
-    given = getattr(node, "_parameter_overrides", {})  # rclpy's: what the node was given for itself
-    unknown = sorted(name for name in given if name not in _ANY_NODE and not name.startswith(_ANY_NODE_PREFIXES)
-                     and not node.has_parameter(name))
-    if not unknown:
-        return
-    import difflib
+def check_overrides(nodes) -> None:
+    """Raise ValueError (its ``node`` the node concerned) for a parameter given to one of ``nodes``
+    (``--params-file``, ``-p``) that it did not declare and no other of them declares either: rclpy ignores
+    such an override, so a misspelled name would run with the default. (In a group a plain ``-p`` or a ``/**``
+    section reaches every node: a name some node of the group has is that node's.)"""
+    declared = {name for node in nodes for name in node.get_parameters_by_prefix("")}
+    for node in nodes:
+        given = getattr(node, "_parameter_overrides", {})  # rclpy's: what the node was given for itself
+        unknown = sorted(name for name in given if name not in _ANY_NODE
+                         and not name.startswith(_ANY_NODE_PREFIXES) and name not in declared)
+        if not unknown:
+            continue
+        import difflib
 
-    declared = sorted(node.get_parameters_by_prefix("").keys())
-    hints = []
-    for name in unknown:
-        close = difflib.get_close_matches(name, declared, n=1)
-        hints.append(f"'{name}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
-    raise ValueError(f"no parameter {', '.join(hints)} on this node; its parameters: {', '.join(declared)}")
+        own = sorted(node.get_parameters_by_prefix("").keys())
+        hints = []
+        for name in unknown:
+            close = difflib.get_close_matches(name, own, n=1)
+            hints.append(f"'{name}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+        exc = ValueError(f"no parameter {', '.join(hints)} on this node; its parameters: {', '.join(own)}")
+        exc.node = node  # named in the error line (also when renamed: __node:=...)
+        raise exc

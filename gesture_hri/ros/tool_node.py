@@ -16,8 +16,8 @@ def tool_node(name: str):
     node = rclpy.create_node(name, start_parameter_services=False)
     try:
         yield node
-    except ExternalShutdownException:  # TERM / Ctrl-C while spinning (rclpy's handlers): a request to stop
-        pass
+    except ExternalShutdownException:  # TERM / Ctrl-C while spinning (rclpy's handlers): the command stops there
+        raise KeyboardInterrupt from None
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
