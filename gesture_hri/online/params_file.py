@@ -43,8 +43,8 @@ def read_node_parameters(path, node: str) -> dict:
 
 def check_parameters_out(path, node: str, inputs=()) -> None:
     """Raise ValueError unless ``path`` can take ``node``'s parameter file: its directory exists, it is none of
-    the ``inputs`` (files the run reads), and it is absent or a parameter file of ``node`` already (which a
-    re-run replaces): checked before a long run, not after it."""
+    the ``inputs`` (files the run reads), and it is absent or a parameter file of ``node`` alone already (which
+    a re-run replaces; another node's section would be lost): checked before a long run, not after it."""
     path = Path(path)
     if not path.parent.is_dir():
         raise ValueError(f"{path}: no directory {path.parent} to write the parameter file into")

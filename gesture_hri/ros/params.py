@@ -4,6 +4,7 @@
 name, default - whose type is the parameter's type -, description, range, read-only) and
 declares it with :func:`declare_schema`.
 """
+import difflib
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -68,8 +69,6 @@ def check_overrides(nodes) -> None:
                          and not name.startswith(_ANY_NODE_PREFIXES) and name not in declared)
         if not unknown:
             continue
-        import difflib
-
         own = sorted(node.get_parameters_by_prefix("").keys())
         hints = []
         for name in unknown:
