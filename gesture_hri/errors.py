@@ -37,10 +37,21 @@ def user_errors() -> tuple[type[BaseException], ...]:
     return (ValueError, OSError, *(cls for cls in found if isinstance(cls, type)))
 
 
+def one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (a YAML or HDF5 error's own newlines and indents folded)."""
+    return " ".join((str(exc) or type(exc).__name__).split())
+
+
+def print_error(exc: BaseException) -> None:
+    """``error: <message>`` on one line on stderr (the traceback first when debugging)."""
+    if debug_enabled():
+        traceback.print_exception(exc)
+    print(f"error: {one_line(exc)}", file=sys.stderr)
+
+
 def report_user_error(prog: str, exc: BaseException) -> int:
     """Print ``exc`` as one line (plus its traceback when debugging); the exit status to use."""
-    message = str(exc) or type(exc).__name__
-    print(f"{prog}: error: {' '.join(message.split())}", file=sys.stderr)
+    print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
     if debug_enabled():
         traceback.print_exception(exc)
     return EXIT_USER_ERROR

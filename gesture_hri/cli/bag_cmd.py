@@ -4,6 +4,7 @@ import sys
 import time
 
 from gesture_hri.cli.arg_types import non_negative_float, positive_float
+from gesture_hri.errors import print_error
 
 FLUSH_INTERVAL_S = 1.0
 
@@ -42,7 +43,7 @@ def bag_info_cmd(args) -> int:
     try:
         info = bag_info(args.bag)
     except BagError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 1
     if args.json:
         print(json.dumps(info, indent=2))
@@ -74,7 +75,7 @@ def bag_record(args) -> int:
         writer = BagWriter(args.output, overwrite=args.overwrite, atomic=False,
                            flush_interval_s=args.flush_interval, tool="gesture-hri bag record")
     except BagError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 1
     start_parent_watch(log=lambda text: print(text, file=sys.stderr, flush=True))  # run_pipeline.sh --record
     with tool_node("gesture_hri_bag_record") as node, writer as bag:
@@ -140,7 +141,7 @@ def bag_play(args) -> int:
     try:
         info = bag_info(args.bag)
     except BagError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 1
     missing = sorted(set(args.topics or ()) - set(info["topics"]))
     if missing:
@@ -173,7 +174,7 @@ def bag_play(args) -> int:
         except KeyboardInterrupt:
             pass
         except BagError as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            print_error(exc)
             return 1
         if rclpy.ok():
             time.sleep(0.5)  # let reliable transports deliver the tail

@@ -1,5 +1,5 @@
 """`gesture-hri compose`: compose a scenario into a rosbag2 MCAP bag of glove, tracker and ground-truth streams."""
-import sys
+from gesture_hri.errors import print_error
 
 
 def register(subparsers):
@@ -27,7 +27,7 @@ def compose_cmd(args) -> int:
         print(scenario.describe())
         stream = compose(scenario, args.data)
     except (ScenarioError, DataNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 2
     print(stream.summary())
     if args.events:
@@ -38,7 +38,7 @@ def compose_cmd(args) -> int:
         try:
             counts = write_stream_bag(stream, args.out, overwrite=args.overwrite)
         except BagError as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            print_error(exc)
             return 1
         print(f"wrote {args.out}: " + ", ".join(f"{t} {n}" for t, n in counts.items()))
     return 0

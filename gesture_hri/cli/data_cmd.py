@@ -1,12 +1,12 @@
 """`gesture-hri data`: inspect, download and synthesise UC2017 data files."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from gesture_hri.cli.arg_types import positive_float, positive_int
+from gesture_hri.errors import print_error
 
 
 def _counts(values: np.ndarray) -> str:
@@ -48,7 +48,7 @@ def _info(args) -> int:
         for path in paths:
             print(_describe(path))
     except (UC2017Error, DataNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 1
     return 0
 
@@ -61,7 +61,7 @@ def _fetch(args) -> int:
     try:
         results = fetch(names, args.dest, args.url_base, args.allow_unverified, args.force, args.timeout)
     except FetchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 1
     for path, verified in results:
         print(f"  {path}  {'sha256 ok' if verified else 'UNVERIFIED (structure checked)'}")
@@ -98,7 +98,7 @@ def _generate(args) -> int:
         ds = generate_dynamic(args.subjects, args.reps, args.seed, config, static_set, args.first_subject_id)
         save_dynamic(args.out, ds)
     except (UC2017Error, DataNotFoundError, GestureConfigError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 1
     print(f"wrote {args.out}: {len(ds)} SYNTHETIC samples, subjects {ds.subjects.min()}..{ds.subjects.max()}, "
           f"frames {ds.lengths.min()}..{ds.lengths.max()}")

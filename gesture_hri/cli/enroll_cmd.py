@@ -7,7 +7,7 @@ from pathlib import Path
 
 from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.cli.arg_types import positive_float
-from gesture_hri.errors import debug_enabled
+from gesture_hri.errors import debug_enabled, one_line
 from gesture_hri.online.params_file import shipped_params_file
 from gesture_hri.stream.topics import GLOVE_TOPIC, TRACKER_TOPIC
 
@@ -71,7 +71,7 @@ def fail(exc) -> int:
         import traceback
 
         traceback.print_exc()
-    print(f"error: {exc}", file=sys.stderr)
+    print(f"error: {one_line(exc)}", file=sys.stderr)
     return 2
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import torch
 
 from gesture_hri.data.uc2017 import UC2017Error, file_kind, load_dynamic, load_static
+from gesture_hri.errors import print_error
 from gesture_hri.recognition.deployed import load_deployed
 from gesture_hri.recognition.evaluation import score_report
 from gesture_hri.recognition.persistence import ModelFormatError
@@ -65,7 +66,7 @@ def run(args) -> int:
         try:
             result = score_models(args.models, args.data)
         except (UC2017Error, ModelFormatError, OSError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            print_error(exc)
             return 1
         if args.json:
             print(json.dumps(result, indent=2))

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.cli.arg_types import non_negative_float, positive_float
+from gesture_hri.errors import print_error
 
 READY_FILE = "ready.json"
 VIDEO_PERIOD_NS = 100_000_000
@@ -96,7 +97,7 @@ def nodes_cmd(args) -> int:
         overrides = parse_overrides(args.set)
         task = load_task(args.task) if args.task else None  # TaskScriptError is a ValueError
     except (PipelineConfigError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 2
     for name, value in (task.task_manager.items() if task else ()):  # an explicit --set wins
         overrides.setdefault("task_manager", {}).setdefault(name, str(value))
@@ -171,7 +172,7 @@ def monitor_cmd(args) -> int:
     try:
         config = load_pipeline(args.pipeline)
     except PipelineConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 2
     duration_s, expected_frames = 0.0, 0
     if args.bag:
@@ -180,7 +181,7 @@ def monitor_cmd(args) -> int:
         try:
             info = bag_info(args.bag)
         except BagError as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            print_error(exc)
             return 2
         duration_s = info["duration_s"]
         expected_frames = info["topics"].get("/glove/raw", {}).get("count", 0)
@@ -196,7 +197,7 @@ def monitor_cmd(args) -> int:
     try:
         config = graph_of(config, args.perfect, bool(args.operator))
     except PipelineConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 2
     inputs = (config.operator,) if args.operator else config.drivers
 

@@ -1,11 +1,11 @@
 """`gesture-hri train`: train and save the deployable SG and DG models."""
 import argparse
 import json
-import sys
 
 from gesture_hri.atomic_io import OutputInTheWay
 from gesture_hri.data.locate import DataNotFoundError
 from gesture_hri.data.sources import REAL_MODELS_DIR, SYNTHETIC_MODELS_DIR, default_models_dir
+from gesture_hri.errors import print_error
 from gesture_hri.recognition.segmented_samples import DEFAULT_STREAMS
 from gesture_hri.recognition.training import ONLINE_CHOICES, train_deployable
 
@@ -44,7 +44,7 @@ def run(args) -> int:
                                    progress=not args.no_progress, exclude_subjects=args.exclude_subjects,
                                    segmented=not args.no_segmented, segmented_streams=args.segmented_streams)
     except (DataNotFoundError, OutputInTheWay) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print_error(exc)
         return 2
     for role, info in summary.items():
         tag = " (SYNTHETIC data)" if info["synthetic"] else ""
