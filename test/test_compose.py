@@ -245,8 +245,10 @@ def test_cli_compose_overwrite_replaces_only_a_bag_it_wrote(tmp_path, capsys):
 
     out = tmp_path / "bag"
     assert main(["compose", "--scenario", "short", "--out", str(out)]) == 0
+    capsys.readouterr()
     assert main(["compose", "--scenario", "short", "--out", str(out)]) == 1
-    assert "exists already" in capsys.readouterr().err
+    refused = capsys.readouterr()
+    assert "exists already" in refused.err and refused.out == ""  # refused before composing (no summary)
     first = bag_info(out)
     assert main(["compose", "--scenario", "short", "--out", str(out), "--overwrite"]) == 0
     assert bag_info(out)["topics"] == first["topics"]

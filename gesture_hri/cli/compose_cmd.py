@@ -17,11 +17,17 @@ def register(subparsers):
 
 def compose_cmd(args) -> int:
     from gesture_hri.data.locate import DataNotFoundError
-    from gesture_hri.stream.bag import BagError
+    from gesture_hri.stream.bag import BagError, check_bag_replaceable
     from gesture_hri.stream.compose import compose
     from gesture_hri.stream.scenario import ScenarioError, load_scenario
     from gesture_hri.stream.stream_bag import write_stream_bag
 
+    if args.out:
+        try:
+            check_bag_replaceable(args.out, args.overwrite)  # before composing, not after
+        except BagError as exc:
+            print_error(exc)
+            return 1
     try:
         scenario = load_scenario(args.scenario)
         print(scenario.describe())

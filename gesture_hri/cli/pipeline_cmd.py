@@ -168,7 +168,6 @@ def monitor_cmd(args) -> int:
     from gesture_hri.ros.time import from_ns, to_ns
 
     run_dir = Path(args.run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
     try:
         config = load_pipeline(args.pipeline)
     except PipelineConfigError as exc:
@@ -194,6 +193,7 @@ def monitor_cmd(args) -> int:
     if args.recorder and not args.start_drivers:
         print("error: --recorder needs --start-drivers", file=sys.stderr)
         return 2
+    run_dir.mkdir(parents=True, exist_ok=True)  # once the arguments are known to be right
     try:
         config = graph_of(config, args.perfect, bool(args.operator))
     except PipelineConfigError as exc:

@@ -127,7 +127,8 @@ def live_decisions(args, stream):
         procs.start("dg_classifier", "dg_classifier", params={"models_dir": models})
         procs.start("decision", "decision", "--params-file", str(Path(args.decision).resolve()))
         for topic in ("/gesture/decision", "/gesture/static_scores", "/gesture/dynamic_scores", "/motion/state"):
-            probe.wait_for(lambda: probe.node.count_publishers(topic) >= 1 or procs.dead() is not None, 60)
+            probe.wait_for(lambda topic=topic: probe.node.count_publishers(topic) >= 1 or procs.dead() is not None,
+                           60)
             if procs.dead() is not None:  # e.g. a classifier refusing its models: its own line, at once
                 raise ValueError(f"{procs.dead()} (node logs in {logs})")
             if probe.node.count_publishers(topic) < 1:

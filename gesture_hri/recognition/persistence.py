@@ -84,7 +84,7 @@ def read_metadata(directory) -> dict:
             raise ModelFormatError(f"{path}: field '{key}' is missing")
     if meta["format_version"] != FORMAT_VERSION:
         raise ModelFormatError(
-            f"{path}: format_version {meta['format_version']}, this code reads {FORMAT_VERSION}")
+            f"{path}: format_version {meta['format_version']!r}, this code reads {FORMAT_VERSION!r}")
     return meta
 
 

@@ -68,7 +68,7 @@ class BagWriter:
         self.typestore = typestore or make_typestore()
         self.overwrite, self.atomic, self.tool = overwrite, atomic, tool
         self.flush_interval_s = flush_interval_s
-        _check_replaceable(self.path, overwrite)
+        check_bag_replaceable(self.path, overwrite)
         self._writer = None
         self._stage = None
         self._connections = {}
@@ -88,7 +88,7 @@ class BagWriter:
             except OutputInTheWay as exc:
                 raise BagError(str(exc)) from None
         else:
-            _check_replaceable(self.path, self.overwrite)
+            check_bag_replaceable(self.path, self.overwrite)
             if self.path.exists():
                 shutil.rmtree(self.path)  # a bag of ours (checked), replaced as asked
             target = self.path
@@ -239,7 +239,9 @@ def is_our_bag(path) -> bool:
     return all(p.name in allowed and p.is_file() and not p.is_symlink() for p in path.iterdir())
 
 
-def _check_replaceable(path: Path, overwrite: bool) -> None:
+def check_bag_replaceable(path, overwrite: bool) -> None:
+    """Raise BagError unless a bag may be written at ``path`` (absent, or ``overwrite`` and a bag of ours)."""
+    path = Path(path)
     try:
         check_replaceable(path, is_our_bag, overwrite, "rosbag2 bag")
     except OutputInTheWay as exc:
