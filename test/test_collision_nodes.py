@@ -105,7 +105,11 @@ def test_a_contact_stop_needs_the_stop_gesture_to_move_again(graph):
     robot.stream([0, 0, 0], [0, 0, 0], BASE, 0.2)
     robot.stream([0.1, 0, 0], [0, 0, 0], BASE, 0.3)
     assert probe.wait_for(lambda: len(robot.codes_since(t1)) >= 3 and robot.halted_since(t1), 5.0)
-    assert set(robot.codes_since(t1)) == {ServoCode.CONTACT_STOP} and robot.still_since(t1)
+    # (on a busy machine a command can arrive older than incoming_command_timeout: iiwa_sim rejects it with a
+    # STALE_COMMAND status of its own, and the latched stop holds through it: the arm stays still)
+    codes = set(robot.codes_since(t1))
+    assert ServoCode.CONTACT_STOP in codes and codes <= {ServoCode.CONTACT_STOP, ServoCode.STALE_COMMAND}, codes
+    assert robot.still_since(t1)
     # the stop gesture releases it (the task manager calls the servo's release service); then the
     # same jog moves the arm, and the task state clears
     robot.decide(LABEL["stop"])
