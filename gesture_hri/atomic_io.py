@@ -34,14 +34,16 @@ def listing(path: Path, limit: int = 8) -> str:
     return "holds " + (", ".join(names[:limit]) + more if names else "nothing")
 
 
-def check_replaceable(path, is_ours: Callable[[Path], bool], overwrite: bool, what: str) -> None:
-    """Raise :class:`OutputInTheWay` unless ``path`` is absent, or ``overwrite`` and ``is_ours(path)``."""
+def check_replaceable(path, is_ours: Callable[[Path], bool], overwrite: bool, what: str,
+                      is_file: bool = False) -> None:
+    """Raise :class:`OutputInTheWay` unless ``path`` is absent, or ``overwrite`` and ``is_ours(path)`` (a
+    directory, or with ``is_file`` a regular file)."""
     path = Path(path)
     if not (path.exists() or path.is_symlink()):
         return
     if not overwrite:
         raise OutputInTheWay(f"{path}: exists already (choose overwrite to replace it)")
-    if path.is_symlink() or not path.is_dir() or not is_ours(path):
+    if path.is_symlink() or not (path.is_file() if is_file else path.is_dir()) or not is_ours(path):
         raise OutputInTheWay(f"{path}: exists and is not a {what} written by gesture_hri ({listing(path)}); "
                              f"not replacing it: remove it or choose another path")
 
@@ -143,10 +145,17 @@ def replace_dir(new, path, *, is_ours: Callable[[Path], bool], overwrite: bool, 
     raise OutputInTheWay(f"{path}: kept being replaced by another writer; gave up after {_RENAME_ATTEMPTS} tries")
 
 
+def temporary_file(path) -> Path:
+    """A new, uniquely named hidden file name next to ``path`` (``.NAME.tmp-PID-HEX``: what
+    :func:`remove_stale_siblings` clears once its writer is gone)."""
+    path = Path(path)
+    return path.parent / f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+
+
 def write_bytes_atomic(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary sibling file and a rename (never half-written)."""
     path = Path(path)
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+    tmp = temporary_file(path)
     try:
         with open(tmp, "xb") as f:  # mode 0666 less the umask, like any new file
             f.write(data)

@@ -269,11 +269,11 @@ def test_score_stream_from_another_directory_finds_the_shipped_parameters(models
 
 
 def test_score_stream_refuses_a_bag_without_ground_truth(tmp_path, capsys, monkeypatch):
-    from gesture_hri.cli import score_stream_cmd
+    from gesture_hri.stream import stream_bag
 
     monkeypatch.delenv(DEBUG_ENV, raising=False)
     recording = {"topics": {"/glove/raw": {}, "/tracker/pose": {}}}  # what `bag record` of the sensors holds
-    monkeypatch.setattr(score_stream_cmd, "bag_info", lambda path: recording)
+    monkeypatch.setattr(stream_bag, "bag_info", lambda path: recording)
     assert main(["score-stream", "--bag", str(tmp_path / "recording"), "--offline"]) == 1
     assert "no /ground_truth in the bag" in _one_error_line(capsys, "score-stream")
 

@@ -72,6 +72,7 @@ def test_fetch_success_verifies_and_is_atomic(server, shared_euler, tmp_path):
     dest = tmp_path / "cache"
     dest.mkdir()
     (dest / f"{EULER}.part").write_text("a file of the user's")  # not the download's: left alone
+    (dest / f".{EULER}.tmp-999999999-0123abcd").write_text("half")  # a killed download's (no such pid): cleared
     [(path, verified)] = fetch([EULER], dest, base)
     assert verified and path == dest / EULER
     assert sha256_of(path) == fetch_mod.MANIFEST[EULER].sha256

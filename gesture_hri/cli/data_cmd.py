@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gesture_hri.atomic_io import OutputInTheWay, check_replaceable
 from gesture_hri.cli.arg_types import positive_float, positive_int
 from gesture_hri.errors import print_error
 
@@ -68,21 +69,14 @@ def _fetch(args) -> int:
     return 0
 
 
-def check_generated_out(path: Path, overwrite: bool) -> None:
-    """Refuse an ``--out`` that exists, unless ``overwrite`` and it is a synthetic DG10 file written by us."""
+def is_synthetic_file(path: Path) -> bool:
+    """Whether ``path`` is a synthetic DG10 file (one `data generate` wrote)."""
     from gesture_hri.data.uc2017 import UC2017Error, load_dynamic
 
-    if not (path.exists() or path.is_symlink()):
-        return
-    if not overwrite:
-        raise UC2017Error(f"{path}: exists already (--overwrite replaces a synthetic file written by data generate)")
     try:
-        ours = path.is_file() and not path.is_symlink() and load_dynamic(path).synthetic
+        return load_dynamic(path).synthetic
     except (UC2017Error, OSError, ValueError):
-        ours = False
-    if not ours:
-        raise UC2017Error(f"{path}: exists and is not a synthetic DG10 file written by gesture_hri; not replacing "
-                          f"it: remove it or choose another path")
+        return False
 
 
 def _generate(args) -> int:
@@ -92,12 +86,12 @@ def _generate(args) -> int:
     from gesture_hri.data.uc2017 import UC2017Error, save_dynamic
 
     try:
-        check_generated_out(args.out, args.overwrite)
+        check_replaceable(args.out, is_synthetic_file, args.overwrite, "synthetic DG10 file", is_file=True)
         config = load_gesture_config(args.config)
         static_set = static_data(args.data)  # hand shapes: real SG frames, else the synthetic static set
         ds = generate_dynamic(args.subjects, args.reps, args.seed, config, static_set, args.first_subject_id)
         save_dynamic(args.out, ds)
-    except (UC2017Error, DataNotFoundError, GestureConfigError, ValueError) as exc:
+    except (UC2017Error, DataNotFoundError, GestureConfigError, ValueError, OutputInTheWay) as exc:
         print_error(exc)
         return 1
     print(f"wrote {args.out}: {len(ds)} SYNTHETIC samples, subjects {ds.subjects.min()}..{ds.subjects.max()}, "

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.cli.arg_types import positive_float
-from gesture_hri.errors import debug_enabled, one_line
+from gesture_hri.errors import print_error
 from gesture_hri.online.params_file import shipped_params_file
 from gesture_hri.stream.topics import GLOVE_TOPIC, TRACKER_TOPIC
 
@@ -67,11 +67,7 @@ def run(args) -> int:
 
 def fail(exc) -> int:
     """One line (the traceback first with `gesture-hri --debug` / GESTURE_HRI_DEBUG=1); exit status 2."""
-    if debug_enabled():
-        import traceback
-
-        traceback.print_exc()
-    print(f"error: {one_line(exc)}", file=sys.stderr)
+    print_error(exc)
     return 2
 
 

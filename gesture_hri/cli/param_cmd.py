@@ -15,6 +15,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 
 from gesture_hri.cli.arg_types import positive_float
+from gesture_hri.errors import one_line
 from gesture_hri.ros.tool_node import tool_node
 
 _FIELDS = {
@@ -128,5 +129,5 @@ def run(args) -> int:
             print(f"{node_name}: {args.name} = {from_parameter_value(value)}")
             return 0
     except (RuntimeError, ValueError, NameValidationException) as exc:  # (a node or parameter name rclpy refuses)
-        print(f"gesture-hri param: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        print(f"gesture-hri param: error: {one_line(exc)}", file=sys.stderr)
         return 1

@@ -25,9 +25,7 @@ from gesture_hri.online.params_file import read_node_parameters, shipped_params_
 from gesture_hri.online.pipeline import OnlineRecognizer
 from gesture_hri.online.scoring import ScoredDecision, score_stream, stream_blocks
 from gesture_hri.online.segmentation import SegmentationParams, segment_frames
-from gesture_hri.stream.bag import bag_info
 from gesture_hri.stream.stream_bag import read_stream_bag
-from gesture_hri.stream.topics import GROUND_TRUTH_TOPIC
 
 
 def register(subparsers):
@@ -50,10 +48,7 @@ def register(subparsers):
 def run(args) -> int:
     args.segmentation = args.segmentation or shipped_params_file("segmentation.yaml")
     args.decision = args.decision or shipped_params_file("decision.yaml")
-    if GROUND_TRUTH_TOPIC not in bag_info(args.bag)["topics"]:
-        raise ValueError(f"{args.bag}: no {GROUND_TRUTH_TOPIC} in the bag; score-stream scores a bag with ground "
-                         f"truth (gesture-hri compose), not a recording")
-    stream = read_stream_bag(args.bag)
+    stream = read_stream_bag(args.bag, require_truth=True)
     seg = SegmentationParams.from_dict(read_node_parameters(args.segmentation, "segmentation"), args.segmentation)
     dec = decision_params(args.decision)
     fused = fuse_stream(stream, policy=args.fusion_policy)

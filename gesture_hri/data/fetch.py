@@ -1,19 +1,20 @@
 """Download the public UC2017 release into the user cache, checking SHA-256 per file.
 
-Files are streamed to a temporary ``.<name>.<random>.part`` of their own (never a file of
-the user's), checked against the manifest, and only then renamed into place, so an
-interrupted or corrupted download never looks complete.
+Files are streamed to a temporary sibling of their own (``atomic_io.temporary_file``, never a
+file of the user's; a killed download's is cleared by the next one), checked against the
+manifest, and only then renamed into place, so an interrupted or corrupted download never
+looks complete.
 """
 from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import urllib.error
 import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
+from gesture_hri.atomic_io import remove_stale_siblings, temporary_file
 from gesture_hri.data.locate import cache_dir
 from gesture_hri.data.uc2017 import UC2017Error, file_kind, load_dynamic, load_static
 
@@ -123,12 +124,8 @@ def fetch_file(entry: ManifestEntry, dest: Path, base: str, allow_unverified=Fal
     if target.is_file() and not force and entry.sha256 and sha256_of(target) == entry.sha256:
         return target, True
     dest.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{entry.name}.", suffix=".part", dir=dest)
-    os.close(fd)
-    part = Path(name)
-    umask = os.umask(0)
-    os.umask(umask)
-    part.chmod(0o666 & ~umask)  # as a file opened for writing would be (mkstemp's are 0600)
+    remove_stale_siblings(target)  # what killed downloads left
+    part = temporary_file(target)  # (opened "wb" by _download: mode 0666 less the umask)
     url = f"{base}/{entry.path}"
     try:
         digest, size = _download(url, part, timeout)

@@ -92,17 +92,21 @@ class NodeProcesses:
             raise AssertionError(f"node {name} logged no counters at exit:\n{self.log(name)[-2000:]}")
         return ast.literal_eval(lines[-1].split("counters at exit:", 1)[1].strip())
 
+    def exited(self) -> str | None:
+        """The name of the first process that exited, None while every one runs."""
+        return next((name for name, (proc, _) in self.procs.items() if proc.poll() is not None), None)
+
     def assert_alive(self):
-        for name, (proc, _) in self.procs.items():
-            assert proc.poll() is None, f"node {name} died (rc={proc.returncode}):\n{self.log(name)[-3000:]}"
+        name = self.exited()
+        assert name is None, f"node {name} died (rc={self.procs[name][0].returncode}):\n{self.log(name)[-3000:]}"
 
     def dead(self) -> str | None:
         """None while every process runs; else one line: the first that exited, its status and last log line."""
-        for name, (proc, _) in self.procs.items():
-            if proc.poll() is not None:
-                lines = [line for line in self.log(name).splitlines() if line.strip()]
-                return f"node {name} exited (status {proc.returncode})" + (f": {lines[-1]}" if lines else "")
-        return None
+        name = self.exited()
+        if name is None:
+            return None
+        lines = [line for line in self.log(name).splitlines() if line.strip()]
+        return f"node {name} exited (status {self.procs[name][0].returncode})" + (f": {lines[-1]}" if lines else "")
 
     def stop(self, name: str, timeout: float = 10.0) -> int:
         proc, log = self.procs[name]

@@ -69,14 +69,18 @@ def write_stream_bag(stream: ComposedStream, path, *, overwrite: bool = False) -
         return bag.message_counts
 
 
-def read_stream_bag(path) -> ComposedStream:
-    """Read a bag holding ``/glove/raw`` and ``/tracker/pose`` (``/ground_truth`` optional) into arrays.
+def read_stream_bag(path, require_truth: bool = False) -> ComposedStream:
+    """Read a bag holding ``/glove/raw`` and ``/tracker/pose`` (``/ground_truth`` optional, or
+    ``require_truth``: a BagError without it) into arrays.
 
     Stamps are the messages' header stamps. Without ground truth in the bag the
     truth arrays are empty-labelled IDLE; events come from ``custom_data`` when
     the bag was written by :func:`write_stream_bag`.
     """
     info = bag_info(path)
+    if require_truth and GROUND_TRUTH_TOPIC not in info["topics"]:
+        raise BagError(f"{path}: no {GROUND_TRUTH_TOPIC} in the bag: a recording, not a stream with ground truth "
+                       f"(gesture-hri compose)")
     missing = [t for t in (GLOVE_TOPIC, TRACKER_TOPIC) if t not in info["topics"]]
     if missing:
         raise BagError(f"{path}: no {', '.join(missing)} topic in bag (has {sorted(info['topics'])})")
