@@ -114,6 +114,26 @@ def test_motion_latency_is_measured_when_the_robot_moves_before_the_monitor_has_
     assert [e["label"] for e in entries if e["motion_s"] is not None] == ["SG6"]
 
 
+def test_a_joystick_twist_is_the_hands_doing_not_a_reaction_to_the_decision():
+    from dataclasses import replace
+
+    from gesture_hri.pipeline.summary import motion_latencies
+
+    record = _record()
+    sg6 = record.decisions[1]
+    ms = 1_000_000
+    for mode, expected in (("JOG", 0.025), ("JOYSTICK", None)):
+        task = [(record.start_wall_ns, "IDLE", "", "", ""), (sg6.receive_ns, mode, "SG6", "x", "")]
+        (entry,) = [e for e in motion_latencies(replace(record, task=task)) if e["label"] == "SG6"]
+        assert entry["twist_s"] == (None if expected is None else pytest.approx(expected)), mode
+        assert (entry["motion_s"] is None) == (expected is None), mode
+    # the mode is the one the task manager was in when the twist came, not later
+    task = [(record.start_wall_ns, "IDLE", "", "", ""), (sg6.receive_ns, "JOG", "SG6", "x", ""),
+            (sg6.receive_ns + 100 * ms, "JOYSTICK", "DG3", "joystick", "")]
+    (entry,) = [e for e in motion_latencies(replace(record, task=task)) if e["label"] == "SG6"]
+    assert entry["twist_s"] == pytest.approx(0.025)
+
+
 def test_moving_time_does_not_count_the_still_rate_gap_before_a_motion():
     from gesture_hri.pipeline.summary import moving_seconds
 

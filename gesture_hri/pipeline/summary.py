@@ -21,6 +21,7 @@ import numpy as np
 from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.online.scoring import ScoredDecision, score_stream
 from gesture_hri.robot.status import ServoCode
+from gesture_hri.robot.task_logic import JOYSTICK
 from gesture_hri.stream.compose import DYNAMIC, STATIC, GestureEvent
 
 MOTION_EPS_M = 1e-7
@@ -141,11 +142,14 @@ def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
     monitor received it (the task manager and the robot may act on it before the
     monitor has it), not before its triggering frame, until ``window_s`` after it or
     the next decision's start. The robot counts as starting for a decision only if
-    it was still then and a non-zero twist followed; otherwise the motion fields are
-    None (stop, gripper, unmapped gestures, or a robot already moving).
+    it was still then and a non-zero twist followed that the task manager did not send in
+    joystick mode (a joystick twist follows the hand past its deadband: when it comes is
+    the hand's doing, not the graph's latency); otherwise the motion fields are None (stop,
+    gripper, joystick, unmapped gestures, or a robot already moving).
     """
     twists = np.asarray([t for t in record.twists if np.any(np.asarray(t[2:]) != 0.0)], dtype=float).reshape(-1, 8)
     stamps, moving = tool_motion(record)
+    task_ns = np.asarray([row[0] for row in record.task], dtype=np.int64)
     out = []
     window, lag = int(window_s * 1e9), int(MONITOR_LAG_S * 1e9)
     triggers = [record.publish_time_ns(d.stamp_ns) for d in record.decisions]
@@ -160,13 +164,19 @@ def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
         after = twists[(twists[:, 0] >= start) & (twists[:, 0] <= until)]
         before = np.flatnonzero(stamps < start)
         still = len(before) == 0 or not moving[before[-1]]
-        if len(after) and still:
+        if len(after) and still and not _in_mode(record.task, task_ns, int(after[0, 0]), JOYSTICK):
             entry["twist_s"] = (after[0, 0] - trigger) * 1e-9
             started = stamps[(stamps >= start) & moving]
             if len(started) and started[0] <= until:
                 entry["motion_s"] = (started[0] - trigger) * 1e-9
         out.append(entry)
     return out
+
+
+def _in_mode(task_rows, task_ns, at_ns: int, mode: str) -> bool:
+    """Whether the task manager's latest /task/status before ``at_ns`` was in ``mode``."""
+    k = int(np.searchsorted(task_ns, at_ns, side="right")) - 1
+    return k >= 0 and task_rows[k][1] == mode
 
 
 def moving_seconds(stamps, moving) -> float:
