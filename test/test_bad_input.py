@@ -233,9 +233,42 @@ def test_score_stream_on_a_corrupt_bag_gives_one_line(tmp_path, capsys, monkeypa
     monkeypatch.delenv(DEBUG_ENV, raising=False)
     bag = tmp_path / "bag"
     bag.mkdir()
-    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [")
-    assert main(["score-stream", "--bag", str(bag), "--offline"]) == 1
-    assert "corrupt or truncated bag" in _one_error_line(capsys, "score-stream")
+    for content, message in ((b"rosbag2_bagfile_information: [", "metadata.yaml: not valid YAML"),
+                             (b"", "metadata.yaml: no rosbag2_bagfile_information mapping"),
+                             (bytes(range(128, 256)), "metadata.yaml: not a text file"),
+                             (b"rosbag2_bagfile_information: {version: 9}", "corrupt or truncated bag")):
+        (bag / "metadata.yaml").write_bytes(content)
+        assert main(["score-stream", "--bag", str(bag), "--offline"]) == 1
+        assert message in _one_error_line(capsys, "score-stream"), content
+
+
+def test_a_user_yaml_file_that_is_binary_empty_or_not_yaml_gives_one_line_naming_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv(DEBUG_ENV, raising=False)
+    scenario = tmp_path / "scenario.yaml"
+    for content, message in ((bytes(range(128, 256)), "not a text file"), (b"items: [", "not valid YAML"),
+                             (b"", "scenario: expected a mapping")):
+        scenario.write_bytes(content)
+        assert main(["compose", "--scenario", str(scenario)]) == 2
+        assert f"{scenario}: {message}" in capsys.readouterr().err, content
+    from gesture_hri.operator.task import TaskScriptError, load_task
+    task = tmp_path / "task.yaml"
+    task.write_bytes(bytes(range(128, 256)))
+    with pytest.raises(TaskScriptError, match="task.yaml: not a text file"):
+        load_task(task)
+    task.write_text(f"goals: [{{name: a}}]\ngestures: {tmp_path / 'missing.yaml'}\n")
+    with pytest.raises(TaskScriptError, match="missing.yaml: no such parameter file"):
+        load_task(task)
+
+
+def test_a_parameter_file_may_name_the_node_fully_qualified(tmp_path):
+    from gesture_hri.online.params_file import check_parameters_out, read_node_parameters
+
+    path = tmp_path / "seg.yaml"
+    path.write_text("/segmentation:\n  ros__parameters: {window: 15}\n")
+    assert read_node_parameters(path, "segmentation") == {"window": 15}
+    check_parameters_out(path, "segmentation")  # a re-run may replace it
+    with pytest.raises(ValueError, match="expected 'fusion: {ros__parameters"):
+        read_node_parameters(path, "fusion")
 
 
 def test_debug_flag_adds_the_traceback(tmp_path, capsys, monkeypatch):

@@ -285,6 +285,9 @@ def test_corrupt_chunk_gives_clear_error(good_bag):
 
 def test_missing_or_broken_metadata(good_bag, tmp_path):
     (good_bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {version: 9")
+    with pytest.raises(BagError, match=r"metadata.yaml: not valid YAML \(line 1, column 41: expected ',' or '}'"):
+        bag_info(good_bag)
+    (good_bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {version: 9}")
     with pytest.raises(BagError, match="corrupt or truncated"):
         bag_info(good_bag)
     (good_bag / "metadata.yaml").unlink()

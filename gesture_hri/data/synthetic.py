@@ -21,6 +21,7 @@ from gesture_hri import channels
 from gesture_hri.data.locate import find_data_dir, static_file
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, SG_CLASS_NAMES, DynamicSet, StaticSet, load_static
 from gesture_hri.online.params_file import shipped_params_file
+from gesture_hri.yaml_file import read_yaml
 
 CONFIG_NAME = "dg10_gestures.yaml"
 _INT8_MAX = 127
@@ -87,10 +88,7 @@ def _validate(config: dict, source: str) -> dict:
 def load_gesture_config(path=None) -> dict:
     """Read and validate the gesture definitions (default: params/dg10_gestures.yaml)."""
     path = Path(path) if path is not None else default_config_path()
-    try:
-        config = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise GestureConfigError(f"{path}: cannot read gesture definitions ({exc})") from exc
+    config = read_yaml(path, GestureConfigError, "gesture definitions file")
     if not isinstance(config, dict):
         raise GestureConfigError(f"{path}: expected a mapping at the top level")
     return _validate(config, str(path))

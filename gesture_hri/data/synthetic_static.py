@@ -19,6 +19,7 @@ import yaml
 from gesture_hri import channels
 from gesture_hri.data.synthetic import GestureConfigError, params_file
 from gesture_hri.data.uc2017 import SG_CLASS_NAMES, StaticSet
+from gesture_hri.yaml_file import read_yaml
 
 CONFIG_NAME = "sg24_synthetic.yaml"
 FINGERS = ("index", "middle", "ring", "little")
@@ -150,10 +151,7 @@ def _validate(config: dict, source: str) -> dict:
 def load_static_config(path=None) -> dict:
     """Read and validate the static-gesture definitions (default: params/sg24_synthetic.yaml)."""
     path = Path(path) if path is not None else default_config_path()
-    try:
-        config = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise GestureConfigError(f"{path}: cannot read static-gesture definitions ({exc})") from exc
+    config = read_yaml(path, GestureConfigError, "static-gesture definitions file")
     if not isinstance(config, dict):
         raise GestureConfigError(f"{path}: expected a mapping at the top level")
     return _validate(config, str(path))

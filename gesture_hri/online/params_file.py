@@ -9,6 +9,7 @@ import yaml
 
 from gesture_hri.atomic_io import write_text_atomic
 from gesture_hri.data.locate import REPO_ROOT
+from gesture_hri.yaml_file import read_yaml
 
 
 def shipped_params_file(name: str) -> Path:
@@ -23,17 +24,19 @@ def shipped_params_file(name: str) -> Path:
     raise FileNotFoundError(f"{name} not found; tried: {', '.join(map(str, candidates))}")
 
 
+def node_keys(node: str) -> tuple[str, str]:
+    """The keys of ``node``'s section in a parameter file: its name, or its fully qualified name in the root
+    namespace (``/node``), as ROS reads them."""
+    return node, f"/{node}"
+
+
 def read_node_parameters(path, node: str) -> dict:
-    """The ``ros__parameters`` of ``node`` in the YAML file ``path``."""
+    """The ``ros__parameters`` of ``node`` (the section ``node:`` or ``/node:``) in the YAML file ``path``."""
     path = Path(path)
+    data = read_yaml(path, ValueError, "parameter file")
+    key = next((k for k in node_keys(node) if isinstance(data, dict) and k in data), node)
     try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such parameter file") from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML ({exc})") from None
-    try:
-        params = data[node]["ros__parameters"]
+        params = data[key]["ros__parameters"]
     except (TypeError, KeyError):
         raise ValueError(f"{path}: expected '{node}: {{ros__parameters: ...}}'") from None
     if not isinstance(params, dict):
@@ -54,7 +57,7 @@ def check_parameters_out(path, node: str, inputs=()) -> None:
     if path.exists() or path.is_symlink():
         try:
             read_node_parameters(path, node)
-            only_this_node = set(yaml.safe_load(path.read_text())) == {node}
+            only_this_node = len(read_yaml(path)) == 1  # (read_node_parameters found its section)
         except (ValueError, OSError):
             only_this_node = False
         if not only_this_node:  # (a file with other nodes' sections too would lose them)

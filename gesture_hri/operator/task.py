@@ -6,10 +6,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from gesture_hri.data.locate import REPO_ROOT
+from gesture_hri.online.params_file import read_node_parameters
 from gesture_hri.robot.scene import BREAKFAST
+from gesture_hri.yaml_file import read_yaml
 
 TASKS_DIR = REPO_ROOT / "params" / "tasks"
 AXES = "xyz"
@@ -83,8 +84,14 @@ def task_path(name_or_path) -> Path:
 
 def load_gesture_map(path) -> dict:
     """command -> first label, from a task_manager parameter file (``gestures.<command>``)."""
-    data = yaml.safe_load(Path(path).read_text())
-    gestures = data["task_manager"]["ros__parameters"]["gestures"]
+    try:
+        gestures = read_node_parameters(path, "task_manager")["gestures"]
+    except KeyError:
+        raise TaskScriptError(f"{path}: task_manager.ros__parameters has no gestures") from None
+    except ValueError as exc:
+        raise TaskScriptError(str(exc)) from None
+    if not isinstance(gestures, dict) or not all(isinstance(v, (str, list)) and v for v in gestures.values()):
+        raise TaskScriptError(f"{path}: task_manager gestures: expected command: [labels] entries")
     return {command: (labels if isinstance(labels, str) else labels[0]) for command, labels in gestures.items()}
 
 
@@ -95,11 +102,7 @@ def load_task(spec) -> TaskScript:
     if isinstance(spec, dict):
         return _parse(spec, "<dict>")
     path = task_path(spec)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise TaskScriptError(f"{path}: not valid YAML ({exc})") from None
-    return _parse(data, str(path))
+    return _parse(read_yaml(path, TaskScriptError, "task file"), str(path))
 
 
 def _vector(value, where, source, allow_none=False) -> tuple:

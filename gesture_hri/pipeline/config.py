@@ -4,9 +4,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from gesture_hri.data.locate import REPO_ROOT
+from gesture_hri.yaml_file import read_yaml
 
 DEFAULT_PIPELINE = REPO_ROOT / "params" / "pipeline.yaml"
 
@@ -155,12 +154,7 @@ def load_pipeline(path: str | Path | None = None, root: str | Path = REPO_ROOT) 
     from gesture_hri.nodes import NODES
 
     path = Path(path) if path is not None else DEFAULT_PIPELINE
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise PipelineConfigError(f"{path}: cannot read pipeline file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise PipelineConfigError(f"{path}: not valid YAML ({exc})") from None
+    data = read_yaml(path, PipelineConfigError, "pipeline file")
     if not isinstance(data, dict) or not isinstance(data.get("nodes"), list) or not data["nodes"]:
         raise PipelineConfigError(f"{path}: expected a mapping with a non-empty 'nodes' list")
     unknown = set(data) - {"nodes", "drivers", "groups", "operator"}

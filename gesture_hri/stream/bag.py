@@ -20,6 +20,7 @@ from rosbags.typesys.store import Typestore
 from gesture_hri.atomic_io import OutputInTheWay, atomic_output_dir, check_replaceable
 from gesture_hri.stream.mcap_recovery import RecoveredBag, has_footer
 from gesture_hri.stream.typestore import make_typestore
+from gesture_hri.yaml_file import read_yaml
 
 METADATA_FILE = "metadata.yaml"
 WRITER_KEY = "gesture_hri.writer"
@@ -231,7 +232,7 @@ def is_our_bag(path) -> bool:
         info = yaml.safe_load((path / METADATA_FILE).read_text())["rosbag2_bagfile_information"]
         custom = info.get("custom_data") or {}
         files = {str(f) for f in info.get("relative_file_paths") or []}
-    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, AttributeError):
         return False
     if not any(str(key).startswith("gesture_hri.") for key in custom):
         return False
@@ -340,11 +341,15 @@ class _BagReader:
         if not (path / METADATA_FILE).is_file():
             raise BagError(f"{path}: not a rosbag2 bag (no {METADATA_FILE})")
         self.recovered, self.metadata = False, None
+        info = read_yaml(path / METADATA_FILE, BagError, "bag metadata file")
+        if not isinstance(info, dict) or not isinstance(info.get("rosbag2_bagfile_information"), dict):
+            raise BagError(f"{path / METADATA_FILE}: no rosbag2_bagfile_information mapping (empty, or not a "
+                           f"rosbag2 bag's metadata)")
         try:
-            self.metadata = yaml.safe_load((path / METADATA_FILE).read_text())["rosbag2_bagfile_information"]
+            self.metadata = info["rosbag2_bagfile_information"]
             self.reader = Reader(path)
             self.reader.open()
-        except _CORRUPTION_ERRORS + (yaml.YAMLError, TypeError) as exc:
+        except _CORRUPTION_ERRORS + (TypeError,) as exc:
             unfinished = self._unfinished_mcap_files()
             if not unfinished:
                 raise BagError(f"{path}: corrupt or truncated bag ({type(exc).__name__}: {exc})") from None

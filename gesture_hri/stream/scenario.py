@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from gesture_hri import channels
+from gesture_hri.yaml_file import read_yaml
 
 MAX_START_TIME_S = 2.0e9  # builtin_interfaces/Time.sec is int32: room for the stream after its start
 
@@ -154,11 +154,7 @@ def load_scenario(spec) -> Scenario:
     if isinstance(spec, dict):
         return Scenario.from_dict(spec)
     path = scenario_path(spec)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML ({exc})") from None
-    return Scenario.from_dict(data, source=str(path))
+    return Scenario.from_dict(read_yaml(path, ScenarioError, "scenario file"), source=str(path))
 
 
 def _scenario_dirs() -> list[Path]:
