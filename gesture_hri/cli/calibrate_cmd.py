@@ -9,6 +9,7 @@ from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import check_parameters_out, write_node_parameters
 from gesture_hri.online.segmentation import SegmentationParams
 from gesture_hri.stream.compose import compose
+from gesture_hri.stream.scenario import Scenario, scenario_path
 
 
 def register(subparsers):
@@ -63,7 +64,9 @@ def run(args) -> int:
             overrides = {"seed": seed}
             if args.subjects:
                 overrides.update(subjects=list(args.subjects), dg_subjects=None)
-            stream = compose(scenario_variant(scenario, **overrides), args.data)
+            variant = Scenario.from_dict(scenario_variant(scenario, **overrides),
+                                         source=f"{scenario_path(scenario)} (with {overrides})")
+            stream = compose(variant, args.data)
             streams.append((fuse_stream(stream).frames, stream.truth.phase))
             names.append(f"{stream.name} (seed {seed}, {stream.duration_s:.0f} s)")
     print(f"calibrating on {len(streams)} streams: {', '.join(names)}")

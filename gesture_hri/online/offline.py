@@ -4,10 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
 from gesture_hri.fusion import DEFAULT_POLICY, FrameFusion
-from gesture_hri.stream.scenario import scenario_path
+from gesture_hri.stream.scenario import ScenarioError, scenario_path
+from gesture_hri.yaml_file import read_yaml
 
 
 @dataclass
@@ -50,7 +50,10 @@ def fuse_stream(stream, stale_timeout_s: float = 0.05, max_wait_s: float = 0.012
 
 def scenario_variant(scenario, **overrides) -> dict:
     """A scenario (name or file) as a dict with top-level fields replaced; a None value removes the field."""
-    data = yaml.safe_load(scenario_path(scenario).read_text())
+    path = scenario_path(scenario)
+    data = read_yaml(path, ScenarioError, "scenario file")
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: scenario: expected a mapping, got {type(data).__name__}")
     for key, value in overrides.items():
         if value is None:
             data.pop(key, None)
