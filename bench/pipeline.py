@@ -26,9 +26,27 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import psutil
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def cpu_probe_ms(repeats: int = 7) -> float:
+    """Median ms of a fixed single-thread workload of the nodes' kind (small numpy operations and Python calls,
+    no I/O): the same machine runs it 2-3x slower in some phases than in others (a shared VM), and the graph's
+    latency and CPU follow; printed before and after the runs, so that runs of different days compare."""
+    rng = np.random.default_rng(0)
+    frames, weights = rng.normal(size=(15, 28)), rng.normal(size=(15, 2))
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(2000):
+            measures = frames.T @ weights
+            np.linalg.norm(measures[:3, 0]), float(np.abs(measures).max())
+            {"seq": 1, "stamp": 2.0, "values": list(frames[0, :6])}.get("values")
+        times.append(time.perf_counter() - start)
+    return float(np.median(times) * 1e3)
 SCENARIO = """
 name: bench_pipeline
 subjects: [3]
@@ -186,9 +204,11 @@ def main(argv=None) -> int:
     scenario = out / "bench_pipeline.yaml"
     scenario.write_text(SCENARIO.replace("repeat: 2", f"repeat: {args.repeat}"))
     freq = psutil.cpu_freq()
+    probe_before = cpu_probe_ms()
     print(f"machine: {os.cpu_count()} CPUs, {freq.max if freq else '?'} MHz; load average "
           f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}; date {time.strftime('%Y-%m-%d %H:%M')}; executor "
           f"{args.executor or 'default'}, fusion policy {args.fusion_policy or 'default'}; runs in {out}")
+    print(f"CPU probe (a fixed single-thread workload, lower is faster): {probe_before:.1f} ms")
     results = {mode: [] for mode in args.modes}
     for rate in args.rates:
         for mode in args.modes:
@@ -199,6 +219,8 @@ def main(argv=None) -> int:
                 if mode.startswith("composed") else None
             results[mode].append(r)
             report(r, reference, separate)
+    probe_after = cpu_probe_ms()
+    print(f"\nCPU probe: {probe_before:.1f} ms before the runs, {probe_after:.1f} ms after")
     print(f"\nagainst the targets (each mode's reference rate {args.rates[0]:g}x):")
     for mode, runs in results.items():
         ref = runs[0]
@@ -213,9 +235,11 @@ def main(argv=None) -> int:
               f"{target('cpu_1x', mode):g}); rates held {rates}, fastest {max(rates) if rates else None}x "
               f"(target >= {target('rate_held', mode):g}x)")
     write_text_atomic(out / "bench_pipeline.json", json.dumps(
-        [{k: v for k, v in r.items() if k != "summary"} | {"latency": r["summary"]["latency"],
-                                                            "frames": r["summary"]["frames"], "decided": decided(r)}
-         for runs in results.values() for r in runs], indent=2))
+        {"cpu_probe_ms": {"before": probe_before, "after": probe_after},
+         "runs": [{k: v for k, v in r.items() if k != "summary"} | {"latency": r["summary"]["latency"],
+                                                                     "frames": r["summary"]["frames"],
+                                                                     "decided": decided(r)}
+                  for runs in results.values() for r in runs]}, indent=2))
     return 0
 
 
