@@ -6,12 +6,12 @@ in-process delivery, their messages over DDS) and rate: end-to-end latency from 
 triggering frame (the frame whose arrival made the decision) to the robot's first
 motion and to the decision (p50 / p99), dropped frames, whether the decisions equal
 the first rate's run of the same mode (and, for composed, the separate run at that
-rate), CPU per process (psutil, % of one core over the run) and the machine's load
-average before and after. A rate counts as held when no frame is dropped and the
+rate), CPU per process (psutil, % of one core over the run), the machine's load
+average before and after, and a CPU probe (`cpu_probe_ms`) before and after all runs. A rate counts as held when no frame is dropped and the
 decisions are those of the reference run. CPU is averaged from the graph being up to
 the end of the run (start delay, replay and settle time), so at high rates it
 understates the load during the replay itself; the whole graph's CPU is also given
-per second of replay.
+per second of replay. ``--out DIR/bench_pipeline.json``: ``{"cpu_probe_ms": {"before", "after"}, "runs": [...]}``.
 
     .venv/bin/python bench/pipeline.py [--modes separate composed [composed-dds]] [--rates 1 5 10 20]
         [--executor events|single] [--fusion-policy nearest|preceding|latest] [--start-delay S] [--repeat N]
@@ -34,8 +34,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 def cpu_probe_ms(repeats: int = 7) -> float:
     """Median ms of a fixed single-thread workload of the nodes' kind (small numpy operations and Python calls,
-    no I/O): the same machine runs it 2-3x slower in some phases than in others (a shared VM), and the graph's
-    latency and CPU follow; printed before and after the runs, so that runs of different days compare."""
+    no I/O), printed before and after the runs: the graph took 2.5x the CPU on one session's 2-core VM of the
+    same type as on another's, so runs of different days and machines compare only by such a measure."""
     rng = np.random.default_rng(0)
     frames, weights = rng.normal(size=(15, 28)), rng.normal(size=(15, 2))
     times = []
@@ -47,6 +47,7 @@ def cpu_probe_ms(repeats: int = 7) -> float:
             {"seq": 1, "stamp": 2.0, "values": list(frames[0, :6])}.get("values")
         times.append(time.perf_counter() - start)
     return float(np.median(times) * 1e3)
+
 SCENARIO = """
 name: bench_pipeline
 subjects: [3]

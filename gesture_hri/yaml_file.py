@@ -22,6 +22,8 @@ def read_yaml(path, error: type[Exception] = ValueError, what: str = "file"):
         raise error(f"{path}: not a text file (a binary file? byte {exc.start} is no UTF-8)") from None
     except yaml.YAMLError as exc:
         raise error(f"{path}: not valid YAML ({yaml_problem(exc)})") from None
+    except RecursionError:
+        raise error(f"{path}: not valid YAML (nested too deeply)") from None
 
 
 def yaml_problem(exc: yaml.YAMLError) -> str:

@@ -44,13 +44,14 @@ STATE="$("$VENV/bin/python" - "$SCENARIO" "$PROMPTS" "$SESSION.yaml" "$BASE" "$O
 import json, os, sys
 from pathlib import Path
 import yaml
-from gesture_hri.online.offline import scenario_variant
-from gesture_hri.stream.scenario import ScenarioError, load_scenario, scenario_path
+from gesture_hri.online.offline import load_variant, scenario_variant
+from gesture_hri.stream.scenario import ScenarioError
 scenario, prompts, target, base, out = sys.argv[1:]
 try:
-    performers = yaml.safe_load(scenario_path(scenario).read_text())
-    variant = scenario_variant(prompts, **{k: performers.get(k) for k in ("subjects", "dg_subjects", "synthetic_seed")})
-    load_scenario(variant)
+    performers = scenario_variant(scenario)
+    performed_by = {k: performers.get(k) for k in ("subjects", "dg_subjects", "synthetic_seed")}
+    variant = scenario_variant(prompts, **performed_by)
+    load_variant(prompts, **performed_by)
 except (ScenarioError, OSError, KeyError) as exc:
     sys.exit(f"enroll_operator: {exc}")
 text = f"# {prompts} as performed by the subjects of {scenario} (scripts/enroll_operator.sh)\n" + yaml.safe_dump(variant, sort_keys=False)

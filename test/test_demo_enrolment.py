@@ -89,3 +89,10 @@ def test_missing_base_or_arguments_are_refused(tmp_path):
     assert result.returncode == 2 and "no trained models" in result.stderr
     result = subprocess.run([str(SCRIPT), "--models", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "required" in result.stderr
+    (tmp_path / "deployed.json").write_text("{}")  # (the script's own check; the scenario is read first)
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_bytes(bytes(range(128, 256)))
+    result = subprocess.run([str(SCRIPT), "--models", str(tmp_path), "--scenario", str(scenario), "--out",
+                             str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and f"enroll_operator: {scenario}: not a text file" in result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "x").exists()

@@ -127,7 +127,12 @@ def test_a_joystick_twist_is_the_hands_doing_not_a_reaction_to_the_decision():
         (entry,) = [e for e in motion_latencies(replace(record, task=task)) if e["label"] == "SG6"]
         assert entry["twist_s"] == (None if expected is None else pytest.approx(expected)), mode
         assert (entry["motion_s"] is None) == (expected is None), mode
-    # the mode is the one the task manager was in when the twist came, not later
+    twist_ns = record.twists[0][0]
+    # the task manager sends a decision's first twist, then its state: leaving joystick mode for a jog counts
+    task = [(record.start_wall_ns, "JOYSTICK", "DG3", "joystick", ""), (twist_ns + ms, "JOG", "SG6", "x", "")]
+    (entry,) = [e for e in motion_latencies(replace(record, task=task)) if e["label"] == "SG6"]
+    assert entry["twist_s"] == pytest.approx(0.025) and entry["motion_s"] is not None
+    # the mode is the one the decision put it in, not a later decision's
     task = [(record.start_wall_ns, "IDLE", "", "", ""), (sg6.receive_ns, "JOG", "SG6", "x", ""),
             (sg6.receive_ns + 100 * ms, "JOYSTICK", "DG3", "joystick", "")]
     (entry,) = [e for e in motion_latencies(replace(record, task=task)) if e["label"] == "SG6"]

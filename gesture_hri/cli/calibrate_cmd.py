@@ -5,11 +5,10 @@ from pathlib import Path
 
 from gesture_hri.cli.arg_types import positive_int
 from gesture_hri.online.calibration import calibrate_segmentation
-from gesture_hri.online.offline import fuse_stream, scenario_variant
+from gesture_hri.online.offline import fuse_stream, load_variant
 from gesture_hri.online.params_file import check_parameters_out, write_node_parameters
 from gesture_hri.online.segmentation import SegmentationParams
 from gesture_hri.stream.compose import compose
-from gesture_hri.stream.scenario import Scenario, scenario_path
 
 
 def register(subparsers):
@@ -64,9 +63,7 @@ def run(args) -> int:
             overrides = {"seed": seed}
             if args.subjects:
                 overrides.update(subjects=list(args.subjects), dg_subjects=None)
-            variant = Scenario.from_dict(scenario_variant(scenario, **overrides),
-                                         source=f"{scenario_path(scenario)} (with {overrides})")
-            stream = compose(variant, args.data)
+            stream = compose(load_variant(scenario, **overrides), args.data)
             streams.append((fuse_stream(stream).frames, stream.truth.phase))
             names.append(f"{stream.name} (seed {seed}, {stream.duration_s:.0f} s)")
     print(f"calibrating on {len(streams)} streams: {', '.join(names)}")
@@ -128,7 +125,7 @@ def run_decision(args) -> int:
     for i, (scenario, seed) in enumerate((sc, sd) for sc in args.scenario for sd in args.seeds):
         pair = [subjects[i % len(subjects)], subjects[(i + 1) % len(subjects)]]
         dg_pair = [args.dg_subjects[i % len(args.dg_subjects)], args.dg_subjects[(i + 1) % len(args.dg_subjects)]]
-        stream = compose(scenario_variant(scenario, seed=seed, subjects=pair, dg_subjects=dg_pair), args.data)
+        stream = compose(load_variant(scenario, seed=seed, subjects=pair, dg_subjects=dg_pair), args.data)
         fold = cross_fitted_static(models, static_set, subjects, pair, lambda: make_deployable("sg"))
         records.append(record_scores(fold, seg, stream, fuse_stream(stream), **block))
         names.append(f"{stream.name} (seed {seed}, subjects {pair}, DG subjects {dg_pair}, {stream.duration_s:.0f} s)")

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gesture_hri.fusion import DEFAULT_POLICY, FrameFusion
-from gesture_hri.stream.scenario import ScenarioError, scenario_path
+from gesture_hri.stream.scenario import Scenario, ScenarioError, scenario_path
 from gesture_hri.yaml_file import read_yaml
 
 
@@ -60,3 +60,9 @@ def scenario_variant(scenario, **overrides) -> dict:
         else:
             data[key] = value
     return data
+
+
+def load_variant(scenario, **overrides) -> Scenario:
+    """`scenario_variant` validated as a Scenario; its errors name the file and the overrides."""
+    return Scenario.from_dict(scenario_variant(scenario, **overrides),
+                              source=f"{scenario_path(scenario)} (with {overrides})")

@@ -143,8 +143,9 @@ def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
     monitor has it), not before its triggering frame, until ``window_s`` after it or
     the next decision's start. The robot counts as starting for a decision only if
     it was still then and a non-zero twist followed that the task manager did not send in
-    joystick mode (a joystick twist follows the hand past its deadband: when it comes is
-    the hand's doing, not the graph's latency); otherwise the motion fields are None (stop,
+    joystick mode (its /task/state up to ``MONITOR_LAG_S`` after the twist; a joystick
+    twist follows the hand past its deadband: when it comes is the hand's doing, not the
+    graph's latency); otherwise the motion fields are None (stop,
     gripper, joystick, unmapped gestures, or a robot already moving).
     """
     twists = np.asarray([t for t in record.twists if np.any(np.asarray(t[2:]) != 0.0)], dtype=float).reshape(-1, 8)
@@ -164,7 +165,9 @@ def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
         after = twists[(twists[:, 0] >= start) & (twists[:, 0] <= until)]
         before = np.flatnonzero(stamps < start)
         still = len(before) == 0 or not moving[before[-1]]
-        if len(after) and still and not _in_mode(record.task, task_ns, int(after[0, 0]), JOYSTICK):
+        # (the task manager sends a decision's first twist before its /task/state: the mode it switched to is
+        # the one in effect shortly after that twist)
+        if len(after) and still and not _in_mode(record.task, task_ns, int(after[0, 0]) + lag, JOYSTICK):
             entry["twist_s"] = (after[0, 0] - trigger) * 1e-9
             started = stamps[(stamps >= start) & moving]
             if len(started) and started[0] <= until:
@@ -174,7 +177,7 @@ def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
 
 
 def _in_mode(task_rows, task_ns, at_ns: int, mode: str) -> bool:
-    """Whether the task manager's latest /task/status before ``at_ns`` was in ``mode``."""
+    """Whether the task manager's latest /task/state at or before ``at_ns`` was in ``mode``."""
     k = int(np.searchsorted(task_ns, at_ns, side="right")) - 1
     return k >= 0 and task_rows[k][1] == mode
 
