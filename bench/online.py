@@ -152,12 +152,17 @@ def main() -> int:
                          "(default 0: 113-115; 8: 121-123), a set to choose options on")
     ap.add_argument("--enrol-base", default=None,
                     help="enrolment: base models trained without the users (default: train them here)")
+    ap.add_argument("--base-per-user", action="store_true",
+                    help="enrolment: one base per user, trained here without that user only (each UC2017 subject "
+                         "left out in turn, e.g. --users 1 2 3 4 5 6 7), instead of one base without all of them")
     ap.add_argument("--quick", action="store_true", help="one stream per user (the first seed), no live run")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     ap.add_argument("--work", default=None, metavar="DIR",
                     help="keep the streams, base and enrolled models here (default: a temporary directory, removed "
                          "at the end)")
     args = ap.parse_args()
+    if args.base_per_user and args.enrol_base:
+        ap.error("--base-per-user trains its bases: not with --enrol-base")
     if args.quick:
         args.seeds, args.no_live = args.seeds[:1], True
     return in_work_dir(run, args, "bench_online_")
@@ -303,12 +308,18 @@ def train_base(out: Path, users, segmented: bool = True) -> Path:
 def enrolment_section(args, work: Path) -> dict:
     """Unseen users: their streams scored with the base models and after enrolment from k samples per class."""
     static_all, unseen_dg, pairs = unseen_users(None, 0, args.users, args.dg_offset)
-    base = Path(args.enrol_base) if args.enrol_base else train_base(work / "base", args.users, not args.no_segmented)
+    if args.base_per_user:  # trained in the loop, each without its user
+        shared, described = None, "one base per user, each without that user only"
+    else:
+        shared = Path(args.enrol_base) if args.enrol_base else train_base(work / "base", args.users,
+                                                                         not args.no_segmented)
+        described = f"one base without all of them: {shared}"
     ks = sorted(set(args.per_class))
     seg = REPO / "params/segmentation.yaml"
     streams = {0: [], **{k: [] for k in ks}}  # condition -> per user, the score-stream results of its streams
     users = []
     for user, dg_user in pairs:
+        base = shared or train_base(work / f"base_without_{user}", [user], not args.no_segmented)
         st = static_all.subset(static_all.subjects == user)
         dg = unseen_dg.subset(unseen_dg.subjects == dg_user)
         order_s, order_d = enrolment_picks(st, dg, range(max(ks) + 1), 0, user, dg_user)
@@ -352,9 +363,10 @@ def enrolment_section(args, work: Path) -> dict:
                                                                if k else ""), flush=True)
         users.append(record)
     summary = {k: enrolment_summary(streams[k], [u["conditions"][k] for u in users]) for k in [0] + ks}
-    print_enrolment(summary, pairs, base, args)
-    return {"base": str(base), "base_excludes": list(args.users), "seeds": args.seeds, "enrolment_data": "mode b",
-            "summary": summary, "users": users}
+    print_enrolment(summary, pairs, described, users, args)
+    return {"base": "per user" if shared is None else str(shared),
+            "base_excludes": "its user" if shared is None else list(args.users), "seeds": args.seeds,
+            "enrolment_data": "mode b", "summary": summary, "users": users}
 
 
 def intervals(groups) -> dict:
@@ -406,7 +418,7 @@ def enrolment_summary(groups, entries) -> dict:
     return out
 
 
-def print_enrolment(summary, pairs, base, args) -> None:
+def print_enrolment(summary, pairs, base: str, users, args) -> None:
     def pct(a, b):
         return f"{100 * a / b:.1f} % ({a}/{b})" if b else "-"
 
@@ -428,13 +440,19 @@ def print_enrolment(summary, pairs, base, args) -> None:
     ]
     names = {k: ("no enrolment" if k == 0 else f"{k} per class") for k in summary}
     print(f"\nENROLMENT: users (UC2017 static / SYNTHETIC DG) {pairs}, {len(args.seeds)} stream(s) each "
-          f"(scenario {args.scenario}, seeds {args.seeds}); one base without all of them: {base}; enrolment data: "
+          f"(scenario {args.scenario}, seeds {args.seeds}); {base}; enrolment data: "
           f"guided sessions (mode b, enroll --bag --prompts), one per sample per class")
     print(f"{'metric':<26}{'target':<34}" + "".join(f"{names[k]:<34}" for k in summary))
     for name, fmt in rows:
         print(f"{name:<26}{ENROL_TARGETS.get(name, ''):<34}" + "".join(f"{fmt(s):<34}" for s in summary.values()))
     print("95 % intervals: percentile bootstrap over each user's streams, the users and their models fixed (the "
           "spread of the streams' gestures, not of other users); - where nothing varies")
+    for k in summary:  # the spread over users
+        pools = [u["conditions"][k]["pooled"] for u in users]
+        f1 = [p["f1"] for p in pools]
+        print(f"per user, {names[k]}: event F1 (DG decided correctly) " + ", ".join(
+            f"{u['user']} {p['f1']:.3f} ({p['dg_ok']}/{p['dg']})" for u, p in zip(users, pools))
+              + f"; F1 median {np.median(f1):.3f}, lowest {min(f1):.3f}")
     for k, s in summary.items():
         print(f"top confusions, {names[k]}: " + (", ".join(f"{c} x{n}" for c, n in s["top_confusions"]) or "none"))
         if "holdout" in s:

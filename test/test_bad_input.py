@@ -215,10 +215,10 @@ def test_calibrate_refuses_an_output_it_must_not_replace_before_the_search(tmp_p
         assert message in _one_error_line(capsys, "calibrate")
     assert notes.read_text() == "my: notes\n" and scenario.read_text() == "name: mine\n"
     assert "fusion" in shared.read_text()
-    assert main(["calibrate", "--subjects", "99", "--out", str(tmp_path / "seg.yaml")]) == 1
-    line = _one_error_line(capsys, "calibrate")  # the scenario file and the command's overrides named
-    assert "default.yaml (with {" in line and "subject 99 not in the static data" in line
-    assert not (tmp_path / "seg.yaml").exists()
+    from gesture_hri.online.offline import load_variant  # what calibrate composes: errors name file and overrides
+    from gesture_hri.stream.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match=r"default.yaml \(with \{'seed': 3, 'hold_s': 'long'\}\): hold_s"):
+        load_variant("default", seed=3, hold_s="long")
     with pytest.raises(SystemExit):
         main(["calibrate", "--maxiter", "0"])
     assert "must be >= 1" in capsys.readouterr().err
