@@ -145,8 +145,8 @@ def motion_latencies(record: RunRecord, window_s: float = 0.5) -> list[dict]:
     it was still then and a non-zero twist followed that the task manager did not send in
     joystick mode (its /task/state up to ``MONITOR_LAG_S`` after the twist; a joystick
     twist follows the hand past its deadband: when it comes is the hand's doing, not the
-    graph's latency); otherwise the motion fields are None (stop,
-    gripper, joystick, unmapped gestures, or a robot already moving).
+    graph's latency); otherwise the motion fields are None (stop, gripper, joystick,
+    unmapped gestures, or a robot already moving).
     """
     twists = np.asarray([t for t in record.twists if np.any(np.asarray(t[2:]) != 0.0)], dtype=float).reshape(-1, 8)
     stamps, moving = tool_motion(record)
