@@ -17,6 +17,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from gesture_hri.cli.arg_types import positive_float
 from gesture_hri.errors import one_line
 from gesture_hri.ros.tool_node import tool_node
+from gesture_hri.yaml_file import yaml_problem
 
 _FIELDS = {
     ParameterType.PARAMETER_BOOL: "bool_value",
@@ -117,7 +118,7 @@ def run(args) -> int:
             try:
                 value = yaml.safe_load(args.value)
             except yaml.YAMLError as exc:
-                raise ValueError(f"value {args.value!r} is not YAML ({' '.join(str(exc).split())})") from None
+                raise ValueError(f"value {args.value!r} is not YAML ({yaml_problem(exc)})") from None
             response = _call(node, GetParameters, f"{node_name}/get_parameters",
                              GetParameters.Request(names=[args.name]), args.timeout)
             value = to_parameter_value(_as_declared_type(value, response.values[0] if response.values else None))

@@ -1,20 +1,13 @@
 """`gesture-hri train`: train and save the deployable SG and DG models."""
-import argparse
 import json
 
 from gesture_hri.atomic_io import OutputInTheWay
+from gesture_hri.cli.arg_types import positive_int
 from gesture_hri.data.locate import DataNotFoundError
 from gesture_hri.data.sources import REAL_MODELS_DIR, SYNTHETIC_MODELS_DIR, default_models_dir
 from gesture_hri.errors import print_error
 from gesture_hri.recognition.segmented_samples import DEFAULT_STREAMS
 from gesture_hri.recognition.training import ONLINE_CHOICES, train_deployable
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def register(subparsers):
@@ -31,7 +24,7 @@ def register(subparsers):
     p.add_argument("--no-segmented", action="store_true",
                    help="train on the clean samples only: no samples cut by the live segmentation from composed "
                         "streams of the training subjects, no non-gesture (NG) class")
-    p.add_argument("--segmented-streams", type=_positive_int, default=DEFAULT_STREAMS, metavar="N",
+    p.add_argument("--segmented-streams", type=positive_int, default=DEFAULT_STREAMS, metavar="N",
                    help=f"composed training streams to cut samples from (default {DEFAULT_STREAMS})")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)

@@ -32,8 +32,11 @@ def node_keys(node: str) -> tuple[str, str]:
 
 def read_node_parameters(path, node: str) -> dict:
     """The ``ros__parameters`` of ``node`` (the section ``node:`` or ``/node:``) in the YAML file ``path``."""
-    path = Path(path)
-    data = read_yaml(path, ValueError, "parameter file")
+    return _node_parameters(read_yaml(path, ValueError, "parameter file"), node, Path(path))
+
+
+def _node_parameters(data, node: str, path: Path) -> dict:
+    """``node``'s ``ros__parameters`` in ``data`` (a parameter file's contents); ValueError naming ``path``."""
     key = next((k for k in node_keys(node) if isinstance(data, dict) and k in data), node)
     try:
         params = data[key]["ros__parameters"]
@@ -56,9 +59,10 @@ def check_parameters_out(path, node: str, inputs=()) -> None:
             raise ValueError(f"{path}: is an input of this run; choose another output file")
     if path.exists() or path.is_symlink():
         try:
-            read_node_parameters(path, node)
-            only_this_node = len(read_yaml(path)) == 1  # (read_node_parameters found its section)
-        except (ValueError, OSError):
+            data = read_yaml(path, ValueError, "parameter file")
+            _node_parameters(data, node, path)
+            only_this_node = len(data) == 1  # (its section found: a mapping)
+        except ValueError:
             only_this_node = False
         if not only_this_node:  # (a file with other nodes' sections too would lose them)
             raise ValueError(f"{path}: exists and is not a parameter file of the {node} node alone; not replacing "

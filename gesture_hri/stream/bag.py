@@ -12,8 +12,6 @@ import time
 from pathlib import Path
 from typing import Any, Iterable, Iterator, NamedTuple
 
-import yaml
-
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys.store import Typestore
 
@@ -229,10 +227,10 @@ def is_our_bag(path) -> bool:
     custom_data entry, and no files besides it and the MCAP files it lists."""
     path = Path(path)
     try:
-        info = yaml.safe_load((path / METADATA_FILE).read_text())["rosbag2_bagfile_information"]
+        info = read_yaml(path / METADATA_FILE, BagError)["rosbag2_bagfile_information"]
         custom = info.get("custom_data") or {}
         files = {str(f) for f in info.get("relative_file_paths") or []}
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+    except (BagError, KeyError, TypeError, AttributeError):
         return False
     if not any(str(key).startswith("gesture_hri.") for key in custom):
         return False
