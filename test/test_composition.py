@@ -17,7 +17,7 @@ import psutil
 import pytest
 
 from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
-from gesture_hri.ros.graph import REPO, fresh_domain_id, ros_env, wait_until
+from gesture_hri.ros.graph import REPO, STACK_DUMP, fresh_domain_id, ros_env, wait_until
 from gesture_hri.ros.node_main import FAILED_LINE
 
 SCRIPT = REPO / "scripts" / "run_pipeline.sh"
@@ -110,6 +110,56 @@ def test_a_node_failing_in_a_callback_is_named_and_the_others_are_closed():
     assert result.stderr.rstrip().endswith(FAILED_LINE.format(group="pair", node="crasher")), result.stderr[-3000:]
     assert "RuntimeError: crasher gave up" in result.stderr
     assert "fusion counters at exit" in result.stderr  # the other node was closed
+
+
+FINISHING_GROUP = textwrap.dedent("""
+    import os, signal, sys, threading
+    from rclpy.node import Node
+    from gesture_hri.nodes.fusion import Fusion
+    from gesture_hri.ros.node_main import spin_nodes
+
+    class Finisher(Node):
+        \"\"\"Asks for its stacks, then ends the process, from a thread of its own (as a replay driver does).\"\"\"
+        def __init__(self):
+            super().__init__("finisher")
+            self.exit_requested = threading.Event()
+            self.worker = threading.Thread(target=self.work, name="finisher_work")
+            self.worker.start()
+
+        def work(self):
+            os.kill(os.getpid(), signal.SIGUSR1)
+            self.exit_requested.set()
+
+        def close(self):
+            self.worker.join()
+            print("finisher closed", file=sys.stderr, flush=True)
+
+    sys.exit(spin_nodes([Fusion, Finisher], args=sys.argv[:1], executor=sys.argv[1], group="pair"))
+""")
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_a_node_ends_its_process_from_its_own_thread_and_usr1_prints_the_stacks(executor):
+    result = subprocess.run([sys.executable, "-c", FINISHING_GROUP, executor], env=ros_env(fresh_domain_id()),
+                            capture_output=True, text=True, timeout=100, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "finisher closed" in result.stderr and "fusion counters at exit" in result.stderr, result.stderr[-3000:]
+    # faulthandler's dump of the threads, with the script's frames; the process went on after it
+    assert "(most recent call first)" in result.stderr and 'File "<string>", line' in result.stderr, \
+        result.stderr[-3000:]
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(120)
+def test_a_test_reports_the_stacks_of_a_node_that_does_not_end(nodes, probe):
+    nodes.start("fusion", "fusion")
+    assert probe.wait_for_publishers("/hand/frame", timeout=60)
+    report = nodes.not_ended("fusion")
+    assert "fusion still runs" in report and STACK_DUMP in report and "spin_nodes" in report, report
+    assert nodes.exited() is None  # it goes on after printing them
+    assert nodes.stop("fusion") == 0 and nodes.not_ended("fusion") == " (all ended)"
 
 
 ROBOT_GROUP = """

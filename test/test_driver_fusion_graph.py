@@ -64,7 +64,8 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
         params = {"bag": str(stream_bag), "start_at": start_at, "exit_when_done": True}
         drivers = [nodes.start(name, name, params=params) for name in ("glove_driver", "tracker_driver")]
         assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
-                              timeout=start_at - time.time() + recording.duration_s + 60), "drivers did not finish"
+                              timeout=start_at - time.time() + recording.duration_s + 60), \
+            "drivers did not finish" + nodes.not_ended("glove_driver", "tracker_driver")
         assert nodes.stop("fusion") == 0
         # late: a driver came up after start_at, or fusion missed a stream's first frames (best effort: frames
         # published before discovery matched the two ends are lost)

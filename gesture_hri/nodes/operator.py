@@ -12,6 +12,7 @@ Subscribes ``tool_pose``, ``task/state``, ``gripper/grasped``, ``servo/status`` 
 All parameters are read at start-up (read-only).
 """
 import json
+import threading
 import time
 
 import numpy as np
@@ -75,6 +76,7 @@ class Operator(Node):
             self.create_subscription(PoseStamped, f"scene/{name}/pose",
                                      lambda m, name=name: self.on_object(name, m), qos.SENSOR)
         self.done_at = None
+        self.exit_requested = threading.Event()  # set done_linger s after the task is done (node_main ends)
         self.started = False
         self.create_timer(v["sensor_period"], self.on_sensor_tick)
         self.create_timer(1.0 / v["policy_rate"], self.on_policy_tick)
@@ -141,8 +143,9 @@ class Operator(Node):
                 msg.decided_at = self.get_clock().now().to_msg()
                 self.decision_pub.publish(msg)
         if self.done_at is not None and self.exit_when_done and t > self.done_at + self.linger:
-            self.get_logger().info("task done: exiting")
-            self.context.try_shutdown()
+            if not self.exit_requested.is_set():
+                self.get_logger().info("task done: exiting")
+            self.exit_requested.set()
 
     def on_sensor_tick(self):
         t = self.now_s()

@@ -20,6 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 REPO = Path(__file__).resolve().parents[2]
 _counter = itertools.count()
+STACK_DUMP = "(most recent call first)"  # in each thread's stack that faulthandler prints
 
 
 def fresh_domain_id() -> int:
@@ -107,6 +108,21 @@ class NodeProcesses:
             return None
         lines = [line for line in self.log(name).splitlines() if line.strip()]
         return f"node {name} exited (status {self.procs[name][0].returncode})" + (f": {lines[-1]}" if lines else "")
+
+    def stacks(self, name: str, timeout: float = 5.0) -> str:
+        """The end of node ``name``'s log; if it still runs, after it printed every thread's stack (SIGUSR1,
+        :mod:`gesture_hri.ros.node_main`): where a process that should have ended hangs."""
+        proc, _ = self.procs[name]
+        dumps = self.log(name).count(STACK_DUMP)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGUSR1)
+            wait_until(lambda: self.log(name).count(STACK_DUMP) > dumps or proc.poll() is not None, timeout)
+        return self.log(name)[-4000:]
+
+    def not_ended(self, *names: str) -> str:
+        """A report on those of ``names`` still running: each one's log end with its stacks (for an assertion)."""
+        running = [name for name in names if self.procs[name][0].poll() is None]
+        return "".join(f"\n--- {name} still runs:\n{self.stacks(name)}" for name in running) or " (all ended)"
 
     def stop(self, name: str, timeout: float = 10.0) -> int:
         proc, log = self.procs[name]

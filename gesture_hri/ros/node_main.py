@@ -13,7 +13,14 @@ with its traceback. In a group the failing node is named on a last line
 ``run-group GROUP: node 'NAME' failed`` and every other node of the group is closed.
 With ``intra_process`` the group's nodes hand each other their messages in-process
 (:mod:`gesture_hri.ros.in_process`) and DDS carries only what crosses the process.
+
+A node ends its process itself (its replay or task is done: ``exit_when_done``) by
+setting its ``exit_requested`` event, from a callback or a thread of its own: the
+main thread sees it within 0.1 s and stops as on Ctrl-C. The context is never shut
+down from a node's thread, which can race the executor's own use of it. ``kill -USR1
+PID`` prints every thread's Python stack to the node's stderr (a node that hangs).
 """
+import faulthandler
 import gc
 import os
 import signal
@@ -72,6 +79,12 @@ def _raise_keyboard_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def exit_requested(nodes) -> bool:
+    """Whether one of ``nodes`` asked to end the process (its ``exit_requested`` event is set)."""
+    return any(getattr(node, "exit_requested", None) is not None and node.exit_requested.is_set()
+               for node in nodes)
+
+
 def failing_node(exc: BaseException, nodes) -> object | None:
     """The node among ``nodes`` whose method raised ``exc`` (the innermost in its traceback), if any."""
     found, tb = None, exc.__traceback__
@@ -124,6 +137,8 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
         start_parent_watch(log=lambda text: print(text, file=sys.stderr, flush=True))  # SIGINT if the launcher dies
+        if hasattr(signal, "SIGUSR1"):  # every thread's stack on request, where a process seems to hang
+            faulthandler.register(signal.SIGUSR1, all_threads=True)
         staging = rclpy.get_global_executor()
         for node_class in node_classes:
             constructing = node_class
@@ -151,7 +166,7 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         if router is not None:  # (signals only set the flag now: no delivery is cut short)
             router.start()
         # Short waits, so that the flag is seen within 0.1 s even by nodes with no timer.
-        while rclpy.ok() and not stop["flag"]:
+        while rclpy.ok() and not stop["flag"] and not exit_requested(nodes):
             spinner.spin_once(timeout_sec=0.1)
         if router is not None and router.failure is not None:  # a node published from a thread of its own
             raise router.failure

@@ -44,6 +44,7 @@ class ReplayDriver(Node):
         self.exit_when_done = declare(self, "exit_when_done", False, "shut the node down after the last frame")
         self.loop = declare(self, "loop", False, "replay the recording again and again (stamps keep increasing)")
         self.published = 0
+        self.exit_requested = threading.Event()  # set after the last frame with exit_when_done (node_main ends)
         self._stop = threading.Event()
         self._thread = None
         if not (self.bag or self.scenario):
@@ -121,8 +122,8 @@ class ReplayDriver(Node):
             clock = clock.next_loop(loop_ns)
         self.get_logger().info(f"replay done: {self.published} frames published")
         if self.exit_when_done:
-            time.sleep(0.5)
-            self.context.try_shutdown()
+            self._stop.wait(0.5)  # the last frames' delivery
+            self.exit_requested.set()
 
     def close(self):
         self._stop.set()
