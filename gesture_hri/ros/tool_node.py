@@ -18,6 +18,12 @@ def tool_node(name: str):
         yield node
     except ExternalShutdownException:  # TERM / Ctrl-C while spinning (rclpy's handlers): the command stops there
         raise KeyboardInterrupt from None
+    except Exception:
+        # TERM / Ctrl-C between two rclpy calls: rclpy's handler shut the context down, and the next call on the
+        # node fails ("context is invalid"); that is the same interruption, not an error of the command
+        if not node.context.ok():
+            raise KeyboardInterrupt from None
+        raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
