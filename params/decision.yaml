@@ -71,6 +71,17 @@
 # held after a transition; both performer sets, none and 2 per class, no false activation), but the end
 # poses of dynamic gestures reach 20.6 / 29.2 there / on the calibration streams (docs/online.md, "A new
 # hand shape needs no dwell"): a rejected gesture's end pose must not become a command, so 20 stays.
+# non_gesture_weight 0.5 (added 2026-12-25): NG's score in a block's full-gesture scores (at a pause or
+# its end) weighted before the rule takes the top class. The calibration above (--online-weight 0.25,
+# models `train --exclude-subjects 5 6 7`, 11:21 UTC) searches it last (1 / 0.5 / 0.3 / 0.15, the rest
+# fixed) and picks 0.5: event F1 0.906 on its streams (0.901 at 1; its other thresholds as below, early
+# commits off there as before). Why: an unseen performer's DG3 / DG7 whose final names NG first
+# (0.5-0.8, the gesture second) was rejected; a transition's NG is near 1. On bench/online.py's
+# enrolment streams (the same bases, enrolled models and streams, only this weight changed; 2026-12-25
+# 11:22-11:32 UTC), none / 2 per class: users 1-7 with one base each (performers 113-119) F1 0.947 /
+# 0.966 -> 0.947 / 0.967, DG 581 / 593 -> 581 / 597 of 630, transitions 2 / 2 of 1134 unchanged; users
+# 5-7 with 113-115 DG 247 / 257 -> 248 / 258 of 270, F1 0.941 / 0.967 -> 0.941 / 0.968; with 121-123 all
+# unchanged (DG 253 / 255). At 0.15 (113-115) 261 of 270 after enrolment, but 4 transitions instead of 2.
 decision:
   ros__parameters:
     tau_static: 0.25
@@ -83,4 +94,5 @@ decision:
     pause_commit: true
     end_pose_dwell_s: 1.5
     new_pose_change: 20.0
+    non_gesture_weight: 0.5
     min_final_frames: 70  # not fitted: a shorter block's full-gesture scores never decide (docs/online.md, "Returns")

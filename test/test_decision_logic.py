@@ -375,6 +375,34 @@ def test_decision_calibration_takes_decisions_at_a_pause_where_they_count_and_ta
     assert wrong.params.pause_commit and wrong.params.tau_pause == 0.9 and wrong.f1 == pytest.approx(1.0)
 
 
+def test_decision_calibration_weighs_ng_down_only_where_that_gains():
+    from gesture_hri.online.decision import ScoreInput
+    from gesture_hri.online.decision_calibration import ScoreRecord, fit_decision_params
+
+    events = [GestureEvent(0, "DG1", "dynamic", 300 * MS, 500 * MS, 3, 0, 101)]
+    phase = np.full(2500, IDLE)
+    phase[300:501] = PH_DYNAMIC
+    names = ("DG1", "DG2", "NG")
+
+    def record(final_scores, transition_scores):
+        scores = [ScoreInput(DYNAMIC, 1, np.array(final_scores), names, 520 * MS, 200, True, True),
+                  # a transition block in the idle after it
+                  ScoreInput(DYNAMIC, 2, np.array(transition_scores), names, 1500 * MS, 100, True, True)]
+        return ScoreRecord(scores, events, np.arange(2500) * MS, phase)
+
+    small = {"tau_dynamic": (0.5,), "tau_early": (0.99,), "early_frames": (5,), "min_early_frames": (10,)}
+    # the gesture's final names NG first (0.6 over DG1 0.35), the transition's NG 0.99: a weight below 1 takes the
+    # gesture, and the transition stays out at every weight of the grid
+    fit = fit_decision_params([record([0.35, 0.05, 0.6], [0.01, 0.0, 0.99])], dynamic_grid=small)
+    assert fit.params.non_gesture_weight < 1.0 and fit.f1 == pytest.approx(1.0)
+    # a gesture the model gets right: the model's own scores stay (ties keep weight 1)
+    plain = fit_decision_params([record([0.9, 0.05, 0.05], [0.01, 0.0, 0.99])], dynamic_grid=small)
+    assert plain.params.non_gesture_weight == 1.0 and plain.f1 == pytest.approx(1.0)
+    # a transition whose NG is weak: weighting it down would take it for a gesture, so the fit does not
+    keep = fit_decision_params([record([0.9, 0.05, 0.05], [0.45, 0.0, 0.55])], dynamic_grid=small)
+    assert keep.params.non_gesture_weight == 1.0 and keep.f1 == pytest.approx(1.0)
+
+
 def test_motion_gate_follows_segment_events_whatever_order_the_scores_arrive_in():
     gate = MotionGate()
     assert gate.static_ok(0) and gate.dynamic_ok(1)
@@ -452,6 +480,33 @@ def test_non_gesture_class_is_never_accepted_early_or_final():
     assert rule.dynamic_scores(1, [0.0, 0.02, 0.98], names, 30, 90, final=True) is None
     assert rule.dynamic_settled(1) and rule.needs_dwell(1)
     assert rule.dynamic_scores(2, [0.6, 0.0, 0.4], names, 1, 80, final=True).label == "DG1"
+
+
+def test_non_gesture_weight_weighs_ng_in_full_gesture_scores_only():
+    from gesture_hri.online.decision import weigh_non_gesture
+
+    names = ["DG1", "DG2", "NG"]
+    np.testing.assert_allclose(weigh_non_gesture([0.2, 0.2, 0.6], names, 0.5), [2 / 7, 2 / 7, 3 / 7])
+    same = np.array([0.2, 0.2, 0.6])
+    assert weigh_non_gesture(same, names, 1.0) is same and weigh_non_gesture(same, ["DG1", "DG2", "DG3"], 0.5) is same
+    # NG 0.6 over DG1 0.35: a rejected block with the model's scores, DG1 with NG weighted 0.3 (0.35 / 0.58)
+    scores = [0.35, 0.05, 0.6]
+    assert DecisionRule(DecisionParams(tau_dynamic=0.5)).dynamic_scores(1, scores, names, 1, 80, final=True) is None
+    weighted = DecisionRule(DecisionParams(tau_dynamic=0.5, non_gesture_weight=0.3))
+    decided = weighted.dynamic_scores(1, scores, names, 1, 80, final=True)
+    assert decided.label == "DG1" and decided.score == pytest.approx(0.35 / 0.58)
+    paused = weighted.dynamic_scores(2, scores, names, 1, 80, final=False, pause=True)  # at a pause: >= tau_pause
+    assert paused is None  # 0.60 < tau_pause 0.8
+    # 0.75 / 0.825 >= tau_pause 0.8 weighted, 0.75 not
+    assert weighted.dynamic_scores(3, [0.75, 0.0, 0.25], names, 1, 80, final=False, pause=True).label == "DG1"
+    assert DecisionRule(DecisionParams()).dynamic_scores(3, [0.75, 0.0, 0.25], names, 1, 80, final=False,
+                                                         pause=True) is None
+    # online (per-frame) scores are the model's: NG 0.6 holds no early commit for DG1, nor makes one
+    early = DecisionRule(DecisionParams(tau_early=0.5, early_frames=1, min_early_frames=1, non_gesture_weight=0.3))
+    assert early.dynamic_scores(4, scores, names, 1, 1, final=False) is None
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match="non_gesture_weight"):
+            DecisionParams(non_gesture_weight=bad)
 
 
 def test_the_full_gesture_scores_are_the_mean_over_the_lead_crops_that_keep_enough_frames():

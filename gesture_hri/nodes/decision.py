@@ -11,8 +11,8 @@ offline pipeline runs): the settle wait for a block's outcome, the end-pose dwel
 after a classified dynamic block, the check of every incoming message (invalid
 ones are dropped, counted by cause and logged throttled by cause). Its
 thresholds (tau_static, tau_dynamic, tau_early, early_frames, min_early_frames, min_final_frames,
-early_commit, pause_commit, tau_pause, end_pose_dwell_s, new_pose_change) can be changed at run time (`gesture-hri param
-set decision tau_static 0.9`); invalid values are refused with the reason.
+early_commit, pause_commit, tau_pause, end_pose_dwell_s, new_pose_change, non_gesture_weight) can be
+changed at run time (`gesture-hri param set decision tau_static 0.9`); invalid values are refused with the reason.
 """
 import time
 
@@ -47,6 +47,10 @@ DESCRIPTIONS = {
                         "never decided",
     "min_final_frames": "frames a dynamic block needs for its full-gesture scores (at a pause or its end) to decide; "
                         "a shorter block (the hand's return after a gesture) counts as rejected",
+    "non_gesture_weight": "weight of the non-gesture class NG in a dynamic block's full-gesture scores (at a pause "
+                          "or its end) before the top class is taken, the scores renormalised: below 1 fewer "
+                          "gestures are taken for transitions and more transitions for gestures (1: the model's "
+                          "scores)",
     "new_pose_change": "raw glove units: a static sample whose hand changed shape by this much as it came to rest "
                        "(largest sensor, the segmentation's pose_change) after a rejected block is a new pose and "
                        "needs no end-pose dwell (256: never)",

@@ -30,6 +30,10 @@
   block gives none.
 - The non-gesture class (`NON_GESTURE`, "NG": transitions, return motions, small
   adjustments) is never accepted, early or final: such a block counts as rejected.
+  In a block's full-gesture scores (at a pause or its end) its score is weighted by
+  ``non_gesture_weight`` and the scores renormalised before the rule takes the top class
+  (`weigh_non_gesture`): a prior that trades transitions taken for gestures against
+  gestures taken for transitions (1: the model's scores).
 - The static sample right after a block that the dynamic classifier classified
   (accepted or rejected) may be no more than the pose that movement ended in (an
   open hand after a rejected DG is no command): it is decided only once the hand
@@ -71,7 +75,8 @@ MIN_SECOND_GESTURE_FRAMES = 40  # frames (0.4 s at 100 Hz) a block decided at a 
 # (low, high, unit) of the float parameters of `DecisionParams`, inclusive: its check and the node's descriptors
 RANGES = {"tau_static": (0.0, 1.0, ""), "tau_dynamic": (0.0, 1.0, ""), "tau_early": (0.0, 1.0, ""),
           "tau_pause": (0.0, 1.0, ""),
-          "end_pose_dwell_s": (0.0, 10.0, " s"), "new_pose_change": (0.0, 256.0, " raw glove units (256: never)")}
+          "end_pose_dwell_s": (0.0, 10.0, " s"), "new_pose_change": (0.0, 256.0, " raw glove units (256: never)"),
+          "non_gesture_weight": (0.01, 1.0, "")}
 
 
 @dataclass(frozen=True)
@@ -89,6 +94,7 @@ class DecisionParams:
     end_pose_dwell_s: float = 1.5
     new_pose_change: float = 40.0
     min_final_frames: int = 70  # a block's full-gesture scores decide only with this many frames (shorter: a return)
+    non_gesture_weight: float = 1.0  # NG's weight in a block's full-gesture scores before the top class is taken
 
     def __post_init__(self):
         check_field_types(self)  # as the node's typed parameters
@@ -237,6 +243,8 @@ class DecisionRule:
         block as it would end at a pause of its motion (pause=True: decided there if confident, else the block
         goes on to its final)."""
         key = (DYNAMIC, int(segment_id))
+        if final or pause:
+            proba = weigh_non_gesture(proba, class_names, self.params.non_gesture_weight)
         if key in self._decided:
             if final and int(segment_id) in self._paused:
                 return self._second_gesture(int(segment_id), proba, class_names, stamp_ns, elapsed_frames)
@@ -325,6 +333,16 @@ class DecisionRule:
         self._decided.add((DYNAMIC, int(segment_id)))
         self._streak.pop(int(segment_id), None)
         self._paused.pop(int(segment_id), None)
+
+
+def weigh_non_gesture(proba, class_names, weight: float) -> np.ndarray:
+    """``proba`` with the non-gesture class's score times ``weight``, renormalised (as given: weight 1, no NG)."""
+    if weight == 1.0 or NON_GESTURE not in class_names:
+        return proba
+    proba = np.array(proba, dtype=np.float64)
+    proba[list(class_names).index(NON_GESTURE)] *= weight
+    total = proba.sum()
+    return proba / total if total > 0 else proba
 
 
 def _top(proba) -> tuple[int, float]:

@@ -1,5 +1,5 @@
 """Calibration of the decision thresholds (tau_static, new_pose_change, tau_dynamic, tau_early, early_frames,
-min_early_frames, tau_pause).
+min_early_frames, pause_commit, tau_pause, non_gesture_weight).
 
 The decision rule does not feed back into segmentation or classification, so the
 inputs of the decision stage on a stream (`PipelineRun.trace`: segment events,
@@ -40,6 +40,8 @@ DYNAMIC_GRID = {
 # long); in order of preference, ties keep the first: decisions at a pause decide the same gestures sooner (which
 # F1 does not see), the conservative tau_pause first
 PAUSE_GRID = (("pause_commit", (True, False)), ("tau_pause", (0.9, 0.8, 0.7, 0.6)))
+# searched last, the rest fixed at their best: ties keep the model's own scores (weight 1)
+NON_GESTURE_GRID = (("non_gesture_weight", (1.0, 0.5, 0.3, 0.15)),)
 
 
 @dataclass
@@ -118,7 +120,7 @@ def _counts(records, params, kinds) -> tuple[int, int, int, int, int]:
 
 def fit_decision_params(records, base: DecisionParams | None = None, min_early_precision: float = 0.95,
                         static_grid: dict | None = None, dynamic_grid: dict | None = None,
-                        pause_grid=PAUSE_GRID) -> DecisionFit:
+                        pause_grid=PAUSE_GRID, non_gesture_grid=NON_GESTURE_GRID) -> DecisionFit:
     """Grid search of the decision thresholds on recorded calibration streams (see the module docstring)."""
     if not records:
         raise ValueError("no calibration streams to fit the decision thresholds on")
@@ -151,22 +153,23 @@ def fit_decision_params(records, base: DecisionParams | None = None, min_early_p
         if best is None or key > best[0]:
             params = replace(pd, **{name: getattr(ps, name) for name in static_grid})
             best = (key, params, tp, dec, early, early_ok, events, (tp_s, dec_s))
-    params, (tp_s, dec_s), candidates = best[1], best[7], len(static) * len(dynamic)
+    (tp_s, dec_s), candidates = best[7], len(static) * len(dynamic)
     events = best[6]
-    pause_best = None
-    for values in itertools.product(*(v for _, v in pause_grid)):  # decisions at a pause, the rest fixed
-        pd = replace(params, **dict(zip((n for n, _ in pause_grid), values)))
-        tp_d, dec_d, early, early_ok, _ = _counts(records, pd, (DYNAMIC,))
-        candidates += 1
-        if early and early_ok / early < min_early_precision:
-            continue
-        tp, dec = tp_s + tp_d, dec_s + dec_d
-        f1 = 2 * tp / (events + dec) if events + dec else 0.0
-        key = (f1, early_ok, -dec)
-        if pause_best is None or key > pause_best[0]:
-            pause_best = (key, pd, tp, dec, early, early_ok)
-    if pause_best is not None:
-        best = pause_best
+    for grid in (pause_grid, non_gesture_grid):  # dynamic parameters searched in turn, the rest fixed
+        stage_best = None
+        for values in itertools.product(*(v for _, v in grid)):
+            pd = replace(best[1], **dict(zip((n for n, _ in grid), values)))
+            tp_d, dec_d, early, early_ok, _ = _counts(records, pd, (DYNAMIC,))
+            candidates += 1
+            if early and early_ok / early < min_early_precision:
+                continue
+            tp, dec = tp_s + tp_d, dec_s + dec_d
+            f1 = 2 * tp / (events + dec) if events + dec else 0.0
+            key = (f1, early_ok, -dec)
+            if stage_best is None or key > stage_best[0]:
+                stage_best = (key, pd, tp, dec, early, early_ok)
+        if stage_best is not None:
+            best = stage_best
     key, params, tp, dec, early, early_ok = best[:6]
     return DecisionFit(params, key[0], tp / dec if dec else 1.0, tp / events if events else 1.0, early,
                        early_ok / early if early else float("nan"), candidates)
