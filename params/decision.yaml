@@ -6,8 +6,9 @@
 # score >= tau_early for early_frames consecutive frames, at least min_early_frames into the
 # block; at a pause of the block's motion, DG_t if the block's final p as it would end there
 # >= tau_pause (pause_commit; if the block then runs on, its final may name a second gesture); the
-# non-gesture class NG is never accepted, nor a block shorter than min_final_frames (a return;
-# not fitted). At most one decision per segment otherwise; the
+# non-gesture class NG is never accepted (its full-gesture score weighted by non_gesture_weight
+# first), nor a block shorter than min_final_frames (a return; not fitted). At most one decision
+# per segment otherwise; the
 # static sample right after a classified dynamic block, accepted or rejected (perhaps only its
 # end pose), only after end_pose_dwell_s still - after a rejected block at once if the hand
 # changed shape by new_pose_change (raw glove units) as it came to rest (a new pose); after an
@@ -74,8 +75,9 @@
 # non_gesture_weight 0.5 (added 2026-12-25): NG's score in a block's full-gesture scores (at a pause or
 # its end) weighted before the rule takes the top class. The calibration above (--online-weight 0.25,
 # models `train --exclude-subjects 5 6 7`, 11:21 UTC) searches it last (1 / 0.5 / 0.3 / 0.15, the rest
-# fixed) and picks 0.5: event F1 0.906 on its streams (0.901 at 1; its other thresholds as below, early
-# commits off there as before). Why: an unseen performer's DG3 / DG7 whose final names NG first
+# fixed) and picks 0.5: event F1 0.910 on its streams (0.908 at 1; the chosen set's own F1, both kinds
+# replayed together, which calibrate reports since; its other thresholds as below, early commits off there
+# as before). Why: an unseen performer's DG3 / DG7 whose final names NG first
 # (0.5-0.8, the gesture second) was rejected; a transition's NG is near 1. On bench/online.py's
 # enrolment streams (the same bases, enrolled models and streams, only this weight changed; 2026-12-25
 # 11:22-11:32 UTC), none / 2 per class: users 1-7 with one base each (performers 113-119) F1 0.947 /

@@ -119,14 +119,19 @@ FINISHING_GROUP = textwrap.dedent("""
     from gesture_hri.ros.node_main import spin_nodes
 
     class Finisher(Node):
-        \"\"\"Asks for its stacks, then ends the process, from a thread of its own (as a replay driver does).\"\"\"
+        \"\"\"Once spun, asks for its stacks, then ends the process, from a thread of its own (as a replay driver
+        does while the executor waits).\"\"\"
         def __init__(self):
             super().__init__("finisher")
-            self.exit_requested = threading.Event()
+            self.exit_requested, self.spun = threading.Event(), threading.Event()
+            self.timer = self.create_timer(0.05, self.spun.set)
             self.worker = threading.Thread(target=self.work, name="finisher_work")
             self.worker.start()
 
         def work(self):
+            if not self.spun.wait(60):
+                raise SystemExit("never spun")
+            self.timer.cancel()  # nothing wakes the executor now: the loop must see the request by itself
             os.kill(os.getpid(), signal.SIGUSR1)
             self.exit_requested.set()
 

@@ -501,6 +501,12 @@ def test_non_gesture_weight_weighs_ng_in_full_gesture_scores_only():
     assert weighted.dynamic_scores(3, [0.75, 0.0, 0.25], names, 1, 80, final=False, pause=True).label == "DG1"
     assert DecisionRule(DecisionParams()).dynamic_scores(3, [0.75, 0.0, 0.25], names, 1, 80, final=False,
                                                          pause=True) is None
+    # a merged block's second gesture (its final after a decision at a pause) is weighed too: 0.85 / 0.925 >= 0.9
+    for weight, second in ((1.0, None), (0.5, "DG2")):
+        rule = DecisionRule(DecisionParams(tau_pause=0.9, non_gesture_weight=weight))
+        assert rule.dynamic_scores(5, [0.95, 0.0, 0.05], names, 1, 80, final=False, pause=True).label == "DG1"
+        got = rule.dynamic_scores(5, [0.0, 0.85, 0.15], names, 2, 200, final=True)
+        assert (got and got.label) == second
     # online (per-frame) scores are the model's: NG 0.6 holds no early commit for DG1, nor makes one
     early = DecisionRule(DecisionParams(tau_early=0.5, early_frames=1, min_early_frames=1, non_gesture_weight=0.3))
     assert early.dynamic_scores(4, scores, names, 1, 1, final=False) is None

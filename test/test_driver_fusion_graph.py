@@ -66,6 +66,7 @@ def test_drivers_and_fusion_fuse_every_glove_frame_at_real_rates(nodes, probe, s
         assert probe.wait_for(lambda: all(d.poll() is not None for d in drivers),
                               timeout=start_at - time.time() + recording.duration_s + 60), \
             "drivers did not finish" + nodes.not_ended("glove_driver", "tracker_driver")
+        assert [d.returncode for d in drivers] == [0, 0], nodes.log("glove_driver")[-2000:]
         assert nodes.stop("fusion") == 0
         # late: a driver came up after start_at, or fusion missed a stream's first frames (best effort: frames
         # published before discovery matched the two ends are lost)

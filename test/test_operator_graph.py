@@ -49,7 +49,8 @@ def test_operator_repeats_a_missed_gesture_stops_a_wrong_jog_and_reports_a_time_
 
     assert probe.wait_for(lambda: events("task_done"), 120.0), \
         f"no task_done: {events()}\n{nodes.log('operator')[-3000:]}"
-    assert probe.wait_for(lambda: operator.poll() is not None, 20.0), "the operator did not exit when done" + nodes.not_ended("operator")
+    assert probe.wait_for(lambda: operator.poll() is not None, 20.0), \
+        "the operator did not exit when done" + nodes.not_ended("operator")
     assert operator.returncode == 0, nodes.log("operator")[-2000:]
     gestures = events("gesture")
     reaction = events("task_started")[0]["reaction_s"]

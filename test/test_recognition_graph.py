@@ -93,6 +93,7 @@ def test_live_graph_decides_like_ground_truth_and_survives_a_tracker_dropout(nod
     assert probe.wait_for(lambda: all(p.poll() is not None for p in replay),
                           timeout=start_at + stream.duration_s + 60 - time.time()), \
         "the drivers did not finish" + nodes.not_ended("glove_driver", "tracker_driver")
+    assert [p.returncode for p in replay] == [0, 0], nodes.log("glove_driver")[-2000:]
 
     def last_segment_answered():
         """Each scored segment has its score, and the last one (a static sample) its decision."""

@@ -11,7 +11,6 @@ from gesture_hri_msgs.msg import GloveFrame
 from gesture_hri.ros import qos
 from gesture_hri.ros.graph import ros_env
 from gesture_hri.ros.time import to_ns
-from gesture_hri.ros.tool_node import tool_node
 from gesture_hri.stream.bag import BagError, bag_info, read_messages
 from gesture_hri.stream.compose import compose
 from gesture_hri.stream.stream_bag import write_stream_bag
@@ -130,17 +129,30 @@ def test_a_tool_stopped_while_it_waits_exits_130_without_a_traceback(probe, doma
     assert echo.returncode == 130 and "Traceback" not in err and not out, err
 
 
-def test_a_tool_interrupted_between_two_rclpy_calls_stops_as_after_ctrl_c(domain_id, monkeypatch):
+INTERRUPTED_TOOL = """
+from gesture_hri.ros.tool_node import tool_node
+try:
+    with tool_node("gesture_hri_test_tool") as node:
+        node.context.try_shutdown()  # what rclpy's TERM / Ctrl-C handler does
+        node.get_topic_names_and_types()
+except KeyboardInterrupt:
+    print("interrupted")
+try:  # while the context is up, an error stays an error
+    with tool_node("gesture_hri_test_tool"):
+        raise ValueError("a real error")
+except ValueError as exc:
+    print(exc)
+"""
+
+
+def test_a_tool_interrupted_between_two_rclpy_calls_stops_as_after_ctrl_c(domain_id):
     """The signal can land between two calls: rclpy's handler has shut the context down, and the tool's next call
-    on its node fails ("context is invalid", a CI run of 2026-12-25): that is the interruption, not an error."""
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
-    with pytest.raises(KeyboardInterrupt):
-        with tool_node("gesture_hri_test_tool") as node:
-            node.context.try_shutdown()  # what rclpy's TERM / Ctrl-C handler does
-            node.get_topic_names_and_types()
-    with pytest.raises(ValueError, match="a real error"):  # while the context is up, an error stays an error
-        with tool_node("gesture_hri_test_tool"):
-            raise ValueError("a real error")
+    on its node fails ("context is invalid", a CI run of 2026-12-25): that is the interruption, not an error.
+    (A process of its own: rclpy.init installs its signal handlers in the process that calls it.)"""
+    result = subprocess.run([sys.executable, "-c", INTERRUPTED_TOOL], env=ros_env(domain_id), capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0 and result.stdout.split() == ["interrupted", "a", "real", "error"], \
+        result.stdout + result.stderr[-2000:]
 
 
 def test_bag_info_and_errors(source_bag, tmp_path):

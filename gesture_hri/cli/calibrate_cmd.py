@@ -31,7 +31,7 @@ def register(subparsers):
     d = p.add_argument_group("decision thresholds (--decision)")
     d.add_argument("--decision", action="store_true",
                    help="fit tau_static, new_pose_change, tau_dynamic, tau_early, early_frames, min_early_frames, "
-                        "pause_commit, tau_pause instead")
+                        "pause_commit, tau_pause, non_gesture_weight instead")
     d.add_argument("--models", default="models", help="deployed models (gesture-hri train); the static model is "
                                                       "refitted per stream without that stream's subjects")
     d.add_argument("--dg-subjects", nargs="+", type=int, default=[101, 102, 103, 104],

@@ -17,8 +17,8 @@ class GloveDriver(ReplayDriver):
         super().__init__("glove_driver")
 
     def setup_stream(self, recording):
-        self.frame_id = declare(self, "frame_id", "glove", "frame_id of the glove frames")
-        self.publish_truth = declare(self, "publish_ground_truth", True, "also publish /ground_truth")
+        self.frame_id = declare(self, "frame_id", "glove", "frame_id of the glove frames", read_only=True)
+        self.publish_truth = declare(self, "publish_ground_truth", True, "also publish /ground_truth", read_only=True)
         self.pub = self.create_publisher(GloveFrame, "glove/raw", qos.SENSOR)
         self.truth_pub = self.create_publisher(GroundTruth, "ground_truth", qos.RELIABLE)
         self.truth = recording.truth if self.publish_truth else []

@@ -17,7 +17,7 @@ class TrackerDriver(ReplayDriver):
         super().__init__("tracker_driver")
 
     def setup_stream(self, recording):
-        self.frame_id = declare(self, "frame_id", "tracker_base", "frame_id of the tracker poses")
+        self.frame_id = declare(self, "frame_id", "tracker_base", "frame_id of the tracker poses", read_only=True)
         self.pub = self.create_publisher(PoseStamped, "tracker/pose", qos.SENSOR)
         # Converted once for the whole stream (vectorised), not per message.
         positions, quaternions = tracker_to_pose(recording.tracker)

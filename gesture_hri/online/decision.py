@@ -336,13 +336,15 @@ class DecisionRule:
 
 
 def weigh_non_gesture(proba, class_names, weight: float) -> np.ndarray:
-    """``proba`` with the non-gesture class's score times ``weight``, renormalised (as given: weight 1, no NG)."""
+    """``proba`` with the non-gesture class's score times ``weight``, rescaled to its total before (as given:
+    weight 1, no NG)."""
     if weight == 1.0 or NON_GESTURE not in class_names:
         return proba
     proba = np.array(proba, dtype=np.float64)
-    proba[list(class_names).index(NON_GESTURE)] *= weight
     total = proba.sum()
-    return proba / total if total > 0 else proba
+    proba[list(class_names).index(NON_GESTURE)] *= weight
+    after = proba.sum()
+    return proba * (total / after) if after > 0 else proba
 
 
 def _top(proba) -> tuple[int, float]:

@@ -9,8 +9,10 @@ wait and end-pose dwell included) for every candidate parameter set
 (`replay_decisions`). `fit_decision_params` searches a grid and
 keeps the set with the best pooled event F1 among those whose early commits are
 at least ``min_early_precision`` correct (a set without early commits always
-qualifies). Static and dynamic decisions are independent, so the two parts of
-the grid are searched separately and combined by their pooled F1.
+qualifies). Static and dynamic decisions are nearly independent (a block's outcome
+changes only the end-pose dwell of the static sample after it), so the two parts of
+the grid are searched separately and combined by their pooled F1; the reported score
+is the chosen set's, both kinds replayed together.
 
 Calibration streams must come from subjects the scoring models did not see; for
 the static model, `cross_fitted_static` refits it without the stream's subjects.
@@ -170,8 +172,13 @@ def fit_decision_params(records, base: DecisionParams | None = None, min_early_p
                 stage_best = (key, pd, tp, dec, early, early_ok)
         if stage_best is not None:
             best = stage_best
-    key, params, tp, dec, early, early_ok = best[:6]
-    return DecisionFit(params, key[0], tp / dec if dec else 1.0, tp / events if events else 1.0, early,
+    params = best[1]
+    # the chosen set's own score, both kinds replayed together (the search combined their counts: a dynamic
+    # outcome also changes the end-pose dwell of the static sample after it)
+    tp, dec, early, early_ok, held = _counts(records, params, (STATIC, DYNAMIC))
+    events = n_events - held
+    f1 = 2 * tp / (events + dec) if events + dec else 0.0
+    return DecisionFit(params, f1, tp / dec if dec else 1.0, tp / events if events else 1.0, early,
                        early_ok / early if early else float("nan"), candidates)
 
 

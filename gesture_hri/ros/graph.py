@@ -113,11 +113,19 @@ class NodeProcesses:
         """The end of node ``name``'s log; if it still runs, after it printed every thread's stack (SIGUSR1,
         :mod:`gesture_hri.ros.node_main`): where a process that should have ended hangs."""
         proc, _ = self.procs[name]
-        dumps = self.log(name).count(STACK_DUMP)
+        before = len(self.log(name))
         if proc.poll() is None:
             proc.send_signal(signal.SIGUSR1)
-            wait_until(lambda: self.log(name).count(STACK_DUMP) > dumps or proc.poll() is not None, timeout)
-        return self.log(name)[-4000:]
+            sizes = [-1]
+
+            def dumped() -> bool:  # the dump has begun and the log stopped growing (it is written at once)
+                size = len(self.log(name))
+                done = STACK_DUMP in self.log(name)[before:] and size == sizes[-1]
+                sizes.append(size)
+                return done or proc.poll() is not None
+
+            wait_until(dumped, timeout, interval=0.1)
+        return self.log(name)[max(0, before - 2000):]  # the log's last lines before the dump, then the dump
 
     def not_ended(self, *names: str) -> str:
         """A report on those of ``names`` still running: each one's log end with its stacks (for an assertion)."""

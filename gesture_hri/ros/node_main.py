@@ -75,6 +75,14 @@ def freeze_start_up_objects() -> None:
     gc.freeze()
 
 
+def stacks_on_usr1() -> None:
+    """``kill -USR1 PID`` prints every thread's stack to stderr (where a process seems to hang, start-up too)."""
+    try:
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
+    except (AttributeError, OSError, ValueError):  # no SIGUSR1 here, or stderr is no file (captured in a test)
+        pass
+
+
 def _raise_keyboard_interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -105,6 +113,7 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
     """Create each of ``node_classes`` in one process, spin them on one executor until shutdown,
     close them; return an exit code (see the module docstring)."""
     loopback_default()
+    stacks_on_usr1()
     # (named in errors before a node exists: a lone node by its default name, a group by the group)
     nodes, constructing = [], node_classes[0] if group is None else None
     stop = {"flag": False}
@@ -137,8 +146,6 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
         start_parent_watch(log=lambda text: print(text, file=sys.stderr, flush=True))  # SIGINT if the launcher dies
-        if hasattr(signal, "SIGUSR1"):  # every thread's stack on request, where a process seems to hang
-            faulthandler.register(signal.SIGUSR1, all_threads=True)
         staging = rclpy.get_global_executor()
         for node_class in node_classes:
             constructing = node_class

@@ -30,19 +30,25 @@ class ReplayDriver(Node):
 
     def __init__(self, name: str):
         super().__init__(name)
-        self.bag = declare(self, "bag", "", "rosbag2 bag to replay (exclusive with scenario)")
-        self.scenario = declare(self, "scenario", "", "scenario YAML (or name in params/scenarios) to compose and replay")
-        self.data_dir = declare(self, "data_dir", "", "UC2017 data directory for composing ('' = default search)")
-        self.rate = declare(self, "rate", 1.0, "replay speed factor (1 = real time)", range_=(0.01, 1000.0))
-        self.start_at = declare(self, "start_at", 0.0, "wall time (epoch s) of the first frame; 0 = now + start_delay")
-        self.start_delay = declare(self, "start_delay", 1.0, "seconds to wait before replaying when start_at is 0")
+        # read at start-up only (read-only: a new value would not apply)
+        ro = {"read_only": True}
+        self.bag = declare(self, "bag", "", "rosbag2 bag to replay (exclusive with scenario)", **ro)
+        self.scenario = declare(self, "scenario", "", "scenario YAML (or name in params/scenarios) to compose and "
+                                "replay", **ro)
+        self.data_dir = declare(self, "data_dir", "", "UC2017 data directory for composing ('' = default search)",
+                                **ro)
+        self.rate = declare(self, "rate", 1.0, "replay speed factor (1 = real time)", range_=(0.01, 1000.0), **ro)
+        self.start_at = declare(self, "start_at", 0.0, "wall time (epoch s) of the first frame; 0 = now + "
+                                "start_delay", **ro)
+        self.start_delay = declare(self, "start_delay", 1.0, "seconds to wait before replaying when start_at is 0",
+                                   **ro)
         self.wait_for_start = declare(self, "wait_for_start", False,
                                       "load the recording, then, once its stream has a reader, hold the replay until "
                                       "its start time arrives on "
                                       f"{START_TOPIC} (builtin_interfaces/Time, latched); start_at and start_delay "
                                       "are not used", read_only=True)
-        self.exit_when_done = declare(self, "exit_when_done", False, "shut the node down after the last frame")
-        self.loop = declare(self, "loop", False, "replay the recording again and again (stamps keep increasing)")
+        self.exit_when_done = declare(self, "exit_when_done", False, "shut the node down after the last frame", **ro)
+        self.loop = declare(self, "loop", False, "replay the recording again and again (stamps keep increasing)", **ro)
         self.published = 0
         self.exit_requested = threading.Event()  # set after the last frame with exit_when_done (node_main ends)
         self._stop = threading.Event()
