@@ -87,10 +87,9 @@ def _raise_keyboard_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def exit_requested(nodes) -> bool:
-    """Whether one of ``nodes`` asked to end the process (its ``exit_requested`` event is set)."""
-    return any(getattr(node, "exit_requested", None) is not None and node.exit_requested.is_set()
-               for node in nodes)
+def exit_requests(nodes) -> list:
+    """The ``exit_requested`` events of those of ``nodes`` that have one (a node sets it to end the process)."""
+    return [node.exit_requested for node in nodes if getattr(node, "exit_requested", None) is not None]
 
 
 def failing_node(exc: BaseException, nodes) -> object | None:
@@ -173,7 +172,8 @@ def spin_nodes(node_classes, args=None, executor: str | None = None, group: str 
         if router is not None:  # (signals only set the flag now: no delivery is cut short)
             router.start()
         # Short waits, so that the flag is seen within 0.1 s even by nodes with no timer.
-        while rclpy.ok() and not stop["flag"] and not exit_requested(nodes):
+        exits = exit_requests(nodes)  # (looked up once: the loop turns once per callback)
+        while rclpy.ok() and not stop["flag"] and not any(e.is_set() for e in exits):
             spinner.spin_once(timeout_sec=0.1)
         if router is not None and router.failure is not None:  # a node published from a thread of its own
             raise router.failure
