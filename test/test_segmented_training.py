@@ -1,4 +1,5 @@
 """Training on segmented streams: block ground truth, the new stream metrics, the sample builder, `train`."""
+import dataclasses
 import functools
 import json
 
@@ -9,6 +10,7 @@ from gesture_hri.data.synthetic import generate_dynamic
 from gesture_hri.data.synthetic_static import generate_static
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE
 from gesture_hri.online.decision import DecisionRule
+from gesture_hri.online.dynamic_block import TRAINING_MIN_EXCURSION_CM, excursion_cm, training_excursion_cm
 from gesture_hri.online.offline import fuse_stream
 from gesture_hri.online.scoring import ScoredDecision, block_truth, score_stream
 from gesture_hri.online.segmentation import Segmenter
@@ -168,6 +170,22 @@ def test_segmented_samples_are_deterministic_and_counted(tiny_data):
     np.testing.assert_array_equal(a.dynamic_labels, b.dynamic_labels)
     np.testing.assert_array_equal(a.static_frames, b.static_frames)
     assert all(np.array_equal(x, y) for x, y in zip(a.online, b.online))
+
+
+def test_blocks_too_small_to_train_on_are_left_out_and_counted(tiny_data):
+    static, dynamic = tiny_data
+    settings = dataclasses.replace(ss.LiveSettings.shipped(), min_excursion_cm=0.0)  # the classifier scores every block
+    out = ss.segmented_samples(static, dynamic, n_streams=2, scenario=TINY_SCENARIO, settings=settings)
+    assert out.unscored_blocks == 0 and out.small_blocks >= 1 and out.counts()["small_blocks"] == out.small_blocks
+    assert out.online and all(excursion_cm(b) >= TRAINING_MIN_EXCURSION_CM for b in out.online)
+    shipped = ss.segmented_samples(static, dynamic, n_streams=2, scenario=TINY_SCENARIO)
+    assert len(shipped.online) == len(out.online)  # the same training blocks, whatever the live classifier scores
+    assert shipped.small_blocks + shipped.unscored_blocks == out.small_blocks
+
+
+def test_training_blocks_move_at_least_what_the_classifier_scores():
+    assert training_excursion_cm(0.0) == TRAINING_MIN_EXCURSION_CM
+    assert training_excursion_cm(TRAINING_MIN_EXCURSION_CM + 4.0) == TRAINING_MIN_EXCURSION_CM + 4.0
 
 
 def _tiny_model(role, seed=0, online="lstm"):

@@ -97,7 +97,7 @@ def session_user(bag, prompts, segmentation):
     from gesture_hri.recognition.enrollment import UserSamples
     from gesture_hri.stream.bag import bag_info
     from gesture_hri.stream.scenario import load_scenario
-    from gesture_hri.online.dynamic_block import shipped_block_settings
+    from gesture_hri.online.dynamic_block import shipped_block_settings, training_excursion_cm
     from gesture_hri.stream.stream_bag import read_stream_bag
 
     scenario = load_scenario(prompts)
@@ -110,7 +110,8 @@ def session_user(bag, prompts, segmentation):
     anchor = int(anchor) if anchor is not None else stream.start_ns
     fused = fuse_stream(stream)
     recording_s = (max(int(stream.glove_stamps[-1]), int(stream.tracker_stamps[-1])) - anchor) / 1e9
-    excursion = shipped_block_settings()["min_excursion_cm"]  # the blocks the DG classifier scores live
+    # non-gesture samples move as far as the segmented training blocks must (from where the node scores blocks)
+    excursion = training_excursion_cm(shipped_block_settings()["min_excursion_cm"])
     static, dynamic, report = session_samples(fused.stamps_ns, fused.frames, scenario, seg, anchor, recording_s,
                                               excursion)
     report["bag"] = str(bag)

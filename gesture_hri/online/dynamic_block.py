@@ -52,10 +52,25 @@ class BlockScores:
 
 
 BUFFER_FRAMES = 64  # recent frames kept to step a block from its first frame (> the start event's lag)
-MIN_EXCURSION_CM = 8.0  # cm the hand must move from a block's start before it is scored
+MIN_EXCURSION_CM = 6.5  # cm the hand must move from a block's start before it is scored
+# A block becomes a training sample (a segmented training block, an enrolment session's non-gesture sample) only
+# once it moved this far (or min_excursion_cm, where that is larger): models trained on the smaller blocks too took
+# more of the users' gestures for non-gestures (docs/online.md, "Transition rejection").
+TRAINING_MIN_EXCURSION_CM = 8.0
 ONLINE_WEIGHT = 0.25  # weight of the online model in a block's final scores (docs/recognition.md, "Extra trees for dg_full")
 LEAD_CROPS = (0, 15, 30, 45)  # frames left out of a block's start, per crop the full-gesture model scores
 MOTION_CROP = False  # the full-gesture model scores the block's motion span (`motion_span`) instead of the block
+
+
+def excursion_cm(frames) -> float:
+    """How far (cm) the wrist got from a block's first position (the ``min_excursion_cm`` test)."""
+    position = np.asarray(frames)[:, channels.POSITION]
+    return float(np.max(np.linalg.norm(position - position[0], axis=1))) if len(position) else 0.0
+
+
+def training_excursion_cm(min_excursion_cm: float) -> float:
+    """How far a block must move to be a training sample, ``min_excursion_cm`` being the live classifier's."""
+    return max(float(min_excursion_cm), TRAINING_MIN_EXCURSION_CM)
 
 
 def lead_crops_of(value) -> tuple[int, ...]:

@@ -7,8 +7,9 @@ fused recording) finds the blocks; in time order each prompt takes the block of 
 kind nearest to where it is expected (`match_prompts`), the expectation following the
 user's drift (the offset of the previous match). A static prompt takes a static
 sample whose stillness lasts at least half the hold. Blocks that match no prompt are listed
-in the report, as are prompts that got no block; of them, the dynamic blocks whose wrist moved
-``min_excursion_cm`` (those the DG classifier scores live) and that lie mostly outside every
+in the report, as are prompts that got no block; of them, the dynamic blocks whose wrist moved as far
+as a training block must (`training_excursion_cm`: ``min_excursion_cm``, which the DG classifier scores live
+from, or more) and that lie mostly outside every
 dynamic prompt's window (`prompt_windows`: a missed, late or split gesture is no non-gesture)
 are the user's own transitions and returns between the prompts, and become non-gesture
 samples (`NON_GESTURE`): the DG models adapted to the user's gestures must go on telling them
@@ -20,10 +21,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from gesture_hri import channels
 from gesture_hri.data.synthetic import load_gesture_config
 from gesture_hri.data.uc2017 import DG_CLASS_NAMES, NON_GESTURE, SG_CLASS_NAMES, DynamicSet, StaticSet
-from gesture_hri.online.dynamic_block import MIN_EXCURSION_CM
+from gesture_hri.online.dynamic_block import MIN_EXCURSION_CM, excursion_cm, training_excursion_cm
 from gesture_hri.online.segmentation import (DYNAMIC_ABORT, DYNAMIC_END, DYNAMIC_NOISE, DYNAMIC_START, STATIC_SAMPLE,
                                              Segmenter)
 
@@ -165,12 +165,6 @@ def match_prompts(prompts: list[Prompt], blocks: list[Block], anchor_ns: int,
     return matches
 
 
-def excursion_cm(frames) -> float:
-    """How far (cm) the wrist got from a block's first position (the DG classifier's ``min_excursion_cm`` test)."""
-    position = np.asarray(frames)[:, channels.POSITION]
-    return float(np.max(np.linalg.norm(position - position[0], axis=1))) if len(position) else 0.0
-
-
 def prompt_windows(prompts: list[Prompt], matches: dict[int, int], blocks: list[Block], anchor_ns: int) -> list:
     """[start_s, end_s] of every dynamic prompt (transition into it included) on the session clock, shifted by the
     user's drift: the offset of the latest matched prompt before it (as `match_prompts` follows it)."""
@@ -193,7 +187,8 @@ def _inside(block: Block, windows, anchor_ns: int) -> bool:
 
 
 def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None = None,
-                    recording_s: float | None = None, min_excursion_cm: float | None = MIN_EXCURSION_CM,
+                    recording_s: float | None = None,
+                    min_excursion_cm: float | None = training_excursion_cm(MIN_EXCURSION_CM),
                     ) -> tuple[StaticSet | None, DynamicSet | None, dict]:
     """The user's labelled samples cut from a recorded guided session, and the quality report.
 

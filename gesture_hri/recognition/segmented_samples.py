@@ -9,7 +9,10 @@ model classifies, and each static sample. Each dynamic block is labelled by its
 overlap with the composer's per-frame ground truth (`scoring.block_truth`, as the
 stream scorer does): the dynamic gesture it covers or `NON_GESTURE` (a transition
 between static gestures, the return after a dynamic gesture, a small adjustment);
-ambiguous blocks (a gesture split in two, two gestures merged) are left out. A static sample takes the static
+ambiguous blocks (a gesture split in two, two gestures merged) are left out, and so are the
+blocks that moved less than `training_excursion_cm` (8 cm: the smallest blocks the live
+classifier scores, mostly small adjustments, made the models call users' gestures
+non-gestures; docs/online.md "Transition rejection"). A static sample takes the static
 gesture that its frames are held in (or, at the end of a transition, move into);
 samples taken in idle pauses (the end pose after a dynamic gesture) are left out.
 """
@@ -22,7 +25,8 @@ from joblib import Parallel, delayed
 
 from gesture_hri.data.uc2017 import NON_GESTURE, DynamicSet, StaticSet
 from gesture_hri.online.decision import DecisionParams
-from gesture_hri.online.dynamic_block import BUFFER_FRAMES, MIN_EXCURSION_CM, MOTION_CROP, shipped_block_settings
+from gesture_hri.online.dynamic_block import (BUFFER_FRAMES, MIN_EXCURSION_CM, MOTION_CROP, excursion_cm,
+                                             shipped_block_settings, training_excursion_cm)
 from gesture_hri.online.offline import fuse_stream, scenario_variant
 from gesture_hri.online.params_file import read_node_parameters, shipped_params_file
 from gesture_hri.online.pipeline import OnlineRecognizer
@@ -71,6 +75,7 @@ class SegmentedSamples:
     streams: list = field(default_factory=list)  # provenance: one dict per stream
     skipped_blocks: int = 0  # ambiguous blocks left out
     unscored_blocks: int = 0  # blocks under min_excursion_cm (never classified live), left out
+    small_blocks: int = 0  # blocks classified live that moved less than `training_excursion_cm`, left out
     skipped_static: int = 0  # static samples outside static gestures (idle), left out
 
     @property
@@ -81,7 +86,8 @@ class SegmentedSamples:
         dg = int(np.sum(self.dynamic_labels != self.ng_label)) if len(self.dynamic_labels) else 0
         return {"n_streams": len(self.streams), "dg_blocks": dg, "ng_blocks": len(self.dynamic_labels) - dg,
                 "static_samples": len(self.static_labels), "skipped_blocks": self.skipped_blocks,
-                "unscored_blocks": self.unscored_blocks, "skipped_static": self.skipped_static}
+                "unscored_blocks": self.unscored_blocks, "small_blocks": self.small_blocks,
+                "skipped_static": self.skipped_static}
 
     def provenance(self) -> dict:
         """What to record in the models' metadata."""
@@ -232,6 +238,7 @@ def segmented_samples(static_set: StaticSet, dynamic_set: DynamicSet, n_streams:
     cut in ``n_jobs`` processes.
     """
     settings = settings or LiveSettings.shipped()
+    min_moved = training_excursion_cm(settings.min_excursion_cm)
     names = tuple(dynamic_set.class_names) + (NON_GESTURE,)
     out = SegmentedSamples(dynamic_class_names=names)
     online, full, dyn_labels, st_frames, st_labels = [], [], [], [], []
@@ -243,6 +250,8 @@ def segmented_samples(static_set: StaticSet, dynamic_set: DynamicSet, n_streams:
         for b in blocks:
             if b.full is None:
                 out.unscored_blocks += 1
+            elif excursion_cm(b.online) < min_moved:
+                out.small_blocks += 1
             elif b.label is None:
                 out.skipped_blocks += 1
             else:
