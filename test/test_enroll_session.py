@@ -71,7 +71,7 @@ def test_recorded_session_blocks_match_their_prompts_and_the_rest_is_reported(se
         start = m["block_start_s"] + stream.start_ns / 1e9
         assert event.start_stamp / 1e9 - 1.0 <= start <= event.end_stamp / 1e9
     # transitions between gestures and the rest after dynamic ones match no prompt: listed; the dynamic ones that
-    # moved min_excursion_cm are the user's non-gesture samples
+    # moved as far as a training block must (training_excursion_cm) are the user's non-gesture samples
     assert report["unmatched_blocks"] and {b["kind"] for b in report["unmatched_blocks"]} == {"static", "dynamic"}
     assert len(report["missed_prompts"]) == 68 - report["matched"]
     record = json.loads((out / ENROLLMENT_FILE).read_text())
@@ -85,7 +85,8 @@ def test_recorded_session_blocks_match_their_prompts_and_the_rest_is_reported(se
 
 def test_a_session_s_unmatched_blocks_that_move_are_its_non_gesture_samples(session):
     from gesture_hri.data.uc2017 import NON_GESTURE
-    from gesture_hri.online.enrollment_session import excursion_cm, session_samples
+    from gesture_hri.online.dynamic_block import excursion_cm
+    from gesture_hri.online.enrollment_session import session_samples
     from gesture_hri.online.offline import fuse_stream
     from gesture_hri.online.segmentation import SegmentationParams
     from gesture_hri.recognition.enrollment import UserSamples, without_non_gestures
@@ -94,20 +95,20 @@ def test_a_session_s_unmatched_blocks_that_move_are_its_non_gesture_samples(sess
     fused = fuse_stream(stream)
     scenario = load_scenario("enrollment")
     args = (fused.stamps_ns, fused.frames, scenario, SegmentationParams(), stream.start_ns)
-    _, every, _ = session_samples(*args, min_excursion_cm=0.0)  # every unmatched dynamic block
+    _, every, _ = session_samples(*args, non_gesture_excursion_cm=0.0)  # every unmatched dynamic block
     ng_label = every.class_names.index(NON_GESTURE) + 1
     moves = sorted(excursion_cm(s) for s, label in zip(every.samples, every.labels) if label == ng_label)
-    assert len(moves) >= 2, moves  # (this small user's transitions move less than the node's 8 cm)
+    assert len(moves) >= 2, moves  # (this small user's transitions move less than the 8 cm of a training block)
     threshold = moves[len(moves) // 2]
-    _, dynamic, report = session_samples(*args, min_excursion_cm=threshold)
+    _, dynamic, report = session_samples(*args, non_gesture_excursion_cm=threshold)
     ng = [s for s, label in zip(dynamic.samples, dynamic.labels) if label == ng_label]
     assert len(ng) == report["non_gesture_samples"] == sum(m >= threshold for m in moves) >= 1
     assert all(excursion_cm(s) >= threshold for s in ng)
-    _, none, report_none = session_samples(*args, min_excursion_cm=None)
+    _, none, report_none = session_samples(*args, non_gesture_excursion_cm=None)
     assert report_none["non_gesture_samples"] == 0 and NON_GESTURE not in {none.class_names[c - 1]
                                                                             for c in none.labels}
     assert len(none) == len(dynamic) - len(ng)
-    wider = session_samples(*args, min_excursion_cm=1000.0)[2]
+    wider = session_samples(*args, non_gesture_excursion_cm=1000.0)[2]
     assert wider["non_gesture_samples"] == 0
     # base DG models without a non-gesture class: the samples are left out, the gestures kept
     user = UserSamples(None, dynamic, "session")
@@ -125,7 +126,7 @@ def test_enrolment_with_a_session_s_non_gesture_samples_adapts_and_records_them(
     base, _, stream = session
     fused = fuse_stream(stream)
     static, dynamic, report = session_samples(fused.stamps_ns, fused.frames, load_scenario("enrollment"),
-                                              SegmentationParams(), stream.start_ns, min_excursion_cm=0.0)
+                                              SegmentationParams(), stream.start_ns, non_gesture_excursion_cm=0.0)
     assert report["non_gesture_samples"] >= 1
     record = enroll(base, UserSamples(static, dynamic, "session"), tmp_path / "enrolled",
                     EnrollmentParams(min_per_class=0), report=report, log=lambda *_: None)

@@ -188,11 +188,12 @@ def _inside(block: Block, windows, anchor_ns: int) -> bool:
 
 def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None = None,
                     recording_s: float | None = None,
-                    min_excursion_cm: float | None = training_excursion_cm(MIN_EXCURSION_CM),
+                    non_gesture_excursion_cm: float | None = training_excursion_cm(MIN_EXCURSION_CM),
                     ) -> tuple[StaticSet | None, DynamicSet | None, dict]:
     """The user's labelled samples cut from a recorded guided session, and the quality report.
 
-    ``min_excursion_cm``: unmatched dynamic blocks that moved this far become non-gesture samples (None: none).
+    ``non_gesture_excursion_cm``: unmatched dynamic blocks that moved this far become non-gesture samples (None:
+    none; the default: as far as a segmented training block must move, `training_excursion_cm`).
 
     Raises SessionError (with the report) when the schedule does not fit the recording:
     the recording much shorter or longer than the schedule, or too few prompts matched.
@@ -224,10 +225,10 @@ def session_samples(stamps_ns, frames, scenario, params, anchor_ns: int | None =
     static = [(prompts[i].label, blocks[j].frames[0]) for i, j in matches.items() if prompts[i].kind == "static"]
     dynamic = [(prompts[i].label, blocks[j].frames) for i, j in matches.items() if prompts[i].kind == "dynamic"]
     non_gestures = []
-    if min_excursion_cm is not None:  # the user's transitions and returns: their non-gesture blocks
+    if non_gesture_excursion_cm is not None:  # the user's transitions and returns: their non-gesture blocks
         windows = prompt_windows(prompts, matches, blocks, anchor_ns)
         non_gestures = [j for j, b in enumerate(blocks) if j not in used and b.kind == "dynamic"
-                        and excursion_cm(b.frames) >= min_excursion_cm and not _inside(b, windows, anchor_ns)]
+                        and excursion_cm(b.frames) >= non_gesture_excursion_cm and not _inside(b, windows, anchor_ns)]
         dynamic += [(NON_GESTURE, blocks[j].frames) for j in non_gestures]
     for entry, j in zip(report["unmatched_blocks"], [j for j in range(len(blocks)) if j not in used]):
         entry["non_gesture"] = j in non_gestures

@@ -40,7 +40,7 @@ STREAM_SEED_BASE = 7000  # training streams' seeds: far from the benchmark's (31
 DEFAULT_STREAMS = 24
 DEFAULT_SCENARIO = "default"
 # Transition moves (cm) of the training streams, in turn: the scenario's own, and wider ones, which
-# give most of the non-gesture blocks that move min_excursion_cm (returns, larger adjustments).
+# give most of the non-gesture blocks that move `training_excursion_cm` (returns, larger adjustments).
 TRANSITION_MOVES_CM = (None, (3.0, 15.0))
 
 
@@ -74,7 +74,7 @@ class SegmentedSamples:
     dynamic_class_names: tuple = ()
     streams: list = field(default_factory=list)  # provenance: one dict per stream
     skipped_blocks: int = 0  # ambiguous blocks left out
-    unscored_blocks: int = 0  # blocks under min_excursion_cm (never classified live), left out
+    unscored_blocks: int = 0  # blocks under min_excursion_cm (never classified live), left out (8 cm before 2026-12-25)
     small_blocks: int = 0  # blocks classified live that moved less than `training_excursion_cm`, left out
     skipped_static: int = 0  # static samples outside static gestures (idle), left out
 
