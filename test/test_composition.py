@@ -6,19 +6,21 @@
 - a node failing in a group (in a callback, or at start-up under run_pipeline.sh) is named,
   and the other nodes of the group are closed.
 """
+import io
 import json
 import re
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 
 import psutil
 import pytest
 
 from gesture_hri.pipeline.config import PipelineConfigError, load_pipeline
 from gesture_hri.ros.graph import REPO, STACK_DUMP, fresh_domain_id, ros_env, wait_until
-from gesture_hri.ros.node_main import FAILED_LINE
+from gesture_hri.ros.node_main import FAILED_LINE, print_stacks
 
 SCRIPT = REPO / "scripts" / "run_pipeline.sh"
 RECOGNITION = ("fusion", "segmentation", "sg_classifier", "dg_classifier", "decision")
@@ -143,6 +145,27 @@ FINISHING_GROUP = textwrap.dedent("""
 """)
 
 
+def test_print_stacks_shows_every_thread_by_name_with_its_frames():
+    parked, release = threading.Event(), threading.Event()
+
+    def park():
+        parked.set()
+        release.wait(30)
+
+    worker = threading.Thread(target=park, name="parked_worker")
+    worker.start()
+    try:
+        assert parked.wait(30)
+        out = io.StringIO()
+        print_stacks(file=out)
+    finally:
+        release.set()
+        worker.join()
+    text = out.getvalue()
+    assert f"Thread parked_worker {STACK_DUMP}:" in text and " in park" in text, text
+    assert f"Thread MainThread {STACK_DUMP}:" in text and " in test_print_stacks_shows_every_thread" in text, text
+
+
 @pytest.mark.ros
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("executor", ["events", "single"])
@@ -151,7 +174,7 @@ def test_a_node_ends_its_process_from_its_own_thread_and_usr1_prints_the_stacks(
                             capture_output=True, text=True, timeout=100, cwd=REPO)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "finisher closed" in result.stderr and "fusion counters at exit" in result.stderr, result.stderr[-3000:]
-    # faulthandler's dump of the threads, with the script's frames; the process went on after it
+    # the dump of the threads (`print_stacks`), with the script's frames; the process went on after it
     assert "(most recent call first)" in result.stderr and 'File "<string>", line' in result.stderr, \
         result.stderr[-3000:]
 

@@ -18,9 +18,10 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from gesture_hri.ros.node_main import STACK_DUMP
+
 REPO = Path(__file__).resolve().parents[2]
 _counter = itertools.count()
-STACK_DUMP = "(most recent call first)"  # in each thread's stack that faulthandler prints
 
 
 def fresh_domain_id() -> int:

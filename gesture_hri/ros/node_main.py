@@ -20,11 +20,11 @@ main thread sees it within 0.1 s and stops as on Ctrl-C. The context is never sh
 down from a node's thread, which can race the executor's own use of it. ``kill -USR1
 PID`` prints every thread's Python stack to the node's stderr (a node that hangs).
 """
-import faulthandler
 import gc
 import os
 import signal
 import sys
+import threading
 import traceback
 
 import rclpy
@@ -75,11 +75,29 @@ def freeze_start_up_objects() -> None:
     gc.freeze()
 
 
+STACK_DUMP = "(most recent call first)"  # in the header of each thread's stack that `print_stacks` prints
+
+
+def print_stacks(signum=None, frame=None, file=None) -> None:
+    """Print every thread's Python stack, most recent call first, to ``file`` (stderr); a signal handler."""
+    file = file or sys.stderr
+    names = {thread.ident: thread.name for thread in threading.enumerate()}
+    lines = []
+    for ident, top in sys._current_frames().items():
+        lines.append(f"Thread {names.get(ident, ident)} {STACK_DUMP}:")
+        lines += [f'  File "{f.filename}", line {f.lineno} in {f.name}' for f in reversed(traceback.extract_stack(top))]
+    print("\n".join(lines), file=file, flush=True)
+
+
 def stacks_on_usr1() -> None:
-    """``kill -USR1 PID`` prints every thread's stack to stderr (where a process seems to hang, start-up too)."""
+    """``kill -USR1 PID`` prints every thread's stack to stderr (where a process seems to hang, start-up too).
+
+    A Python handler, so the dump waits for the main thread to come back to the interpreter (the spin loop
+    does every 0.1 s; a main thread stuck in a C call prints nothing): faulthandler's dump, which does not
+    wait, read the frames of a thread that was ending and crashed the process (a CI run of 2026-12-25)."""
     try:
-        faulthandler.register(signal.SIGUSR1, all_threads=True)
-    except (AttributeError, OSError, ValueError):  # no SIGUSR1 here, or stderr is no file (captured in a test)
+        signal.signal(signal.SIGUSR1, print_stacks)
+    except (AttributeError, ValueError):  # no SIGUSR1 here, or not the main thread
         pass
 
 
