@@ -47,8 +47,11 @@ def test_end_pose_dwell_counts_stream_time_and_a_new_block_cancels_it(nodes, pro
         scores(dynamic, GestureScores.DYNAMIC, ["DG1", "DG2"], [0.9, 0.1], segment, t_ms + 1000, final=True)
         scores(static, GestureScores.STATIC, ["SG1", "SG2"], [0.9, 0.1], segment, t_ms + 1000)
 
+    def seen():  # for a failure's message: the decisions so far and the node's log (its drop counters)
+        return [m.label for _, m in decisions], nodes.log("decision")[-3000:]
+
     dynamic_gesture_then_its_end_pose(1, 0)
-    assert probe.wait_for(lambda: [m.label for _, m in decisions] == ["DG1"], timeout=5)
+    assert probe.wait_for(lambda: [m.label for _, m in decisions] == ["DG1"], timeout=5), seen()
     clock(1500)  # only 0.5 s of stream time held, however long the wall clock waits (1.5 s here)
     assert not probe.wait_for(lambda: len(decisions) > 1, timeout=1.5), [m.label for _, m in decisions]
     for t in range(1600, 2100, 100):  # 1.0 s of stream time in a fraction of a second of wall time
