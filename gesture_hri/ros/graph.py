@@ -117,12 +117,12 @@ class NodeProcesses:
         before = len(self.log(name))
         if proc.poll() is None:
             proc.send_signal(signal.SIGUSR1)
-            sizes = [-1]
+            last = {"size": -1}
 
-            def dumped() -> bool:  # the dump has begun and the log stopped growing (it is written at once)
-                size = len(self.log(name))
-                done = STACK_DUMP in self.log(name)[before:] and size == sizes[-1]
-                sizes.append(size)
+            def dumped() -> bool:  # the dump has begun and the log stopped growing (it comes in several writes)
+                log = self.log(name)
+                done = STACK_DUMP in log[before:] and len(log) == last["size"]
+                last["size"] = len(log)
                 return done or proc.poll() is not None
 
             wait_until(dumped, timeout, interval=0.1)
